@@ -57,8 +57,13 @@ T_VIA = 0.5
 N_COND = 1000
 N_SAMPLES = 1000
 N_ROLLOUTS = 1000
-THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+)
 OPS = [
     ("fit", "(a) fit"),
     ("traj", "(b) per-step mean+cov"),
@@ -76,15 +81,21 @@ ROOT = Path(__file__).resolve().parents[1]
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--threads", default="both", choices=["1", "default", "both"])
-    ap.add_argument("--sizes", default="small,medium,large",
-                    help="comma-separated subset of " + ",".join(SIZES))
-    ap.add_argument("--max-mem-gb", type=float, default=16.0,
-                    help="skip an op whose predicted allocation exceeds this (GB)")
+    ap.add_argument(
+        "--sizes", default="small,medium,large", help="comma-separated subset of " + ",".join(SIZES)
+    )
+    ap.add_argument(
+        "--max-mem-gb",
+        type=float,
+        default=16.0,
+        help="skip an op whose predicted allocation exceeds this (GB)",
+    )
     ap.add_argument("--budget-s", type=float, default=15.0, help="time budget per op for repeats")
     ap.add_argument("--write-docs", metavar="PATH", help="write the markdown report to PATH")
     ap.add_argument("--save-json", metavar="PATH", help="save the raw results as JSON")
-    ap.add_argument("--from-json", metavar="PATH",
-                    help="render a saved JSON result instead of measuring")
+    ap.add_argument(
+        "--from-json", metavar="PATH", help="render a saved JSON result instead of measuring"
+    )
     ap.add_argument("--child", metavar="JSON", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     for s in args.sizes.split(","):
@@ -189,8 +200,11 @@ def _child(args: argparse.Namespace) -> None:
     warnings.simplefilter("ignore")
 
     peers: dict[str, object] = {}
-    versions = {"python": platform.python_version(), "numpy": np.__version__,
-                "promp": promp.__version__}
+    versions = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "promp": promp.__version__,
+    }
     try:
         import torch
 
@@ -240,17 +254,23 @@ def _child(args: argparse.Namespace) -> None:
         torch_threads = None
     out = {
         "threads": args.threads,
-        "meta": {"versions": versions, "cpu_count": os.cpu_count(),
-                 "torch_threads": torch_threads, "machine": platform.machine(),
-                 "processor": _cpu_name(), "gemm_gflops": gemm_gflops,
-                 "copy_gbs": copy_gbs, "max_mem_gb": args.max_mem_gb,
-                 "budget_s": args.budget_s, "loadavg_start": _loadavg()},
+        "meta": {
+            "versions": versions,
+            "cpu_count": os.cpu_count(),
+            "torch_threads": torch_threads,
+            "machine": platform.machine(),
+            "processor": _cpu_name(),
+            "gemm_gflops": gemm_gflops,
+            "copy_gbs": copy_gbs,
+            "max_mem_gb": args.max_mem_gb,
+            "budget_s": args.budget_s,
+            "loadavg_start": _loadavg(),
+        },
         "sizes": {},
     }
     for name in args.sizes.split(","):
         print(f"[threads={args.threads}] size {name} ...", file=sys.stderr, flush=True)
-        out["sizes"][name] = _run_size(args, np, promp, torch, MPrimProMP, MPFactory,
-                                       **SIZES[name])
+        out["sizes"][name] = _run_size(args, np, promp, torch, MPrimProMP, MPFactory, **SIZES[name])
         out["meta"]["loadavg_end"] = _loadavg()
         with open(args.child, "w") as f:  # partial results survive a crash at a later size
             json.dump(out, f)
@@ -305,16 +325,20 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
         note("promp-2s", op, "as promp")
     tr = rec("promp", "traj", lambda: p.trajectory(t))
     m_rmse = float(np.sqrt(np.mean((tr.position_mean - demo_mean) ** 2)))
-    notes.append(f"promp (a) EM: {p.fit_info['n_iter']} iterations, converged="
-                 f"{p.fit_info['converged']}; mean RMSE vs demo mean {m_rmse:.3g}")
+    notes.append(
+        f"promp (a) EM: {p.fit_info['n_iter']} iterations, converged="
+        f"{p.fit_info['converged']}; mean RMSE vs demo mean {m_rmse:.3g}"
+    )
     del tr
     pred_cov = (D * T) ** 2 * 8
     if pred_cov > maxmem:
         note("promp", "fullcov", f"skip: ~{pred_cov / 1e9:.0f}GB")
     else:
         c = rec("promp", "fullcov", lambda: p.position_cov(t))
-        notes.append(f"promp (c): exactly symmetric={bool(np.array_equal(c, c.T))}, "
-                     f"diag min={float(np.diag(c).min()):.3g}")
+        notes.append(
+            f"promp (c): exactly symmetric={bool(np.array_equal(c, c.T))}, "
+            f"diag min={float(np.diag(c).min()):.3g}"
+        )
         del c
     q = rec("promp", "cond1", lambda: p.condition(tv, position=y_target))
     err = float(np.abs(q.mean_positions([tv])[0] - y_target).max())
@@ -322,12 +346,15 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
     qb = rec("promp", "cond1000", lambda: p.condition(tv, position=targets))
     single = p.condition(tv, position=targets[-1])
     dev = float(np.abs(qb.weight_mean[-1] - single.weight_mean).max())
-    notes.append(f"promp (e): batched weight_mean {qb.weight_mean.shape}; |batched - single| "
-                 f"max={dev:.2g}")
+    notes.append(
+        f"promp (e): batched weight_mean {qb.weight_mean.shape}; |batched - single| max={dev:.2g}"
+    )
     del qb, single
     smp = rec("promp", "sample", lambda: p.sample(t, N_SAMPLES, rng=0))
-    notes.append(f"promp (f): samples {smp.shape}, |sample mean - mean| max="
-                 f"{float(np.abs(smp.mean(0) - p.mean_positions(t)).max()):.3g}")
+    notes.append(
+        f"promp (f): samples {smp.shape}, |sample mean - mean| max="
+        f"{float(np.abs(smp.mean(0) - p.mean_positions(t)).max()):.3g}"
+    )
     del smp
 
     def control():
@@ -336,10 +363,15 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
 
     ro = rec("promp", "control", control)
     want = p.trajectory(t)
-    sd_ratio = float(np.median(ro.states[:, :, :D].std(0) / np.sqrt(
-        np.diagonal(want.cov, axis1=1, axis2=2)[:, :D])))
-    notes.append(f"promp (g): rollouts {ro.states.shape}; median rollout/desired position std "
-                 f"= {sd_ratio:.3f}")
+    sd_ratio = float(
+        np.median(
+            ro.states[:, :, :D].std(0) / np.sqrt(np.diagonal(want.cov, axis1=1, axis2=2)[:, :D])
+        )
+    )
+    notes.append(
+        f"promp (g): rollouts {ro.states.shape}; median rollout/desired position std "
+        f"= {sd_ratio:.3f}"
+    )
     del ro, want
 
     # ------------------------------------------------------------------ movement_primitives
@@ -348,29 +380,77 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
             for op, _ in OPS:
                 note(lib, op, "not installed")
     else:
-        _run_mprim(np, MPrimProMP, cells, notes, rec, note, t, Y, D, K, tv, y_target, targets,
-                   demo_mean, maxmem)
+        _run_mprim(
+            np,
+            MPrimProMP,
+            cells,
+            notes,
+            rec,
+            note,
+            t,
+            Y,
+            D,
+            K,
+            tv,
+            y_target,
+            targets,
+            demo_mean,
+            maxmem,
+        )
     # ------------------------------------------------------------------ mp_pytorch
     for lib, dtype_name in (("mpt64", "float64"), ("mpt32", "float32")):
         if MPFactory is None:
             for op, _ in OPS:
                 note(lib, op, "not installed")
             continue
-        _run_mpt(np, torch, MPFactory, cells, notes, rec, note, lib, getattr(torch, dtype_name),
-                 t, Y, D, K, demo_mean, maxmem)
+        _run_mpt(
+            np,
+            torch,
+            MPFactory,
+            cells,
+            notes,
+            rec,
+            note,
+            lib,
+            getattr(torch, dtype_name),
+            t,
+            Y,
+            D,
+            K,
+            demo_mean,
+            maxmem,
+        )
     return {"params": {"N": N, "D": D, "T": T, "K": K}, "cells": cells, "notes": notes}
 
 
-def _run_mprim(np, MPrimProMP, cells, notes, rec, note, t, Y, D, K, tv, y_target,  # noqa: N803
-               targets, demo_mean, maxmem):
+def _run_mprim(
+    np,
+    MPrimProMP,
+    cells,
+    notes,
+    rec,
+    note,
+    t,
+    Y,
+    D,
+    K,
+    tv,
+    y_target,  # noqa: N803
+    targets,
+    demo_mean,
+    maxmem,
+):
     N, T = Y.shape[0], Y.shape[1]  # noqa: N806
     pred_h = N * (D * T) ** 2 * 8
     p_em = None
     if pred_h > maxmem:
         note("mprim", "fit", f"infeasible: needs ~{pred_h / 1e9:.0f} GB")
-        notes.append(f"mprim (a) imitate skipped: it stores a dense (D*T)^2 matrix per demo, "
-                     f"N*(D*T)^2*8 B = {pred_h / 1e9:.1f} GB > --max-mem-gb")
+        notes.append(
+            f"mprim (a) imitate skipped: it stores a dense (D*T)^2 matrix per demo, "
+            f"N*(D*T)^2*8 B = {pred_h / 1e9:.1f} GB > --max-mem-gb"
+        )
     else:
+
         def fit_em():
             m = MPrimProMP(D, K)
             m.imitate(np.tile(t, (N, 1)), Y.copy())
@@ -393,13 +473,19 @@ def _run_mprim(np, MPrimProMP, cells, notes, rec, note, t, Y, D, K, tv, y_target
         note("mprim-ls", op, "as mprim")
     p = p_em if p_em is not None else p_ls
     if p_em is None:
-        notes.append("mprim (b)-(f) here run on the mprim-ls distribution (same class and "
-                     "methods), because imitate is infeasible")
+        notes.append(
+            "mprim (b)-(f) here run on the mprim-ls distribution (same class and "
+            "methods), because imitate is infeasible"
+        )
 
     def traj():  # per-step variances only: no cross-DoF or position-velocity covariance
         tt = t.copy()
-        return (p.mean_trajectory(tt), p.var_trajectory(tt), p.mean_velocities(tt),
-                p.var_velocities(tt))
+        return (
+            p.mean_trajectory(tt),
+            p.var_trajectory(tt),
+            p.mean_velocities(tt),
+            p.var_velocities(tt),
+        )
 
     pred_cov = (D * T) ** 2 * 8 + (D * K) * (D * T) * 8 * 2
     if pred_cov > maxmem:
@@ -410,15 +496,36 @@ def _run_mprim(np, MPrimProMP, cells, notes, rec, note, t, Y, D, K, tv, y_target
         cells["mprim"]["traj"]["partial"] = "variances only (via two full covariances)"
         rec("mprim", "fullcov", lambda: p.cov_trajectory(t.copy()))
     rec("mprim", "cond1", lambda: p.condition_position(y_target, t=tv, t_max=1.0))
-    rec("mprim", "cond1000",
-        lambda: [p.condition_position(y, t=tv, t_max=1.0).weight_mean for y in targets])
-    rec("mprim", "sample",
-        lambda: p.sample_trajectories(t.copy(), N_SAMPLES, np.random.RandomState(0)))
+    rec(
+        "mprim",
+        "cond1000",
+        lambda: [p.condition_position(y, t=tv, t_max=1.0).weight_mean for y in targets],
+    )
+    rec(
+        "mprim",
+        "sample",
+        lambda: p.sample_trajectories(t.copy(), N_SAMPLES, np.random.RandomState(0)),
+    )
     note("mprim", "control", "n/a")
 
 
-def _run_mpt(np, torch, MPFactory, cells, notes, rec, note, lib, dtype, t, Y, D, K,  # noqa: N803
-             demo_mean, maxmem):
+def _run_mpt(
+    np,
+    torch,
+    MPFactory,
+    cells,
+    notes,
+    rec,
+    note,
+    lib,
+    dtype,
+    t,
+    Y,
+    D,
+    K,  # noqa: N803
+    demo_mean,
+    maxmem,
+):
     N, T = Y.shape[0], Y.shape[1]  # noqa: N806
     es = 8 if dtype == torch.float64 else 4
     pred_basis = N * (D * T) * (D * K) * es
@@ -428,9 +535,14 @@ def _run_mpt(np, torch, MPFactory, cells, notes, rec, note, lib, dtype, t, Y, D,
         return
 
     def make():
-        return MPFactory.init_mp(mp_type="promp", mp_args={
-            "num_basis": K, "basis_bandwidth_factor": 2, "num_basis_outside": 0},
-            num_dof=D, tau=1.0, delay=0.0, dtype=dtype)
+        return MPFactory.init_mp(
+            mp_type="promp",
+            mp_args={"num_basis": K, "basis_bandwidth_factor": 2, "num_basis_outside": 0},
+            num_dof=D,
+            tau=1.0,
+            delay=0.0,
+            dtype=dtype,
+        )
 
     def fit():
         # mp_pytorch learns per-demo weights only: mean, covariance and a Cholesky factor (with
@@ -439,8 +551,7 @@ def _run_mpt(np, torch, MPFactory, cells, notes, rec, note, lib, dtype, t, Y, D,
         times = torch.as_tensor(np.tile(t, (N, 1)), dtype=dtype)
         w = mp.learn_mp_params_from_trajs(times, torch.as_tensor(Y, dtype=dtype))["params"]
         mu = w.mean(0)
-        s = torch.atleast_2d(torch.cov(w.T)) if N > 1 else torch.zeros(D * K, D * K,
-                                                                      dtype=dtype)
+        s = torch.atleast_2d(torch.cov(w.T)) if N > 1 else torch.zeros(D * K, D * K, dtype=dtype)
         eps = 1e-8 * float(torch.diagonal(s).mean()) + 1e-12
         for _ in range(8):
             lc, info = torch.linalg.cholesky_ex(s + eps * torch.eye(s.shape[0], dtype=dtype))
@@ -467,8 +578,10 @@ def _run_mpt(np, torch, MPFactory, cells, notes, rec, note, lib, dtype, t, Y, D,
 
     pos = rec(lib, "traj", traj)[0]
     cells[lib]["traj"]["partial"] = "std only, velocity by finite differences"
-    notes.append(f"{lib} (a): mean RMSE vs demo mean "
-                 f"{float(np.sqrt(np.mean((pos.double().numpy() - demo_mean) ** 2))):.3g}")
+    notes.append(
+        f"{lib} (a): mean RMSE vs demo mean "
+        f"{float(np.sqrt(np.mean((pos.double().numpy() - demo_mean) ** 2))):.3g}"
+    )
     del pos
     rec(lib, "fullcov", fullcov)
     note(lib, "cond1", "n/a")
@@ -542,13 +655,20 @@ def _speedups(runs: dict, th_list: list[str], size: str) -> list[str]:
             for th in th_list:
                 a, b = _time(runs, th, size, mine, op), _time(runs, th, size, peer, op)
                 if a is None or b is None:
-                    c = (runs.get(th, {}).get("sizes", {}).get(size, {}).get("cells", {})
-                         .get(peer, {}).get(op, {}))
+                    c = (
+                        runs.get(th, {})
+                        .get("sizes", {})
+                        .get(size, {})
+                        .get("cells", {})
+                        .get(peer, {})
+                        .get(op, {})
+                    )
                     vals.append(str(c.get("note", "-")) if b is None else "-")
                 else:
                     vals.append(fmt_x(b / a))
-            row.append(vals[0] if len(set(vals)) == 1 and not vals[0][0].isdigit()
-                       else " / ".join(vals))
+            row.append(
+                vals[0] if len(set(vals)) == 1 and not vals[0][0].isdigit() else " / ".join(vals)
+            )
         lines.append("| " + " | ".join(row) + " |")
     return lines
 
@@ -562,8 +682,7 @@ def _headline(runs: dict) -> list[str]:
         return _time(runs, th, size, lib, op)
 
     def fastest(op):
-        cands = [(t(lib, op), lib) for lib in ("mprim", "mpt64", "mpt32")
-                 if t(lib, op) is not None]
+        cands = [(t(lib, op), lib) for lib in ("mprim", "mpt64", "mpt32") if t(lib, op) is not None]
         return min(cands) if cands else (None, None)
 
     def verdict(ok):
@@ -574,25 +693,34 @@ def _headline(runs: dict) -> list[str]:
     peak = runs[th]["sizes"][size]["cells"]["promp"]["fit"]["peak"]
     if fit and ls:
         r = ls / fit
-        out.append(f"- fit (EM with prior) >= 30x faster than mprim-ls and <= 300 MB peak: "
-                   f"{fmt_t(fit)} vs {fmt_t(ls)} = {r:.0f}x, peak {fmt_b(peak)}: "
-                   f"{verdict(r >= 30 and peak <= 300e6)}")
+        out.append(
+            f"- fit (EM with prior) >= 30x faster than mprim-ls and <= 300 MB peak: "
+            f"{fmt_t(fit)} vs {fmt_t(ls)} = {r:.0f}x, peak {fmt_b(peak)}: "
+            f"{verdict(r >= 30 and peak <= 300e6)}"
+        )
     a, b = t("promp", "cond1000"), t("mprim", "cond1000")
     if a and b:
-        out.append(f"- condition x{N_COND} >= 1000x faster than movement_primitives: "
-                   f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.0f}x: {verdict(b / a >= 1000)}")
+        out.append(
+            f"- condition x{N_COND} >= 1000x faster than movement_primitives: "
+            f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.0f}x: {verdict(b / a >= 1000)}"
+        )
     a, (b, who) = t("promp", "sample"), fastest("sample")
     if a and b:
-        out.append(f"- sample x{N_SAMPLES} >= 25x faster than the fastest peer ({who}): "
-                   f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.0f}x: {verdict(b / a >= 25)}")
+        out.append(
+            f"- sample x{N_SAMPLES} >= 25x faster than the fastest peer ({who}): "
+            f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.0f}x: {verdict(b / a >= 25)}"
+        )
     a, (b, who) = t("promp", "fullcov"), fastest("fullcov")
     if a and b:
-        out.append(f"- full covariance >= 2x faster than the fastest peer ({who}): "
-                   f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.1f}x: {verdict(b / a >= 2)}")
+        out.append(
+            f"- full covariance >= 2x faster than the fastest peer ({who}): "
+            f"{fmt_t(a)} vs {fmt_t(b)} = {b / a:.1f}x: {verdict(b / a >= 2)}"
+        )
     a = t("promp", "control")
     if a:
-        out.append(f"- controller gains + {N_ROLLOUTS} rollouts <= 0.5 s: {fmt_t(a)}: "
-                   f"{verdict(a <= 0.5)}")
+        out.append(
+            f"- controller gains + {N_ROLLOUTS} rollouts <= 0.5 s: {fmt_t(a)}: {verdict(a <= 0.5)}"
+        )
     return out
 
 
@@ -620,19 +748,24 @@ def _bounds(runs: dict) -> list[str]:
         meta = runs[th]["meta"]
         gf, bw = meta["gemm_gflops"], meta["copy_gbs"]
         lines.append("")
-        s = (f"This machine, 1 thread: a large dgemm runs at {gf:.0f} GFLOP/s and a memory copy "
-             f"at {bw:.1f} GB/s (both measured at the start of the run), so the sampling bound "
-             f"(flops at the dgemm rate plus the output at copy speed) is about "
-             f"{((flop_basis + flop_w) / (gf * 1e9) + out_mb / 1e3 / bw) * 1e3:.0f} ms")
+        s = (
+            f"This machine, 1 thread: a large dgemm runs at {gf:.0f} GFLOP/s and a memory copy "
+            f"at {bw:.1f} GB/s (both measured at the start of the run), so the sampling bound "
+            f"(flops at the dgemm rate plus the output at copy speed) is about "
+            f"{((flop_basis + flop_w) / (gf * 1e9) + out_mb / 1e3 / bw) * 1e3:.0f} ms"
+        )
         a = _time(runs, th, "large", "promp", "sample")
         if a:
-            s += (f"; promp took {fmt_t(a)} ({(flop_basis + flop_w) / a / 1e9:.0f} GFLOP/s "
-                  f"effective)")
+            s += (
+                f"; promp took {fmt_t(a)} ({(flop_basis + flop_w) / a / 1e9:.0f} GFLOP/s effective)"
+            )
         c = _time(runs, th, "large", "promp", "fullcov")
         if c:
-            s += (f". The full covariance bound is about "
-                  f"{(2 * (n * d) ** 2 * k / (gf * 1e9) + (n * d) ** 2 * 8 / 1e9 / bw) * 1e3:.0f}"
-                  f" ms; promp took {fmt_t(c)}")
+            s += (
+                f". The full covariance bound is about "
+                f"{(2 * (n * d) ** 2 * k / (gf * 1e9) + (n * d) ** 2 * 8 / 1e9 / bw) * 1e3:.0f}"
+                f" ms; promp took {fmt_t(c)}"
+            )
         lines.append(s + ".")
     return lines
 
@@ -642,11 +775,20 @@ def _load_text(runs: dict, th_list: list[str]) -> str:
     for th in th_list:
         m = runs[th]["meta"]
         if m.get("loadavg_start") and m.get("loadavg_end"):
-            parts.append(f"{'1 thread' if th == '1' else 'default threads'}: "
-                         f"{m['loadavg_start'][0]:.1f} at the start, "
-                         f"{m['loadavg_end'][0]:.1f} at the end")
-    return (" One-minute load average of the machine during this run: " + "; ".join(parts)
-            + f" (on {runs[th_list[0]]['meta']['cpu_count']} cores).") if parts else ""
+            parts.append(
+                f"{'1 thread' if th == '1' else 'default threads'}: "
+                f"{m['loadavg_start'][0]:.1f} at the start, "
+                f"{m['loadavg_end'][0]:.1f} at the end"
+            )
+    return (
+        (
+            " One-minute load average of the machine during this run: "
+            + "; ".join(parts)
+            + f" (on {runs[th_list[0]]['meta']['cpu_count']} cores)."
+        )
+        if parts
+        else ""
+    )
 
 
 def render(runs: dict, sizes: list[str]) -> str:
@@ -664,10 +806,14 @@ def render(runs: dict, sizes: list[str]) -> str:
         f"movement_primitives {v.get('movement_primitives', '-')}, mp_pytorch "
         f"{v.get('mp_pytorch', '-')}, promp {v.get('promp')}.",
         "",
-        "Each cell: median time with " + " / ".join(
-            "1 thread" if th == "1" else
-            f"default threads ({runs[th]['meta']['cpu_count']} cores, torch "
-            f"{runs[th]['meta']['torch_threads']} threads)" for th in th_list)
+        "Each cell: median time with "
+        + " / ".join(
+            "1 thread"
+            if th == "1"
+            else f"default threads ({runs[th]['meta']['cpu_count']} cores, torch "
+            f"{runs[th]['meta']['torch_threads']} threads)"
+            for th in th_list
+        )
         + ", then the peak resident-memory growth during the op (first thread setting; "
         "memory already held by the process from earlier operations is not counted again). "
         "`n/a`: the library has no such operation. Rows: `promp` = EM learner with prior (the "
@@ -693,16 +839,26 @@ def render(runs: dict, sizes: list[str]) -> str:
         if not any(size in runs[th]["sizes"] for th in th_list):
             continue
         prm = SIZES[size]
-        lines += [f"## {size} (N={prm['N']} demos, D={prm['D']} DoFs, T={prm['T']} steps, "
-                  f"K={prm['K']} basis functions per DoF)", ""]
+        lines += [
+            f"## {size} (N={prm['N']} demos, D={prm['D']} DoFs, T={prm['T']} steps, "
+            f"K={prm['K']} basis functions per DoF)",
+            "",
+        ]
         lines.append("| lib | " + " | ".join(label for _, label in OPS) + " |")
         lines.append("|" + "---|" * (len(OPS) + 1))
         for lib in LIBS:
-            lines.append(f"| {lib} | " + " | ".join(_cell(runs, th_list, size, lib, op)
-                                                  for op, _ in OPS) + " |")
-        lines += ["", "How many times faster promp is (peer time / promp time), "
-                  + " / ".join("1 thread" if th == "1" else "default threads"
-                               for th in th_list) + ":", ""]
+            lines.append(
+                f"| {lib} | "
+                + " | ".join(_cell(runs, th_list, size, lib, op) for op, _ in OPS)
+                + " |"
+            )
+        lines += [
+            "",
+            "How many times faster promp is (peer time / promp time), "
+            + " / ".join("1 thread" if th == "1" else "default threads" for th in th_list)
+            + ":",
+            "",
+        ]
         lines += _speedups(runs, th_list, size)
         lines += ["", "Notes (1 thread run):" if "1" in th_list else "Notes:", ""]
         lines += [f"- {n}" for n in runs[th_list[0]]["sizes"].get(size, {}).get("notes", [])]
@@ -724,7 +880,7 @@ def main(argv: list[str] | None = None) -> int:
             runs = json.load(f)
     else:
         runs = {}
-        for th in (("1", "default") if args.threads == "both" else (args.threads,)):
+        for th in ("1", "default") if args.threads == "both" else (args.threads,):
             env = dict(os.environ)
             for v in THREAD_VARS:
                 env.pop(v, None)
@@ -732,21 +888,34 @@ def main(argv: list[str] | None = None) -> int:
                     env[v] = "1"
             fd, path = tempfile.mkstemp(suffix=".json")
             os.close(fd)
-            cmd = [sys.executable, str(Path(__file__).resolve()), "--child", path, "--threads",
-                   th, "--sizes", args.sizes, "--max-mem-gb", str(args.max_mem_gb),
-                   "--budget-s", str(args.budget_s)]
+            cmd = [
+                sys.executable,
+                str(Path(__file__).resolve()),
+                "--child",
+                path,
+                "--threads",
+                th,
+                "--sizes",
+                args.sizes,
+                "--max-mem-gb",
+                str(args.max_mem_gb),
+                "--budget-s",
+                str(args.budget_s),
+            ]
             proc = subprocess.run(cmd, env=env, check=False)
             try:
                 with open(path) as f:
                     runs[th] = json.load(f)
             except (OSError, ValueError):
-                print(f"threads={th}: the child failed (exit {proc.returncode})",
-                      file=sys.stderr)
+                print(f"threads={th}: the child failed (exit {proc.returncode})", file=sys.stderr)
             finally:
                 os.unlink(path)
             if proc.returncode:
-                print(f"threads={th}: the child exited with {proc.returncode}; results may be "
-                      "partial", file=sys.stderr)
+                print(
+                    f"threads={th}: the child exited with {proc.returncode}; results may be "
+                    "partial",
+                    file=sys.stderr,
+                )
         if not runs:
             return 1
         if args.save_json:

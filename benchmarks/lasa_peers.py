@@ -85,18 +85,40 @@ def peer_fold(shape: object, held: int, n_basis: int) -> dict[str, object]:
     var = float(peer.variance)
     # its own least-squares residual variance of the training demos, per DoF (fresh copies:
     # imitate has rescaled `ts` in place)
-    res = np.concatenate([
-        yi - peer.trajectory_from_weights(np.array(shape.times[i]), peer.weights(  # type: ignore[attr-defined]
-            np.array(shape.times[i]), yi))  # type: ignore[attr-defined]
-        for i, yi in zip(idx, ys, strict=True)])
+    res = np.concatenate(
+        [
+            yi
+            - peer.trajectory_from_weights(
+                np.array(shape.times[i]),
+                peer.weights(  # type: ignore[attr-defined]
+                    np.array(shape.times[i]), yi
+                ),
+            )  # type: ignore[attr-defined]
+            for i, yi in zip(idx, ys, strict=True)
+        ]
+    )
     ls_var = np.mean(res**2, axis=0)
-    out: dict[str, object] = {"fit_seconds": fit_seconds, "variance": var,
-                              "ls_variance": ls_var, "warnings": len(caught)}
-    model = promp.ProMP(basis=basis, weight_mean=peer.weight_mean, weight_cov=cov, duration=1.0,
-                        observation_noise=np.full(2, math.sqrt(var)))
+    out: dict[str, object] = {
+        "fit_seconds": fit_seconds,
+        "variance": var,
+        "ls_variance": ls_var,
+        "warnings": len(caught),
+    }
+    model = promp.ProMP(
+        basis=basis,
+        weight_mean=peer.weight_mean,
+        weight_cov=cov,
+        duration=1.0,
+        observation_noise=np.full(2, math.sqrt(var)),
+    )
     score = score_held_out(model, y, t_held)
-    alt = promp.ProMP(basis=basis, weight_mean=peer.weight_mean, weight_cov=cov, duration=1.0,
-                      observation_noise=np.sqrt(ls_var))
+    alt = promp.ProMP(
+        basis=basis,
+        weight_mean=peer.weight_mean,
+        weight_cov=cov,
+        duration=1.0,
+        observation_noise=np.sqrt(ls_var),
+    )
     out["score"] = score
     out["model"] = model
     out["ll_ls_noise"] = alt.log_likelihood(y, promp.evaluation.map_times(t_held, 1.0))
@@ -123,8 +145,11 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     names = lasa_names() if args.shapes is None else tuple(args.shapes.split(","))
     k = args.n_basis
-    lines = [f"Basis: {k} Gaussians per DoF, width h = {peer_width(k):.3g} (movement_primitives' "
-             f"overlap 0.7); max |basis difference| = {check_same_basis(k):.1e}.", ""]
+    lines = [
+        f"Basis: {k} Gaussians per DoF, width h = {peer_width(k):.3g} (movement_primitives' "
+        f"overlap 0.7); max |basis difference| = {check_same_basis(k):.1e}.",
+        "",
+    ]
 
     t0 = time.perf_counter()
     ours = lasa_leave_one_out(names, n_basis=k, basis_width=peer_width(k))
@@ -136,8 +161,11 @@ def main(argv: list[str] | None = None) -> None:
         for held in range(s.n_demos):
             idx = [i for i in range(s.n_demos) if i != held]
             t1 = time.perf_counter()
-            promp.ProMP.fit([s.positions[i] for i in idx], promp.GaussianBasis(
-                k, width=peer_width(k)), times=[s.times[i] for i in idx])
+            promp.ProMP.fit(
+                [s.positions[i] for i in idx],
+                promp.GaussianBasis(k, width=peer_width(k)),
+                times=[s.times[i] for i in idx],
+            )
             fit_em_seconds += time.perf_counter() - t1
 
     rows, failures = [], []
@@ -162,11 +190,17 @@ def main(argv: list[str] | None = None) -> None:
             scores.append(sc)
             models.append(r["model"])
             ll_ls.append(float(r["ll_ls_noise"]) / sc.n_steps)  # type: ignore[arg-type]
-            own.append((r["own_rmse_mean"], r["own_rmse_conditioned"],
-                        r["own_rmse_conditioned_exact"]))
-            agree = max(agree, abs(float(r["own_rmse_conditioned_exact"])  # type: ignore[arg-type]
-                                   - sc.rmse_conditioned_exact),
-                        abs(float(r["own_rmse_mean"]) - sc.rmse_mean))  # type: ignore[arg-type]
+            own.append(
+                (r["own_rmse_mean"], r["own_rmse_conditioned"], r["own_rmse_conditioned_exact"])
+            )
+            agree = max(
+                agree,
+                abs(
+                    float(r["own_rmse_conditioned_exact"])  # type: ignore[arg-type]
+                    - sc.rmse_conditioned_exact
+                ),
+                abs(float(r["own_rmse_mean"]) - sc.rmse_mean),
+            )  # type: ignore[arg-type]
             stats["var"].append(float(r["variance"]))  # type: ignore[arg-type]
             stats["ls_var"].append(float(np.mean(r["ls_variance"])))  # type: ignore[arg-type]
             stats["min_eig"].append(float(r["min_eig"]))  # type: ignore[arg-type]
@@ -175,19 +209,44 @@ def main(argv: list[str] | None = None) -> None:
         if scores:
             peer = ShapeResult.from_scores(s.name, "mp_em", scores, models)
             own_m = np.mean(np.array(own, dtype=float), axis=0)
-            rows.append([s.name, em.mean_log_likelihood_per_step, ts.mean_log_likelihood_per_step,
-                         peer.mean_log_likelihood_per_step, float(np.mean(ll_ls)),
-                         em.mean_rmse, own_m[0], em.mean_rmse_conditioned, own_m[1],
-                         em.mean_rmse_conditioned_exact, own_m[2], peer.n_demos])
+            rows.append(
+                [
+                    s.name,
+                    em.mean_log_likelihood_per_step,
+                    ts.mean_log_likelihood_per_step,
+                    peer.mean_log_likelihood_per_step,
+                    float(np.mean(ll_ls)),
+                    em.mean_rmse,
+                    own_m[0],
+                    em.mean_rmse_conditioned,
+                    own_m[1],
+                    em.mean_rmse_conditioned_exact,
+                    own_m[2],
+                    peer.n_demos,
+                ]
+            )
         else:
-            rows.append([s.name, em.mean_log_likelihood_per_step, ts.mean_log_likelihood_per_step]
-                        + [float("nan")] * 8 + [0])
+            rows.append(
+                [s.name, em.mean_log_likelihood_per_step, ts.mean_log_likelihood_per_step]
+                + [float("nan")] * 8
+                + [0]
+            )
         print(f"{s.name}: done", file=sys.stderr, flush=True)
 
-    head = ["shape", "promp EM LL/step", "promp two-stage LL/step", "mp EM LL/step (its noise)",
-            "mp EM LL/step (LS-residual noise)", "RMSE mean: promp EM", "mp EM",
-            "RMSE start σ: promp EM", "mp EM", "RMSE start exact: promp EM", "mp EM",
-            "mp folds run"]
+    head = [
+        "shape",
+        "promp EM LL/step",
+        "promp two-stage LL/step",
+        "mp EM LL/step (its noise)",
+        "mp EM LL/step (LS-residual noise)",
+        "RMSE mean: promp EM",
+        "mp EM",
+        "RMSE start σ: promp EM",
+        "mp EM",
+        "RMSE start exact: promp EM",
+        "mp EM",
+        "mp folds run",
+    ]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     table = np.array([r[1:] for r in rows], dtype=float)
     for r in rows:
@@ -196,9 +255,15 @@ def main(argv: list[str] | None = None) -> None:
         warnings.simplefilter("ignore", RuntimeWarning)
         for label, agg in (("**mean**", np.nanmean), ("**median**", np.nanmedian)):
             v = agg(table, axis=0)
-            lines.append("| " + " | ".join([label] + [fmt(x) for x in v[:-1]]
-                                           + [str(int(np.nansum(table[:, -1])))
-                                              if label == "**mean**" else ""]) + " |")
+            lines.append(
+                "| "
+                + " | ".join(
+                    [label]
+                    + [fmt(x) for x in v[:-1]]
+                    + [str(int(np.nansum(table[:, -1]))) if label == "**mean**" else ""]
+                )
+                + " |"
+            )
     n_folds = 7 * len(names)
     peer_ms = peer_seconds / max(n_fits, 1)
     ours_ms = fit_em_seconds / n_folds

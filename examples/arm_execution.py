@@ -42,8 +42,9 @@ def main(argv: list[str] | None = None) -> None:
     sim = ArmSimulator()
 
     rollouts = execute_on_arm(controller, args.n_rollouts, simulator=sim, rng=args.seed + 1)
-    pushed = execute_on_arm(controller, 1, simulator=sim, push=PUSH,
-                            initial_state=dist.mean[0], noise=False)
+    pushed = execute_on_arm(
+        controller, 1, simulator=sim, push=PUSH, initial_state=dist.mean[0], noise=False
+    )
     replay = replay_mean_feedforward(dist, simulator=sim, push=PUSH)
 
     end = PUSH.t_start + PUSH.duration
@@ -55,16 +56,29 @@ def main(argv: list[str] | None = None) -> None:
     from promp.plotting import plot_rollouts
 
     fig = plot_rollouts(
-        dist, rollouts.states, n_show=args.n_rollouts, dofs=SHOWN_JOINTS,
+        dist,
+        rollouts.states,
+        n_show=args.n_rollouts,
+        dofs=SHOWN_JOINTS,
         title="ProMP feedback control on the 7-DoF arm (MuJoCo, inverse dynamics)",
-        extra=[(pushed.states[0], "k", "pushed, feedback"),
-               (replay.states[0], "C2", "pushed, feed-forward mean replay")],
+        extra=[
+            (pushed.states[0], "k", "pushed, feedback"),
+            (replay.states[0], "C2", "pushed, feed-forward mean replay"),
+        ],
     )
     for ax, j in zip(fig.axes, SHOWN_JOINTS, strict=True):
-        ax.axvspan(PUSH.t_start, end, color="0.3", alpha=0.25, lw=0,
-                   label="push" if j == SHOWN_JOINTS[0] else None)
-        lo, hi = dist.position_mean[:, j] - 6 * dist.position_std[:, j], \
-            dist.position_mean[:, j] + 6 * dist.position_std[:, j]
+        ax.axvspan(
+            PUSH.t_start,
+            end,
+            color="0.3",
+            alpha=0.25,
+            lw=0,
+            label="push" if j == SHOWN_JOINTS[0] else None,
+        )
+        lo, hi = (
+            dist.position_mean[:, j] - 6 * dist.position_std[:, j],
+            dist.position_mean[:, j] + 6 * dist.position_std[:, j],
+        )
         ax.set_ylim(lo.min(), hi.max())  # the replay leaves the axes: it never comes back
         ax.set_ylabel(f"joint {j + 1} [rad]")
     fig.axes[0].legend(loc="best", fontsize=7)

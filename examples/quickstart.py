@@ -39,11 +39,20 @@ def main(argv: list[str] | None = None) -> None:
     conditioned = model.condition(t_via, position=[1.0, -0.3], position_std=0.01)
     from promp.plotting import plot_primitive
 
-    fig = plot_primitive(conditioned, demos=demos, demo_times=times, prior=model, n_samples=8,
-                         rng=1, title="ProMP conditioned on a via-point")
+    fig = plot_primitive(
+        conditioned,
+        demos=demos,
+        demo_times=times,
+        prior=model,
+        n_samples=8,
+        rng=1,
+        title="ProMP conditioned on a via-point",
+    )
     fig.savefig(args.out, dpi=120)
-    print(f"fitted {model.n_dofs}-DoF ProMP to {len(demos)} demonstrations "
-          f"(EM: {model.fit_info['n_iter']} iterations); figure written to {args.out}")
+    print(
+        f"fitted {model.n_dofs}-DoF ProMP to {len(demos)} demonstrations "
+        f"(EM: {model.fit_info['n_iter']} iterations); figure written to {args.out}"
+    )
 
 
 if __name__ == "__main__":

@@ -17,8 +17,9 @@ DOCUMENTED = (ValueError, TypeError, FileNotFoundError)  # Conditioning/ModelFil
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("gen_bad_input_doc",
-                                                  ROOT / "tools" / "gen_bad_input_doc.py")
+    spec = importlib.util.spec_from_file_location(
+        "gen_bad_input_doc", ROOT / "tools" / "gen_bad_input_doc.py"
+    )
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -58,20 +59,35 @@ def test_table_covers_the_issue() -> None:
     """The categories of issue 7, each driven by at least one case."""
     ids = {c.id for c in CASES}
     need = {
-        "lists and ints": "fit-int-lists", "0-d": "mean-0d", "3-d": "mean-3d",
-        "NaN": "demo-nan", "inf": "times-inf", "empty": "demos-empty",
-        "one demonstration": "one-demo-em", "identical demonstrations": "identical-demos-em",
-        "fewer demonstrations than weights": "fewer-demos-em", "constant DoF": "constant-dof",
-        "scale 1e6": "positions-1e6", "scale 1e-6": "positions-1e-6",
-        "times out of range": "t-beyond-duration", "non-increasing": "t-non-increasing",
-        "negative std": "std-negative", "zero std": "std-zero",
+        "lists and ints": "fit-int-lists",
+        "0-d": "mean-0d",
+        "3-d": "mean-3d",
+        "NaN": "demo-nan",
+        "inf": "times-inf",
+        "empty": "demos-empty",
+        "one demonstration": "one-demo-em",
+        "identical demonstrations": "identical-demos-em",
+        "fewer demonstrations than weights": "fewer-demos-em",
+        "constant DoF": "constant-dof",
+        "scale 1e6": "positions-1e6",
+        "scale 1e-6": "positions-1e-6",
+        "times out of range": "t-beyond-duration",
+        "non-increasing": "t-non-increasing",
+        "negative std": "std-negative",
+        "zero std": "std-zero",
         "contradictory exact via-points": "exact-contradiction",
         "far outside the distribution": "far-outside-exact",
-        "activations all zero": "blend-all-zero", "non-PSD": "cov-non-psd",
-        "non-symmetric": "cov-non-symmetric", "corrupt file": "file-not-json",
-        "truncated file": "file-truncated", "wrong types": "file-wrong-type",
-        "absurd sizes": "file-absurd-shape", "newer format version": "file-newer-version",
-        "pickle": "file-pickle", "CSV missing cells": "csv-missing-cell", "CSV text": "csv-text",
+        "activations all zero": "blend-all-zero",
+        "non-PSD": "cov-non-psd",
+        "non-symmetric": "cov-non-symmetric",
+        "corrupt file": "file-not-json",
+        "truncated file": "file-truncated",
+        "wrong types": "file-wrong-type",
+        "absurd sizes": "file-absurd-shape",
+        "newer format version": "file-newer-version",
+        "pickle": "file-pickle",
+        "CSV missing cells": "csv-missing-cell",
+        "CSV text": "csv-text",
     }
     missing = {k: v for k, v in need.items() if v not in ids}
     assert not missing, missing
@@ -82,13 +98,15 @@ def test_doc_is_up_to_date() -> None:
     doc = ROOT / "docs" / "bad_input.md"
     assert doc.exists(), "run tools/gen_bad_input_doc.py"
     assert doc.read_text(encoding="utf-8") == text, (
-        "docs/bad_input.md is out of date: run PYTHONPATH=src python tools/gen_bad_input_doc.py")
+        "docs/bad_input.md is out of date: run PYTHONPATH=src python tools/gen_bad_input_doc.py"
+    )
     for c in CASES:
         assert f"| `{c.id}` |" in text
 
 
-def test_doc_tool_check_mode(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                             capsys: pytest.CaptureFixture[str]) -> None:
+def test_doc_tool_check_mode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     tool = _tool()
     stale = tmp_path / "bad_input.md"
     stale.write_text("stale\n", encoding="utf-8")
@@ -101,7 +119,8 @@ def test_doc_tool_check_mode(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
 
 def test_runner_turns_overflow_warnings_into_errors(tmp_path: Path) -> None:
     # the table would show a silent overflow as an error, not as a result
-    case = Case("overflow", "x", "x", lambda _: np.exp(np.array([1000.0])), check=lambda v: None,
-                result="x")
+    case = Case(
+        "overflow", "x", "x", lambda _: np.exp(np.array([1000.0])), check=lambda v: None, result="x"
+    )
     out = run_case(case, tmp_path)
     assert isinstance(out.error, RuntimeWarning)

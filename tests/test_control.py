@@ -17,8 +17,13 @@ def _rand_promp(seed: int, noise: float = 1e-3) -> promp.ProMP:
     r = np.random.default_rng(seed)
     a = r.normal(size=(D * K, D * K)) * 0.3
     cov = a @ a.T / (D * K) + 0.02 * np.eye(D * K)
-    return promp.ProMP(basis=promp.GaussianBasis(K), weight_mean=r.normal(size=D * K),
-                       weight_cov=cov, duration=1.0, observation_noise=[noise] * D)
+    return promp.ProMP(
+        basis=promp.GaussianBasis(K),
+        weight_mean=r.normal(size=D * K),
+        weight_cov=cov,
+        duration=1.0,
+        observation_noise=[noise] * D,
+    )
 
 
 def _rel_cov_err(cov: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -78,14 +83,19 @@ def test_closed_loop_moments_match_an_explicit_recursion(prim: promp.ProMP) -> N
 
 def test_gains_match_the_nips_formula_in_one_dof() -> None:
     """Continuous gains against the 1-DoF closed form of Paraschos et al. (NIPS 2013)."""
-    p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.linspace(0, 1, 6),
-                    weight_cov=np.diag(np.linspace(0.1, 0.3, 6)), duration=1.0,
-                    observation_noise=[1e-6])
+    p = promp.ProMP(
+        basis=promp.GaussianBasis(6),
+        weight_mean=np.linspace(0, 1, 6),
+        weight_cov=np.diag(np.linspace(0.1, 0.3, 6)),
+        duration=1.0,
+        observation_noise=[1e-6],
+    )
     t = _grid(0.01)
     dist = p.trajectory(t)
     su = np.full((t.size, 1, 1), 0.05)
-    ctl = FeedbackController.from_trajectory(dist, method="continuous", control_noise=su[0],
-                                             regularization=0.0 + 1e-15)
+    ctl = FeedbackController.from_trajectory(
+        dist, method="continuous", control_noise=su[0], regularization=0.0 + 1e-15
+    )
     p0, p1, p2 = p.features(t)
     sw = p.weight_cov
     for i in (10, 50, 90):
@@ -182,8 +192,9 @@ def test_demos_from_one_start_point_give_finite_gains_and_95_percent_band() -> N
     demos = []
     for _ in range(20):
         a, c = rng.normal(1, 0.2), rng.normal(0, 0.3)
-        demos.append(np.stack([a * np.sin(np.pi * t / 2) ** 2 + c * np.sin(np.pi * t) ** 2,
-                               c * t**2], 1))
+        demos.append(
+            np.stack([a * np.sin(np.pi * t / 2) ** 2 + c * np.sin(np.pi * t) ** 2, c * t**2], 1)
+        )
     for method in ("em", "two_stage"):
         p = promp.ProMP.fit(demos, promp.GaussianBasis(10), dt=t[1], method=method)
         dist = p.trajectory(np.linspace(0, 1, 201))
@@ -248,8 +259,9 @@ def test_discrete_gains_compensate_a_given_control_noise(prim: promp.ProMP, scal
     err = _rel_cov_err(closed_loop_moments(ctl).cov, dist.cov)[5:]
     assert err.max() < 0.03
     # without the compensation (the derived gains with this noise) the error is far larger
-    naive = FeedbackController(ctl.t, own.K, own.k, ctl.control_noise, ctl.initial_mean,
-                               ctl.initial_cov, "discrete")
+    naive = FeedbackController(
+        ctl.t, own.K, own.k, ctl.control_noise, ctl.initial_mean, ctl.initial_cov, "discrete"
+    )
     assert _rel_cov_err(closed_loop_moments(naive).cov, dist.cov)[5:].max() > 3 * err.max()
     # more noise needs more feedback: the velocity gains grow in magnitude
     if scale > 1:
@@ -314,8 +326,7 @@ def test_bad_input(prim: promp.ProMP) -> None:
     with pytest.raises(ValueError, match="cross_cov"):
         FeedbackController.from_trajectory(nocross)
     with pytest.raises(ValueError, match="mean_dot"):
-        FeedbackController.from_trajectory(nocross, method="continuous",
-                                           control_noise=np.eye(D))
+        FeedbackController.from_trajectory(nocross, method="continuous", control_noise=np.eye(D))
 
 
 def test_singular_without_regularization_is_a_clear_error() -> None:

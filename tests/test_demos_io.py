@@ -226,8 +226,11 @@ def test_mismatched_files(tmp_path: Path) -> None:
     b = write_csv(tmp_path / "b.csv", ["t", "x", "z"], d)
     c = write_csv(tmp_path / "c.csv", ["t", "x"], d[:, :2])
     e = write_csv(tmp_path / "e.csv", ["x", "y"], d[:, 1:])
-    with pytest.raises(DemoFileError, match=r"b\.csv: columns do not match .*a\.csv: missing "
-                       r"\['y'\]; unexpected \['z'\]"):
+    with pytest.raises(
+        DemoFileError,
+        match=r"b\.csv: columns do not match .*a\.csv: missing "
+        r"\['y'\]; unexpected \['z'\]",
+    ):
         read_demos([a, b])
     with pytest.raises(DemoFileError, match=r"c\.csv: columns do not match .*missing \['y'\]$"):
         read_demos([a, c])
@@ -276,8 +279,11 @@ def test_array_errors(tmp_path: Path) -> None:
 def test_npz_errors(tmp_path: Path) -> None:
     y = np.zeros((3, 2))
     np.savez(tmp_path / "two.npz", a=y, b=y)
-    with pytest.raises(DemoFileError, match=r"holds arrays \['a', 'b'\]; expected one array, or "
-                       r"'positions'"):
+    with pytest.raises(
+        DemoFileError,
+        match=r"holds arrays \['a', 'b'\]; expected one array, or "
+        r"'positions'",
+    ):
         read_demos([tmp_path / "two.npz"])
     np.savez(tmp_path / "names.npz", positions=y, dof_names=np.array([1, 2]))
     with pytest.raises(DemoFileError, match=r"`dof_names` must be a 1-D array of strings"):

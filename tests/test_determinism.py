@@ -33,9 +33,13 @@ def _model() -> ProMP:
     rng = np.random.default_rng(0)
     nw = 2 * 8
     a = rng.standard_normal((nw, nw))
-    return ProMP(basis=GaussianBasis(8), weight_mean=rng.standard_normal(nw),
-                 weight_cov=a @ a.T / nw + 0.01 * np.eye(nw), duration=1.0,
-                 observation_noise=[0.02, 0.05])
+    return ProMP(
+        basis=GaussianBasis(8),
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=a @ a.T / nw + 0.01 * np.eye(nw),
+        duration=1.0,
+        observation_noise=[0.02, 0.05],
+    )
 
 
 def _demos() -> list[np.ndarray]:
@@ -43,8 +47,10 @@ def _demos() -> list[np.ndarray]:
     out = []
     for _ in range(6):
         t = np.linspace(0.0, 1.0, int(rng.integers(30, 50)))
-        out.append(np.stack([rng.normal(1, 0.1) * np.sin(np.pi * t), rng.normal(0.5, 0.1) * t],
-                            axis=1) + 0.01 * rng.standard_normal((t.size, 2)))
+        out.append(
+            np.stack([rng.normal(1, 0.1) * np.sin(np.pi * t), rng.normal(0.5, 0.1) * t], axis=1)
+            + 0.01 * rng.standard_normal((t.size, 2))
+        )
     return out
 
 
@@ -55,24 +61,39 @@ def fingerprints() -> dict[str, str]:
     out = {
         "sample": _digest(p.sample(t, 20, rng=7)),
         "sample_with_noise": _digest(p.sample(t, 20, rng=7, with_noise=True)),
-        "sample_batched": _digest(p.condition(0.5, position=np.zeros((3, 2)), position_std=0.1)
-                                  .sample(t, 5, rng=7)),
-        "condition": _digest(*(lambda q: (q.weight_mean, q.weight_cov))(p.condition_on(
-            [ViaPoint(0.2, position=[0.1, 0.2]), ViaPoint(0.8, velocity=[0.0], dofs=[1],
-                                                          velocity_std=0.01)]))),
+        "sample_batched": _digest(
+            p.condition(0.5, position=np.zeros((3, 2)), position_std=0.1).sample(t, 5, rng=7)
+        ),
+        "condition": _digest(
+            *(lambda q: (q.weight_mean, q.weight_cov))(
+                p.condition_on(
+                    [
+                        ViaPoint(0.2, position=[0.1, 0.2]),
+                        ViaPoint(0.8, velocity=[0.0], dofs=[1], velocity_std=0.01),
+                    ]
+                )
+            )
+        ),
     }
     ctl = FeedbackController.from_trajectory(p.trajectory(t))
     roll = promp.simulate(ctl, 40, rng=11)
     out["controller"] = _digest(ctl.K, ctl.k, ctl.control_noise)
     out["rollouts"] = _digest(roll.states, roll.controls)
-    out["rollouts_given_start"] = _digest(promp.simulate(ctl, 5, initial_state=np.zeros(4),
-                                                         rng=12).states)
+    out["rollouts_given_start"] = _digest(
+        promp.simulate(ctl, 5, initial_state=np.zeros(4), rng=12).states
+    )
     out["control_with_noise"] = _digest(ctl.control(5, np.zeros((3, 4)), noise=True, rng=3))
     cl = promp.closed_loop_moments(ctl)
     out["closed_loop"] = _digest(cl.mean, cl.cov)
-    out["blend"] = _digest(*(lambda d: (d.mean, d.cov, d.cross_cov))(promp.blend(
-        [p, p.condition(0.5, position=[1.0, 0.0], position_std=0.05)], t,
-        np.stack([1.0 - t, t], axis=1) + 1e-3)))
+    out["blend"] = _digest(
+        *(lambda d: (d.mean, d.cov, d.cross_cov))(
+            promp.blend(
+                [p, p.condition(0.5, position=[1.0, 0.0], position_std=0.05)],
+                t,
+                np.stack([1.0 - t, t], axis=1) + 1e-3,
+            )
+        )
+    )
     dmp = DMP.fit(t, (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None], n_basis=15)
     sim = promp.simulate_dmp(dmp, t, 30, control_noise=0.01, rng=5)
     out["dmp_weights"] = _digest(dmp.weights)
@@ -83,8 +104,9 @@ def fingerprints() -> dict[str, str]:
         em = ProMP.fit(demos, GaussianBasis(8), dt=0.02)
         two = ProMP.fit(demos, GaussianBasis(8), dt=0.02, method="two_stage")
     assert em.fit_info is not None
-    out["fit_em"] = _digest(em.weight_mean, em.weight_cov, em.observation_noise,
-                            em.fit_info["log_likelihood_history"])
+    out["fit_em"] = _digest(
+        em.weight_mean, em.weight_cov, em.observation_noise, em.fit_info["log_likelihood_history"]
+    )
     out["fit_two_stage"] = _digest(two.weight_mean, two.weight_cov, two.observation_noise)
     return out
 
@@ -96,12 +118,20 @@ def test_same_seed_is_bit_identical_within_a_process() -> None:
 
 
 def test_same_seed_is_bit_identical_in_a_fresh_process() -> None:
-    code = ("import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[2]]; "
-            "import test_determinism as m; print(json.dumps(m.fingerprints()))")
+    code = (
+        "import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[2]]; "
+        "import test_determinism as m; print(json.dumps(m.fingerprints()))"
+    )
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
-    res = subprocess.run([sys.executable, "-c", code, str(ROOT / "tests"), str(ROOT / "src")],
-                         capture_output=True, text=True, env=env, timeout=300, check=True)
+    res = subprocess.run(
+        [sys.executable, "-c", code, str(ROOT / "tests"), str(ROOT / "src")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=True,
+    )
     assert json.loads(res.stdout.strip().splitlines()[-1]) == fingerprints()
 
 
@@ -111,16 +141,18 @@ def test_int_seed_equals_generator_and_other_seeds_differ() -> None:
     assert np.array_equal(p.sample(t, 4, rng=7), p.sample(t, 4, rng=np.random.default_rng(7)))
     assert not np.array_equal(p.sample(t, 4, rng=7), p.sample(t, 4, rng=8))
     ctl = FeedbackController.from_trajectory(p.trajectory(t))
-    assert np.array_equal(promp.simulate(ctl, 3, rng=1).states,
-                          promp.simulate(ctl, 3, rng=np.random.default_rng(1)).states)
-    assert not np.array_equal(promp.simulate(ctl, 3, rng=1).states,
-                              promp.simulate(ctl, 3, rng=2).states)
+    assert np.array_equal(
+        promp.simulate(ctl, 3, rng=1).states,
+        promp.simulate(ctl, 3, rng=np.random.default_rng(1)).states,
+    )
+    assert not np.array_equal(
+        promp.simulate(ctl, 3, rng=1).states, promp.simulate(ctl, 3, rng=2).states
+    )
     fine = np.linspace(0.0, 1.0, 101)
     dmp = DMP.fit(fine, fine[:, None] ** 2)
     a = promp.simulate_dmp(dmp, fine, 2, control_noise=0.1, rng=4).states
     assert np.array_equal(a, promp.simulate_dmp(dmp, fine, 2, control_noise=0.1, rng=4).states)
-    assert not np.array_equal(a, promp.simulate_dmp(dmp, fine, 2, control_noise=0.1,
-                                                    rng=5).states)
+    assert not np.array_equal(a, promp.simulate_dmp(dmp, fine, 2, control_noise=0.1, rng=5).states)
     # a Generator passed in is advanced, as numpy does: two draws from it differ
     gen = np.random.default_rng(9)
     assert not np.array_equal(p.sample(t, 2, rng=gen), p.sample(t, 2, rng=gen))

@@ -15,7 +15,8 @@ import pytest
 import promp
 
 MODULES = sorted(
-    m.name for m in pkgutil.walk_packages(promp.__path__, prefix="promp.")
+    m.name
+    for m in pkgutil.walk_packages(promp.__path__, prefix="promp.")
     if not m.name.endswith("__main__")
 )
 
@@ -23,14 +24,19 @@ MODULES = sorted(
 @pytest.mark.parametrize("name", MODULES)
 def test_doctests(name: str) -> None:
     module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
-                             verbose=False, report=True)
+    result = doctest.testmod(
+        module,
+        optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
+        verbose=False,
+        report=True,
+    )
     assert result.failed == 0, f"{result.failed} of {result.attempted} doctests failed in {name}"
 
 
 def test_modules_have_examples() -> None:
     """The public modules document their use with at least one example."""
     finder = doctest.DocTestFinder()
-    with_examples = [n for n in MODULES
-                     if any(t.examples for t in finder.find(importlib.import_module(n)))]
+    with_examples = [
+        n for n in MODULES if any(t.examples for t in finder.find(importlib.import_module(n)))
+    ]
     assert len(with_examples) >= 15, with_examples

@@ -42,19 +42,43 @@ MINE = ("viapoint", "targets", "rhythmic", "combination")
 
 # The numbers each experiment must produce (finite, not None).
 CORE_KEYS: dict[str, tuple[str, ...]] = {
-    "viapoint": ("demos.via_std", "model.std_error_vs_demos", "promp_discrete.via_rms_error",
-                 "promp_discrete.exact_via_std", "promp_continuous.std_error_vs_demos",
-                 "promp_own_noise.std_error_vs_model", "dmp.via_rms_error", "dmp.effort_away",
-                 "promp_discrete.effort_away", "dmp.std_max_over_min"),
-    "targets": ("promp.target_error", "dmp.target_error", "promp.shape_rmse", "dmp.shape_rmse",
-                "nearest_demo.shape_rmse", "promp.shape_rmse_rel_in_range"),
-    "rhythmic": ("estimated.std_ratio", "linear.std_ratio", "true_phase.std_ratio",
-                 "dmp.std_ratio", "phase.speed_error", "phase.offset_rmse"),
-    "combination": ("product.via_error", "product.closed_loop.std_error",
-                    "blend.before_to_first", "blend.after_to_second",
-                    "blend_per_step.closed_loop.std_error",
-                    "blend_consistent.closed_loop.std_error",
-                    "blend_per_step.mean_inconsistency_max"),
+    "viapoint": (
+        "demos.via_std",
+        "model.std_error_vs_demos",
+        "promp_discrete.via_rms_error",
+        "promp_discrete.exact_via_std",
+        "promp_continuous.std_error_vs_demos",
+        "promp_own_noise.std_error_vs_model",
+        "dmp.via_rms_error",
+        "dmp.effort_away",
+        "promp_discrete.effort_away",
+        "dmp.std_max_over_min",
+    ),
+    "targets": (
+        "promp.target_error",
+        "dmp.target_error",
+        "promp.shape_rmse",
+        "dmp.shape_rmse",
+        "nearest_demo.shape_rmse",
+        "promp.shape_rmse_rel_in_range",
+    ),
+    "rhythmic": (
+        "estimated.std_ratio",
+        "linear.std_ratio",
+        "true_phase.std_ratio",
+        "dmp.std_ratio",
+        "phase.speed_error",
+        "phase.offset_rmse",
+    ),
+    "combination": (
+        "product.via_error",
+        "product.closed_loop.std_error",
+        "blend.before_to_first",
+        "blend.after_to_second",
+        "blend_per_step.closed_loop.std_error",
+        "blend_consistent.closed_loop.std_error",
+        "blend_per_step.mean_inconsistency_max",
+    ),
 }
 
 
@@ -79,8 +103,9 @@ def metrics(quick_run: tuple[int, Path]) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- reproduce
 
 
-def test_quick_run_succeeds_and_writes_files(quick_run: tuple[int, Path],
-                                             metrics: dict[str, Any]) -> None:
+def test_quick_run_succeeds_and_writes_files(
+    quick_run: tuple[int, Path], metrics: dict[str, Any]
+) -> None:
     code, out = quick_run
     assert code == 0
     assert (out / "report.md").is_file()
@@ -91,8 +116,9 @@ def test_quick_run_succeeds_and_writes_files(quick_run: tuple[int, Path],
     assert set(metrics["experiments"]) == {n for n, _ in reproduce.EXPERIMENTS}
 
 
-def test_metrics_json_layout_is_documented(metrics: dict[str, Any],
-                                           quick_run: tuple[int, Path]) -> None:
+def test_metrics_json_layout_is_documented(
+    metrics: dict[str, Any], quick_run: tuple[int, Path]
+) -> None:
     assert set(metrics) == set(reproduce.TOP_LEVEL_DOCS)
     assert metrics["quick"] is True and metrics["seed"] == 0
     report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
@@ -131,13 +157,18 @@ def test_other_experiments_are_ok_or_not_available(metrics: dict[str, Any]) -> N
             continue
         assert exp["status"] in ("ok", "not available"), (name, exp["reason"])
         if exp["status"] == "ok":
-            nums = [v for val in exp["metrics"].values() for v in _numbers(val)
-                    if isinstance(v, (int, float)) and not isinstance(v, bool)]
+            nums = [
+                v
+                for val in exp["metrics"].values()
+                for v in _numbers(val)
+                if isinstance(v, (int, float)) and not isinstance(v, bool)
+            ]
             assert nums and all(math.isfinite(v) for v in nums)
 
 
-def test_report_has_claims_figures_and_parameters(quick_run: tuple[int, Path],
-                                                  metrics: dict[str, Any]) -> None:
+def test_report_has_claims_figures_and_parameters(
+    quick_run: tuple[int, Path], metrics: dict[str, Any]
+) -> None:
     report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
     for name, title in reproduce.EXPERIMENTS:
         assert f"## {title}" in report
@@ -157,19 +188,24 @@ def test_claims_agree_with_their_numbers(metrics: dict[str, Any]) -> None:
     vp = metrics["experiments"]["viapoint"]
     m = vp["metrics"]
     by_text = {c["text"]: c for c in vp["claims"]}
-    c = next(c for t, c in by_text.items() if "accuracy at the via-points" in t
-             and "discrete design, demos'" in t)
+    c = next(
+        c
+        for t, c in by_text.items()
+        if "accuracy at the via-points" in t and "discrete design, demos'" in t
+    )
     assert c["held"] == (m["dmp.via_rms_error"] > m["promp_discrete.via_rms_error"])
     tg = metrics["experiments"]["targets"]
     lost = next(c for c in tg["claims"] if "similarity" in c["text"])
     mt = tg["metrics"]
-    assert lost["held"] == (mt["dmp.shape_rmse_rel_in_range"] >= 0.05
-                            and mt["dmp.shape_rmse_rel_in_range"]
-                            > 2 * mt["promp.shape_rmse_rel_in_range"])
+    assert lost["held"] == (
+        mt["dmp.shape_rmse_rel_in_range"] >= 0.05
+        and mt["dmp.shape_rmse_rel_in_range"] > 2 * mt["promp.shape_rmse_rel_in_range"]
+    )
 
 
-def test_missing_and_failing_experiments_are_reported(tmp_path: Path,
-                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+def test_missing_and_failing_experiments_are_reported(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     failing = types.ModuleType("promp.experiments._test_failing")
 
     def run(*, quick: bool, seed: int) -> ExperimentResult:
@@ -184,9 +220,15 @@ def test_missing_and_failing_experiments_are_reported(tmp_path: Path,
     needy.run = run_needy  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "promp.experiments._test_failing", failing)
     monkeypatch.setitem(sys.modules, "promp.experiments._test_needy", needy)
-    monkeypatch.setattr(reproduce, "EXPERIMENTS", (("_test_missing", "Missing one"),
-                                                   ("_test_failing", "Failing one"),
-                                                   ("_test_needy", "Needs mujoco")))
+    monkeypatch.setattr(
+        reproduce,
+        "EXPERIMENTS",
+        (
+            ("_test_missing", "Missing one"),
+            ("_test_failing", "Failing one"),
+            ("_test_needy", "Needs mujoco"),
+        ),
+    )
     code = reproduce.main(["--out", str(tmp_path)])
     assert code == 1
     doc = json.loads((tmp_path / "metrics.json").read_text(encoding="utf-8"))
@@ -200,8 +242,9 @@ def test_missing_and_failing_experiments_are_reported(tmp_path: Path,
     assert "*not available*" in report and "*failed*: RuntimeError: boom" in report
 
 
-def test_progress_without_tqdm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                               capsys: pytest.CaptureFixture[str]) -> None:
+def test_progress_without_tqdm(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     monkeypatch.setitem(sys.modules, "tqdm", None)  # import tqdm -> ImportError
     monkeypatch.setattr(reproduce, "EXPERIMENTS", (("_test_missing", "Missing one"),))
     assert reproduce.main(["--out", str(tmp_path)]) == 0
@@ -235,8 +278,14 @@ def test_require() -> None:
 
 
 def test_jsonable() -> None:
-    out = jsonable({"a": np.arange(3), "b": (np.float32(0.5), np.int64(2)), 3: np.bool_(True),
-                    "c": [float("inf"), np.nan]})
+    out = jsonable(
+        {
+            "a": np.arange(3),
+            "b": (np.float32(0.5), np.int64(2)),
+            3: np.bool_(True),
+            "c": [float("inf"), np.nan],
+        }
+    )
     assert out == {"a": [0, 1, 2], "b": [0.5, 2], "3": True, "c": [None, None]}
     json.dumps(out, allow_nan=False)
 
@@ -278,10 +327,15 @@ def test_away_mask() -> None:
 
 
 def test_commanded_controls_equal_noise_free_controls() -> None:
-    p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.linspace(0, 1, 6),
-                    weight_cov=0.1 * np.eye(6), duration=1.0)
-    ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 51)),
-                                                   control_noise=np.zeros((1, 1)))
+    p = promp.ProMP(
+        basis=promp.GaussianBasis(6),
+        weight_mean=np.linspace(0, 1, 6),
+        weight_cov=0.1 * np.eye(6),
+        duration=1.0,
+    )
+    ctl = promp.FeedbackController.from_trajectory(
+        p.trajectory(np.linspace(0, 1, 51)), control_noise=np.zeros((1, 1))
+    )
     sim = promp.simulate(ctl, 7, rng=0)
     assert_allclose(commanded_controls(ctl, sim.states), sim.controls, rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="`states` must have shape"):
@@ -289,10 +343,15 @@ def test_commanded_controls_equal_noise_free_controls() -> None:
 
 
 def test_expected_effort_matches_monte_carlo() -> None:
-    p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.linspace(0, 1, 12),
-                    weight_cov=0.05 * np.eye(12), duration=1.0)
-    ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 41)),
-                                                   control_noise=0.5 * np.eye(2))
+    p = promp.ProMP(
+        basis=promp.GaussianBasis(6),
+        weight_mean=np.linspace(0, 1, 12),
+        weight_cov=0.05 * np.eye(12),
+        duration=1.0,
+    )
+    ctl = promp.FeedbackController.from_trajectory(
+        p.trajectory(np.linspace(0, 1, 41)), control_noise=0.5 * np.eye(2)
+    )
     mom = promp.closed_loop_moments(ctl)
     exact = expected_effort(ctl, mom.mean, mom.cov)
     sim = promp.simulate(ctl, 20000, rng=3)
@@ -312,8 +371,7 @@ def test_dmp_controller_gives_the_dmp_moments() -> None:
     moments = promp.closed_loop_moments(dmp_controller(dmp, t, control_noise=su))
     sim = promp.simulate_dmp(dmp, t, 4000, control_noise=su, rng=1)
     mc_std = sim.states.std(axis=0)
-    assert_allclose(np.sqrt(np.diagonal(moments.cov, axis1=1, axis2=2))[1:], mc_std[1:],
-                    rtol=0.06)
+    assert_allclose(np.sqrt(np.diagonal(moments.cov, axis1=1, axis2=2))[1:], mc_std[1:], rtol=0.06)
     scalar = promp.closed_loop_moments(dmp_controller(dmp, t, control_noise=0.5))
     vector = promp.closed_loop_moments(dmp_controller(dmp, t, control_noise=[0.5, 0.5]))
     assert_allclose(scalar.cov, vector.cov, rtol=1e-12)
@@ -346,14 +404,14 @@ def test_fourier_template() -> None:
 
 def test_estimate_phase_recovers_the_generator() -> None:
     demos = rhythmic_demos(6, n_periods=2, coefficients=NOMINAL_COEFFICIENTS, rng=5)
-    est = estimate_phase(demos.times, demos.positions, fourier_template(NOMINAL_COEFFICIENTS),
-                         period=1.0)
+    est = estimate_phase(
+        demos.times, demos.positions, fourier_template(NOMINAL_COEFFICIENTS), period=1.0
+    )
     one = demos.times[0] <= 1.0
     true_speed = np.stack(demos.phase_velocity)[:, one].mean(axis=0)
     assert profile_error(est.phase.dz(demos.times[0][one]), true_speed) < 0.05
     true_offsets = np.array([z[0] for z in demos.phase])
-    assert_allclose(est.offsets - est.offsets.mean(), true_offsets - true_offsets.mean(),
-                    atol=0.01)
+    assert_allclose(est.offsets - est.offsets.mean(), true_offsets - true_offsets.mean(), atol=0.01)
     for z_est, z_true in zip(est.phases, demos.phase, strict=True):
         assert np.all(np.diff(z_est) > 0)
         assert rmse(z_est - z_est[0], z_true - z_true[0]) < 0.02

@@ -33,9 +33,14 @@ def _model(seed=0, *, n_dofs=3, n_basis=7, duration=DURATION):
     nw = n_dofs * n_basis
     a = rng.standard_normal((nw, nw))
     cov = a @ a.T / nw + 0.05 * np.eye(nw)  # full rank with cross-DoF blocks
-    return ProMP(basis=GaussianBasis(n_basis, margin=0.1), weight_mean=rng.standard_normal(nw),
-                 weight_cov=cov, duration=duration,
-                 observation_noise=rng.uniform(0.02, 0.1, n_dofs), dof_names=("a", "b", "c"))
+    return ProMP(
+        basis=GaussianBasis(n_basis, margin=0.1),
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=cov,
+        duration=duration,
+        observation_noise=rng.uniform(0.02, 0.1, n_dofs),
+        dof_names=("a", "b", "c"),
+    )
 
 
 def _raw_features(p, t):
@@ -50,8 +55,7 @@ def _dense_phi(p, t):
     p0, p1, p2 = _raw_features(p, np.asarray(t, dtype=float))
     eye = np.eye(p.n_dofs)
     phi = np.stack([np.vstack([np.kron(eye, p0[i]), np.kron(eye, p1[i])]) for i in range(len(t))])
-    dphi = np.stack([np.vstack([np.kron(eye, p1[i]), np.kron(eye, p2[i])])
-                     for i in range(len(t))])
+    dphi = np.stack([np.vstack([np.kron(eye, p1[i]), np.kron(eye, p2[i])]) for i in range(len(t))])
     return phi, dphi
 
 
@@ -66,8 +70,12 @@ def _dense_condition(mean, cov, h, y, noise):
 CASES = {
     "position": {"position": True},
     "velocity": {"velocity": True},
-    "both_with_std": {"position": True, "velocity": True, "position_std": 0.05,
-                      "velocity_std": [0.1, 0.2, 0.3]},
+    "both_with_std": {
+        "position": True,
+        "velocity": True,
+        "position_std": 0.05,
+        "velocity_std": [0.1, 0.2, 0.3],
+    },
     "subset_by_name": {"position": True, "dofs": ("c", "a")},
 }
 
@@ -106,8 +114,9 @@ def test_batched_condition_equals_loop_and_dense(case):
             rows.append(phi[[off + j for j in idx]])
             ys.append(kw[kind])
             var.append(np.broadcast_to(np.asarray(kw[f"{kind}_std"], float) ** 2, (len(idx),)))
-    m, c = _dense_condition(p.weight_mean, p.weight_cov, np.vstack(rows), np.hstack(ys),
-                            np.diag(np.concatenate(var)))
+    m, c = _dense_condition(
+        p.weight_mean, p.weight_cov, np.vstack(rows), np.hstack(ys), np.diag(np.concatenate(var))
+    )
     assert_allclose(q.weight_mean, m, rtol=1e-9, atol=1e-9)
     assert_allclose(q.weight_cov, c, rtol=1e-9, atol=1e-10)
 
@@ -116,8 +125,10 @@ def test_batched_condition_on_several_via_points_equals_loop():
     rng = np.random.default_rng(3)
     p = _model(2)
     tgt = rng.standard_normal((4, 3))
-    vps = [ViaPoint(0.4, position=tgt, position_std=0.01),
-           ViaPoint(1.5, velocity=[0.3], dofs=["b"])]
+    vps = [
+        ViaPoint(0.4, position=tgt, position_std=0.01),
+        ViaPoint(1.5, velocity=[0.3], dofs=["b"]),
+    ]
     q = p.condition_on(vps)
     for i in range(4):
         qi = p.condition_on([ViaPoint(0.4, position=tgt[i], position_std=0.01), vps[1]])
@@ -160,8 +171,9 @@ def test_sample_equals_per_sample_loop_unbatched_and_batched():
     s = p.sample(t, 40, rng=7)
     assert s.shape == (40, 17, 3)
     assert_allclose(s, _plain_samples(p, t, 40, 7), rtol=1e-12, atol=1e-12)
-    q = p.condition(0.5, position=np.random.default_rng(0).standard_normal((3, 3)),
-                    position_std=0.05)
+    q = p.condition(
+        0.5, position=np.random.default_rng(0).standard_normal((3, 3)), position_std=0.05
+    )
     sb = q.sample(t, 25, rng=8)
     assert sb.shape == (3, 25, 17, 3)
     assert_allclose(sb, _plain_samples(q, t, 25, 8), rtol=1e-12, atol=1e-12)
@@ -173,8 +185,7 @@ def test_sample_equals_per_sample_loop_unbatched_and_batched():
 def test_sample_moments_match_closed_form():
     t = np.linspace(0, DURATION, 11)
     p = _model(6, n_dofs=2 + 1)
-    q = p.condition(1.2, position=np.array([[0.5, 0.0, -0.5], [1.0, 1.0, 1.0]]),
-                    position_std=0.1)
+    q = p.condition(1.2, position=np.array([[0.5, 0.0, -0.5], [1.0, 1.0, 1.0]]), position_std=0.1)
     n = 20000
     s = q.sample(t, n, rng=9)
     cov = q.position_cov(t)
@@ -195,8 +206,7 @@ def test_trajectory_fast_path_matches_dense():
     s = p.weight_cov
     assert_allclose(tr.mean, phi @ p.weight_mean, rtol=1e-12, atol=1e-12)
     assert_allclose(tr.cov, phi @ s @ phi.transpose(0, 2, 1), rtol=1e-11, atol=1e-12)
-    assert_allclose(tr.cross_cov, phi[:-1] @ s @ phi[1:].transpose(0, 2, 1), rtol=1e-11,
-                    atol=1e-12)
+    assert_allclose(tr.cross_cov, phi[:-1] @ s @ phi[1:].transpose(0, 2, 1), rtol=1e-11, atol=1e-12)
     rate = dphi @ s @ phi.transpose(0, 2, 1)
     assert_allclose(tr.rate_cov, rate, rtol=1e-10, atol=1e-10)
     assert_allclose(tr.cov_dot, rate + rate.transpose(0, 2, 1), rtol=1e-10, atol=1e-10)
@@ -230,8 +240,12 @@ def test_tiled_symmetrize_equals_plain_entry_for_entry(m, block):
 # --------------------------------------------------------------------------- subnormals
 def test_features_flush_subnormals_without_changing_values():
     # a narrow basis: far from each centre the functions underflow into subnormals
-    p = ProMP(basis=GaussianBasis(40, width=2e-4), weight_mean=np.zeros(40),
-              weight_cov=np.eye(40), duration=1.0)
+    p = ProMP(
+        basis=GaussianBasis(40, width=2e-4),
+        weight_mean=np.zeros(40),
+        weight_cov=np.eye(40),
+        duration=1.0,
+    )
     t = np.linspace(0, 1, 400)
     raw = _raw_features(p, t)
     assert np.any((raw[0] != 0) & (np.abs(raw[0]) < np.finfo(float).tiny))  # the premise
@@ -243,8 +257,9 @@ def test_features_flush_subnormals_without_changing_values():
     demos = np.sin(np.linspace(0, 3, 400))[None, :, None] + 0.1 * rng.standard_normal((4, 1, 1))
     m = ProMP.fit(demos, GaussianBasis(40, width=2e-4), dt=1 / 399, method="two_stage")
     p0 = raw[0]
-    w = np.linalg.solve(p0.T @ p0 + 1e-8 * np.trace(p0.T @ p0) / 40 * np.eye(40),
-                        p0.T @ demos[..., 0].T).T
+    w = np.linalg.solve(
+        p0.T @ p0 + 1e-8 * np.trace(p0.T @ p0) / 40 * np.eye(40), p0.T @ demos[..., 0].T
+    ).T
     assert_allclose(m.weight_mean, w.mean(0), rtol=1e-8, atol=1e-8)
 
 
@@ -272,23 +287,27 @@ def test_simulate_equals_plain_recursion():
     assert_allclose(ro.states, np.stack(states, axis=1), rtol=1e-11, atol=1e-11)
     assert_allclose(ro.controls, np.stack(controls, axis=1), rtol=1e-11, atol=1e-11)
     # and the output obeys the plant exactly, whatever the draws
-    assert_allclose(ro.states[:, 1:], ro.states[:, :-1] @ ad.T + ro.controls @ bd.T,
-                    rtol=1e-13, atol=1e-13)
+    assert_allclose(
+        ro.states[:, 1:], ro.states[:, :-1] @ ad.T + ro.controls @ bd.T, rtol=1e-13, atol=1e-13
+    )
 
 
 # ------------------------------------------------------------------------------------ EM
 def test_em_objective_matches_dense_marginal_likelihood():
     rng = np.random.default_rng(12)
     n, t = 6, np.linspace(0, 1, 40)
-    demos = np.stack([np.stack([np.sin(3 * t) * a + b, np.cos(2 * t) * b], axis=1)
-                      for a, b in rng.uniform(0.5, 1.5, (n, 2))])
+    demos = np.stack(
+        [
+            np.stack([np.sin(3 * t) * a + b, np.cos(2 * t) * b], axis=1)
+            for a, b in rng.uniform(0.5, 1.5, (n, 2))
+        ]
+    )
     demos = demos + 0.01 * rng.standard_normal(demos.shape)
     p = ProMP.fit(demos, GaussianBasis(6), dt=t[1], max_iter=500, tol=1e-10)
     assert p.fit_info["converged"]  # so the returned parameters are those of the last entry
     p0 = _raw_features(p, t)[0]
     psi = np.kron(np.eye(2), p0)  # DoF-major vec(Y) = [y_dof0 (40), y_dof1 (40)]
     cov = psi @ p.weight_cov @ psi.T + np.diag(np.repeat(p.observation_noise**2, len(t)))
-    dense = sum(multivariate_normal(psi @ p.weight_mean, cov).logpdf(y.T.ravel())
-                for y in demos)
+    dense = sum(multivariate_normal(psi @ p.weight_mean, cov).logpdf(y.T.ravel()) for y in demos)
     assert_allclose(p.fit_info["log_likelihood"], dense, rtol=1e-9)
     assert_allclose(sum(p.log_likelihood(y, t) for y in demos), dense, rtol=1e-9)

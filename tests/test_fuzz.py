@@ -55,10 +55,23 @@ from promp.cli import main as cli_main
 from promp.demos_io import read_demos
 
 _HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
-settings.register_profile("promp-normal", max_examples=50, deadline=None, derandomize=True,
-                          database=None, suppress_health_check=_HEALTH, print_blob=True)
-settings.register_profile("promp-long", max_examples=10_000, deadline=None, database=None,
-                          suppress_health_check=_HEALTH, print_blob=True)
+settings.register_profile(
+    "promp-normal",
+    max_examples=50,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=_HEALTH,
+    print_blob=True,
+)
+settings.register_profile(
+    "promp-long",
+    max_examples=10_000,
+    deadline=None,
+    database=None,
+    suppress_health_check=_HEALTH,
+    print_blob=True,
+)
 NORMAL = settings.get_profile("promp-normal")
 LONG = settings.get_profile("promp-long")
 LONG_RUN = os.environ.get("PROMP_FUZZ") == "long"
@@ -129,8 +142,14 @@ def unchanged(before: dict[str, np.ndarray], after: dict[str, np.ndarray]) -> No
 
 # ---------------------------------------------------------------------------------- strategies
 @st.composite
-def primitives(draw: st.DrawFn, *, n_dofs: int | None = None, basis: Any = None,
-               phase: Any = None, scale: float | None = None) -> ProMP:
+def primitives(
+    draw: st.DrawFn,
+    *,
+    n_dofs: int | None = None,
+    basis: Any = None,
+    phase: Any = None,
+    scale: float | None = None,
+) -> ProMP:
     """A valid ProMP: random PSD covariance (full rank or nearly singular), any scale."""
     if basis is None:
         k = draw(st.integers(1, 8))
@@ -151,8 +170,13 @@ def primitives(draw: st.DrawFn, *, n_dofs: int | None = None, basis: Any = None,
             speeds = rng.uniform(0.2, 2.0, 4)
             phase = SpeedProfilePhase(np.linspace(0, dur, 4), speeds)
     noise = draw(st.sampled_from([None, 0.0, 0.01, 0.1]))
-    return ProMP(basis=basis, weight_mean=s * rng.standard_normal(nw), weight_cov=cov,
-                 phase=phase, observation_noise=None if noise is None else np.full(d, noise * s))
+    return ProMP(
+        basis=basis,
+        weight_mean=s * rng.standard_normal(nw),
+        weight_cov=cov,
+        phase=phase,
+        observation_noise=None if noise is None else np.full(d, noise * s),
+    )
 
 
 def times_in(p: ProMP, draw: st.DrawFn, n_max: int = 25) -> np.ndarray:
@@ -161,20 +185,31 @@ def times_in(p: ProMP, draw: st.DrawFn, n_max: int = 25) -> np.ndarray:
         lo, hi = draw(st.sampled_from([(-2.0, 3.0), (0.0, 1.0)]))
     else:
         lo, hi = 0.0, 1.0
-    return np.linspace(lo * p.duration, hi * p.duration, n) if n > 1 else np.array(
-        [draw(st.floats(0.0, 1.0)) * p.duration])
+    return (
+        np.linspace(lo * p.duration, hi * p.duration, n)
+        if n > 1
+        else np.array([draw(st.floats(0.0, 1.0)) * p.duration])
+    )
 
 
 def maybe_bad_array(shape: tuple[int, ...]) -> st.SearchStrategy[Any]:
     """Arrays, mostly of the right shape with finite values; sometimes NaN, wrong shape, text."""
-    good = st.builds(lambda s, seed: s * np.random.default_rng(seed).standard_normal(shape),
-                     st.sampled_from(SCALES), st.integers(0, 2**32 - 1))
+    good = st.builds(
+        lambda s, seed: s * np.random.default_rng(seed).standard_normal(shape),
+        st.sampled_from(SCALES),
+        st.integers(0, 2**32 - 1),
+    )
     bad = st.one_of(
-        st.builds(lambda seed: np.where(np.random.default_rng(seed).random(shape) < 0.3,
-                                        np.nan, 1.0), st.integers(0, 1000)),
+        st.builds(
+            lambda seed: np.where(np.random.default_rng(seed).random(shape) < 0.3, np.nan, 1.0),
+            st.integers(0, 1000),
+        ),
         st.just(np.full(shape, np.inf)),
         st.builds(np.zeros, st.tuples(*(st.integers(0, 4) for _ in range(len(shape) + 1)))),
-        st.just("text"), st.just(None), st.just([[1.0], [1.0, 2.0]]), st.just(1.0 + 1j),
+        st.just("text"),
+        st.just(None),
+        st.just([[1.0], [1.0, 2.0]]),
+        st.just(1.0 + 1j),
     )
     return st.one_of(good, good, good, bad)
 
@@ -195,21 +230,29 @@ def run_chain(data: st.DataObject) -> None:
             for _ in range(data.draw(st.integers(1, 3))):
                 t = data.draw(st.floats(0.0, 1.0)) * p.duration
                 sel = data.draw(st.permutations(range(p.n_dofs)))[
-                    : data.draw(st.integers(1, p.n_dofs))]
+                    : data.draw(st.integers(1, p.n_dofs))
+                ]
                 far = data.draw(st.sampled_from([1.0, 1.0, 1e3]))
-                batch = (data.draw(st.integers(2, 3)),) if data.draw(
-                    st.integers(0, 9)) == 0 else ()
+                batch = (data.draw(st.integers(2, 3)),) if data.draw(st.integers(0, 9)) == 0 else ()
                 kw: dict[str, Any] = {}
                 for kind in ("position", "velocity"):
                     if data.draw(st.booleans()) or (kind == "velocity" and not kw):
                         seed = data.draw(st.integers(0, 2**32 - 1))
-                        kw[kind] = far * scale * np.random.default_rng(seed).standard_normal(
-                            batch + (len(sel),))
+                        kw[kind] = (
+                            far
+                            * scale
+                            * np.random.default_rng(seed).standard_normal(batch + (len(sel),))
+                        )
                         kw[f"{kind}_std"] = scale * data.draw(
-                            st.sampled_from([0.0, 0.0, 1e-6, 1e-2, 1.0, 1e3]))
+                            st.sampled_from([0.0, 0.0, 1e-6, 1e-2, 1.0, 1e3])
+                        )
                 vps.append(ViaPoint(float(t), dofs=list(sel), **kw))
-            before = {f"{i}{k}": np.array(getattr(v, k)) for i, v in enumerate(vps)
-                      for k in ("position", "velocity") if getattr(v, k) is not None}
+            before = {
+                f"{i}{k}": np.array(getattr(v, k))
+                for i, v in enumerate(vps)
+                for k in ("position", "velocity")
+                if getattr(v, k) is not None
+            }
             try:
                 with quiet():
                     q = p.condition_on(vps)
@@ -221,16 +264,24 @@ def run_chain(data: st.DataObject) -> None:
                 event("condition: batch mismatch")
                 continue
             event("condition: ok")
-            unchanged(before, {f"{i}{k}": np.array(getattr(v, k)) for i, v in enumerate(vps)
-                               for k in ("position", "velocity") if getattr(v, k) is not None})
+            unchanged(
+                before,
+                {
+                    f"{i}{k}": np.array(getattr(v, k))
+                    for i, v in enumerate(vps)
+                    for k in ("position", "velocity")
+                    if getattr(v, k) is not None
+                },
+            )
             finite(q.weight_mean)
             psd(q.weight_cov, ref)
             p = q
         elif op == "product":
             other = data.draw(primitives(n_dofs=p.n_dofs, basis=p.basis, phase=p.phase))
             ref = max(ref, float(np.linalg.eigvalsh(other.weight_cov)[-1]))
-            alpha = np.array(data.draw(st.lists(st.sampled_from([0.0, 0.3, 1.0, 2.0]),
-                                                min_size=2, max_size=2)))
+            alpha = np.array(
+                data.draw(st.lists(st.sampled_from([0.0, 0.3, 1.0, 2.0]), min_size=2, max_size=2))
+            )
             assume(np.any(alpha > 0))
             a0 = alpha.copy()
             try:
@@ -251,8 +302,9 @@ def run_chain(data: st.DataObject) -> None:
                 continue
             p = p.retimed(p.duration * factor)
         elif op == "blend":
-            other = data.draw(primitives(n_dofs=p.n_dofs, scale=data.draw(
-                st.sampled_from([scale, 1.0]))))
+            other = data.draw(
+                primitives(n_dofs=p.n_dofs, scale=data.draw(st.sampled_from([scale, 1.0])))
+            )
             dur = min(p.duration, other.duration)
             n = data.draw(st.integers(1, 20))
             t = np.linspace(0.0, dur, n)
@@ -287,8 +339,7 @@ def test_chains_keep_covariances_psd(data: st.DataObject) -> None:
 
 
 @pytest.mark.fuzz
-@pytest.mark.skipif(not LONG_RUN,
-                    reason="long fuzz run: set PROMP_FUZZ=long (>= 10^4 chains)")
+@pytest.mark.skipif(not LONG_RUN, reason="long fuzz run: set PROMP_FUZZ=long (>= 10^4 chains)")
 @LONG
 @given(st.data())
 def test_chains_keep_covariances_psd_long(data: st.DataObject) -> None:
@@ -303,30 +354,46 @@ def test_constructor_and_queries(data: st.DataObject) -> None:
     d = data.draw(st.integers(1, 3))
     nw = k * d
     mean = data.draw(maybe_bad_array((nw,)))
-    cov_kind = data.draw(st.sampled_from(["psd", "psd", "singular", "non-psd", "non-sym",
-                                          "bad"]))
+    cov_kind = data.draw(st.sampled_from(["psd", "psd", "singular", "non-psd", "non-sym", "bad"]))
     rng = np.random.default_rng(data.draw(st.integers(0, 1000)))
     a = rng.standard_normal((nw, nw))
-    cov: Any = {"psd": a @ a.T + 1e-3 * np.eye(nw), "singular": np.outer(a[0], a[0]),
-                "non-psd": a @ a.T - 10 * nw * np.eye(nw), "non-sym": a,
-                "bad": data.draw(maybe_bad_array((nw, nw)))}[cov_kind]
-    before = {k: v.copy() for k, v in (("cov", cov), ("mean", mean))
-              if isinstance(v, np.ndarray)}
-    p = attempt(ProMP, basis=GaussianBasis(k), weight_mean=mean, weight_cov=cov,
-                duration=data.draw(st.sampled_from([1e-3, 1.0, 1e3])),
-                observation_noise=data.draw(st.sampled_from([None, 0.0, 0.1, -0.1])))
+    cov: Any = {
+        "psd": a @ a.T + 1e-3 * np.eye(nw),
+        "singular": np.outer(a[0], a[0]),
+        "non-psd": a @ a.T - 10 * nw * np.eye(nw),
+        "non-sym": a,
+        "bad": data.draw(maybe_bad_array((nw, nw))),
+    }[cov_kind]
+    before = {k: v.copy() for k, v in (("cov", cov), ("mean", mean)) if isinstance(v, np.ndarray)}
+    p = attempt(
+        ProMP,
+        basis=GaussianBasis(k),
+        weight_mean=mean,
+        weight_cov=cov,
+        duration=data.draw(st.sampled_from([1e-3, 1.0, 1e3])),
+        observation_noise=data.draw(st.sampled_from([None, 0.0, 0.1, -0.1])),
+    )
     unchanged(before, {"cov": cov, "mean": mean})
     if p is None:
         return
     ref = float(np.linalg.eigvalsh(p.weight_cov)[-1])
     t_kind = data.draw(st.sampled_from(["ok", "ok", "out", "unsorted", "nan", "2d"]))
-    t = {"ok": np.linspace(0, p.duration, 7), "out": np.linspace(-1, 2, 5) * p.duration,
-         "unsorted": np.array([0.5, 0.1]) * p.duration, "nan": np.array([0.0, np.nan]),
-         "2d": np.zeros((2, 2))}[t_kind]
+    t = {
+        "ok": np.linspace(0, p.duration, 7),
+        "out": np.linspace(-1, 2, 5) * p.duration,
+        "unsorted": np.array([0.5, 0.1]) * p.duration,
+        "nan": np.array([0.0, np.nan]),
+        "2d": np.zeros((2, 2)),
+    }[t_kind]
     t0 = t.copy()
-    for f in (p.trajectory, p.mean_positions, p.position_cov, p.features,
-              lambda tt: p.sample(tt, 3, rng=0, with_noise=True),
-              lambda tt: p.log_likelihood(np.zeros((np.size(tt), p.n_dofs)), tt)):
+    for f in (
+        p.trajectory,
+        p.mean_positions,
+        p.position_cov,
+        p.features,
+        lambda tt: p.sample(tt, 3, rng=0, with_noise=True),
+        lambda tt: p.log_likelihood(np.zeros((np.size(tt), p.n_dofs)), tt),
+    ):
         out = attempt(f, t)
         assert np.array_equal(t, t0, equal_nan=True)
         if out is None:
@@ -348,14 +415,18 @@ def test_constructor_and_queries(data: st.DataObject) -> None:
 def test_condition_with_arbitrary_via_points(data: st.DataObject) -> None:
     p = data.draw(primitives())
     ref = float(np.linalg.eigvalsh(p.weight_cov)[-1])
-    t = data.draw(st.one_of(st.floats(-0.5, 1.5).map(lambda f: f * p.duration),
-                            st.sampled_from([np.nan, np.inf, "0.5", None])))
+    t = data.draw(
+        st.one_of(
+            st.floats(-0.5, 1.5).map(lambda f: f * p.duration),
+            st.sampled_from([np.nan, np.inf, "0.5", None]),
+        )
+    )
     n_sel = data.draw(st.integers(1, p.n_dofs + 1))
     position = data.draw(maybe_bad_array((n_sel,)))
-    std = data.draw(st.sampled_from([0.0, 1e-6, 0.1, 1e3, 1e150, 1e200, -0.1, np.nan,
-                                     [0.1] * (n_sel + 1)]))
-    dofs = data.draw(st.sampled_from([None, list(range(n_sel)), [0, 0], [p.n_dofs], ["x"],
-                                      [1.5]]))
+    std = data.draw(
+        st.sampled_from([0.0, 1e-6, 0.1, 1e3, 1e150, 1e200, -0.1, np.nan, [0.1] * (n_sel + 1)])
+    )
+    dofs = data.draw(st.sampled_from([None, list(range(n_sel)), [0, 0], [p.n_dofs], ["x"], [1.5]]))
     q = attempt(p.condition, t, position=position, position_std=std, dofs=dofs)
     if q is not None:
         finite(q.weight_mean)
@@ -380,8 +451,13 @@ def test_fit(data: st.DataObject) -> None:
         n = data.draw(st.integers(2, 30))
         t = np.cumsum(rng.uniform(0.5, 1.5, n)) * tscale / n
         s = (t - t[0]) / (t[-1] - t[0])
-        y = np.stack([rng.normal(1, 0.2) * np.sin((j + 1) * np.pi * s) + rng.normal(0, 0.1)
-                      for j in range(n_dofs)], axis=1)
+        y = np.stack(
+            [
+                rng.normal(1, 0.2) * np.sin((j + 1) * np.pi * s) + rng.normal(0, 0.1)
+                for j in range(n_dofs)
+            ],
+            axis=1,
+        )
         if kind == "identical" and ys:
             y, t = ys[0], times[0]
         elif kind == "constant":
@@ -391,8 +467,11 @@ def test_fit(data: st.DataObject) -> None:
         ys.append(y)
         times.append(t)
     demos = [scale * y for y in ys]
-    basis = data.draw(st.sampled_from([GaussianBasis(1), GaussianBasis(5),
-                                       GaussianBasis(12, margin=0.1), VonMisesBasis(6)]))
+    basis = data.draw(
+        st.sampled_from(
+            [GaussianBasis(1), GaussianBasis(5), GaussianBasis(12, margin=0.1), VonMisesBasis(6)]
+        )
+    )
     method = data.draw(st.sampled_from(["em", "two_stage"]))
     use_dt = data.draw(st.booleans())
     before = [d.copy() for d in demos] + [t.copy() for t in times]
@@ -407,8 +486,9 @@ def test_fit(data: st.DataObject) -> None:
         assert method == "em" and all(np.ptp(y) == 0 for y in demos), exc
         assert re.search(r"EM: posterior precision not positive definite", str(exc)), exc
         return
-    unchanged({str(i): a for i, a in enumerate(before)},
-              {str(i): a for i, a in enumerate(demos + times)})
+    unchanged(
+        {str(i): a for i, a in enumerate(before)}, {str(i): a for i, a in enumerate(demos + times)}
+    )
     finite(p.weight_mean, p.observation_noise)
     assert np.all(p.observation_noise >= 0)
     psd(p.weight_cov)
@@ -423,9 +503,12 @@ def test_fit(data: st.DataObject) -> None:
 def test_product_and_blend_with_arbitrary_activations(data: st.DataObject) -> None:
     p = data.draw(primitives())
     q = data.draw(primitives(n_dofs=p.n_dofs, basis=p.basis, phase=p.phase))
-    acts = data.draw(st.one_of(
-        maybe_bad_array((2,)), st.lists(st.sampled_from([0.0, 0.5, 1.0, -1.0]), min_size=2,
-                                        max_size=3)))
+    acts = data.draw(
+        st.one_of(
+            maybe_bad_array((2,)),
+            st.lists(st.sampled_from([0.0, 0.5, 1.0, -1.0]), min_size=2, max_size=3),
+        )
+    )
     r = attempt(promp.product, [p, q], acts)
     if r is not None:
         finite(r.weight_mean)
@@ -433,11 +516,21 @@ def test_product_and_blend_with_arbitrary_activations(data: st.DataObject) -> No
         psd(r.weight_cov, ref)
     n = data.draw(st.integers(1, 12))
     t = np.linspace(0, p.duration, n)
-    a = data.draw(st.one_of(maybe_bad_array((n, 2)), st.just(np.zeros((n, 2))),
-                            st.just(lambda tt: np.ones((len(tt), 2))),
-                            st.just(lambda tt: 1.0)))
-    b = attempt(promp.blend, [p, q], t, a,
-                kinematics=data.draw(st.sampled_from(["consistent", "per_step", "x"])))
+    a = data.draw(
+        st.one_of(
+            maybe_bad_array((n, 2)),
+            st.just(np.zeros((n, 2))),
+            st.just(lambda tt: np.ones((len(tt), 2))),
+            st.just(lambda tt: 1.0),
+        )
+    )
+    b = attempt(
+        promp.blend,
+        [p, q],
+        t,
+        a,
+        kinematics=data.draw(st.sampled_from(["consistent", "per_step", "x"])),
+    )
     if b is not None:
         finite(b.mean, b.cov, b.cross_cov, b.mean_dot, b.cov_dot)
         psd(b.cov)
@@ -448,23 +541,31 @@ def test_product_and_blend_with_arbitrary_activations(data: st.DataObject) -> No
 def test_controller_simulate_and_moments(data: st.DataObject) -> None:
     p = data.draw(primitives())
     if data.draw(st.booleans()):
-        p = attempt(p.condition, 0.5 * p.duration,
-                    position=np.zeros(p.n_dofs) + p.mean_positions([0.5 * p.duration])[0],
-                    position_std=data.draw(st.sampled_from([0.0, 0.01])))
+        p = attempt(
+            p.condition,
+            0.5 * p.duration,
+            position=np.zeros(p.n_dofs) + p.mean_positions([0.5 * p.duration])[0],
+            position_std=data.draw(st.sampled_from([0.0, 0.01])),
+        )
         assume(p is not None)
     n = data.draw(st.integers(1, 40))
-    t = np.linspace(0, p.duration, n) if data.draw(st.integers(0, 4)) else np.linspace(
-        0, p.duration, n) ** 2 / p.duration
+    t = (
+        np.linspace(0, p.duration, n)
+        if data.draw(st.integers(0, 4))
+        else np.linspace(0, p.duration, n) ** 2 / p.duration
+    )
     dist = attempt(p.trajectory, t)
     assume(dist is not None)
     d2 = 2 * p.n_dofs
-    reg = data.draw(st.sampled_from([None, 1e-6, -1.0, np.full(d2, 1e-4), np.eye(d2),
-                                     "bad"]))
-    noise = data.draw(st.sampled_from([None, None, np.eye(p.n_dofs) * 1e-3,
-                                       -np.eye(p.n_dofs)]))
-    ctl = attempt(FeedbackController.from_trajectory, dist,
-                  method=data.draw(st.sampled_from(["discrete", "continuous", "bad"])),
-                  regularization=reg, control_noise=noise)
+    reg = data.draw(st.sampled_from([None, 1e-6, -1.0, np.full(d2, 1e-4), np.eye(d2), "bad"]))
+    noise = data.draw(st.sampled_from([None, None, np.eye(p.n_dofs) * 1e-3, -np.eye(p.n_dofs)]))
+    ctl = attempt(
+        FeedbackController.from_trajectory,
+        dist,
+        method=data.draw(st.sampled_from(["discrete", "continuous", "bad"])),
+        regularization=reg,
+        control_noise=noise,
+    )
     if ctl is None:
         return
     finite(ctl.K, ctl.k, ctl.control_noise)
@@ -473,8 +574,13 @@ def test_controller_simulate_and_moments(data: st.DataObject) -> None:
     assert m is not None
     finite(m.mean)  # the closed loop of a valid design stays finite over the grid
     init = data.draw(st.one_of(st.none(), maybe_bad_array((d2,))))
-    r = attempt(promp.simulate, ctl, data.draw(st.integers(1, 4)), initial_state=init,
-                rng=data.draw(st.integers(0, 100)))
+    r = attempt(
+        promp.simulate,
+        ctl,
+        data.draw(st.integers(1, 4)),
+        initial_state=init,
+        rng=data.draw(st.integers(0, 100)),
+    )
     if r is not None:
         finite(r.states, r.controls)
     step = data.draw(st.integers(-1, n))
@@ -495,21 +601,29 @@ def test_dmp(data: st.DataObject) -> None:
     y = scale * np.cumsum(rng.standard_normal((n, data.draw(st.integers(1, 2)))), axis=0) / n
     if data.draw(st.booleans()):
         y[:, 0] = scale
-    kw = {"n_basis": data.draw(st.integers(1, 30)),
-          "goal_scaling": data.draw(st.booleans()),
-          "final_velocity": data.draw(st.booleans()),
-          "regularization": data.draw(st.sampled_from([0.0, 1e-8, 1.0]))}
+    kw = {
+        "n_basis": data.draw(st.integers(1, 30)),
+        "goal_scaling": data.draw(st.booleans()),
+        "final_velocity": data.draw(st.booleans()),
+        "regularization": data.draw(st.sampled_from([0.0, 1e-8, 1.0])),
+    }
     y0 = y.copy()
     dmp = attempt(DMP.fit, t, y, **kw)
     assert np.array_equal(y, y0)
     if dmp is None:
         return
     finite(dmp.weights, dmp.goal, dmp.goal_velocity)
-    grid = np.linspace(0.0, tscale * data.draw(st.sampled_from([0.5, 1.0, 2.0])),
-                       data.draw(st.integers(2, 400)))
-    sim = attempt(promp.simulate_dmp, dmp, grid, data.draw(st.integers(1, 3)),
-                  control_noise=data.draw(st.sampled_from([0.0, 1e-4 * scale**2, -1.0])),
-                  rng=0)
+    grid = np.linspace(
+        0.0, tscale * data.draw(st.sampled_from([0.5, 1.0, 2.0])), data.draw(st.integers(2, 400))
+    )
+    sim = attempt(
+        promp.simulate_dmp,
+        dmp,
+        grid,
+        data.draw(st.integers(1, 3)),
+        control_noise=data.draw(st.sampled_from([0.0, 1e-4 * scale**2, -1.0])),
+        rng=0,
+    )
     if sim is not None:
         finite(sim.states, sim.controls)
     g = attempt(dmp.with_goal, data.draw(maybe_bad_array((dmp.n_dofs,))))
@@ -517,8 +631,12 @@ def test_dmp(data: st.DataObject) -> None:
         r = attempt(g.rollout, np.linspace(0, tscale, 200))
         if r is not None:
             finite(r)
-    acc = attempt(dmp.acceleration, data.draw(st.floats(-10, 10)) * tscale,
-                  data.draw(maybe_bad_array((3, dmp.n_dofs))), np.zeros(dmp.n_dofs))
+    acc = attempt(
+        dmp.acceleration,
+        data.draw(st.floats(-10, 10)) * tscale,
+        data.draw(maybe_bad_array((3, dmp.n_dofs))),
+        np.zeros(dmp.n_dofs),
+    )
     if acc is not None:
         finite(acc)
 
@@ -527,11 +645,17 @@ def test_dmp(data: st.DataObject) -> None:
 @given(st.data())
 def test_bases_and_phases(data: st.DataObject) -> None:
     k = data.draw(st.integers(1, 30))
-    basis = attempt(data.draw(st.sampled_from([GaussianBasis, VonMisesBasis])), k,
-                    data.draw(st.sampled_from([None, 1e-4, 1.0, 10.0, 0.0, -1.0])))
-    z = data.draw(st.one_of(
-        st.lists(st.floats(-10.0, 10.0), min_size=1, max_size=20).map(np.array),
-        maybe_bad_array((5,))))
+    basis = attempt(
+        data.draw(st.sampled_from([GaussianBasis, VonMisesBasis])),
+        k,
+        data.draw(st.sampled_from([None, 1e-4, 1.0, 10.0, 0.0, -1.0])),
+    )
+    z = data.draw(
+        st.one_of(
+            st.lists(st.floats(-10.0, 10.0), min_size=1, max_size=20).map(np.array),
+            maybe_bad_array((5,)),
+        )
+    )
     if basis is not None:
         for der in (0, 1, 2):
             v = attempt(basis, z, der)
@@ -540,10 +664,21 @@ def test_bases_and_phases(data: st.DataObject) -> None:
                 if der == 0:
                     np.testing.assert_allclose(v.sum(axis=1), 1.0, rtol=1e-9)
     n = data.draw(st.integers(1, 6))
-    times = np.concatenate([[0.0], np.cumsum(data.draw(st.lists(
-        st.floats(1e-3, 10.0), min_size=n - 1, max_size=n - 1)))]) if n > 1 else np.zeros(1)
-    speeds = data.draw(st.one_of(st.lists(st.floats(1e-3, 1e3), min_size=n, max_size=n),
-                                 maybe_bad_array((n,))))
+    times = (
+        np.concatenate(
+            [
+                [0.0],
+                np.cumsum(
+                    data.draw(st.lists(st.floats(1e-3, 10.0), min_size=n - 1, max_size=n - 1))
+                ),
+            ]
+        )
+        if n > 1
+        else np.zeros(1)
+    )
+    speeds = data.draw(
+        st.one_of(st.lists(st.floats(1e-3, 1e3), min_size=n, max_size=n), maybe_bad_array((n,)))
+    )
     ph = attempt(SpeedProfilePhase, times, speeds)
     if ph is not None:
         tt = np.linspace(-ph.duration, 2 * ph.duration, 13)
@@ -552,17 +687,28 @@ def test_bases_and_phases(data: st.DataObject) -> None:
         assert np.all(dz > 0) and np.all(np.diff(z_) > 0)
         assert abs(ph.z([ph.duration])[0] - 1.0) < 1e-9
     if isinstance(speeds, list) and all(isinstance(v, float) for v in speeds):  # a phase z(t)
-        est = attempt(SpeedProfilePhase.from_phase, times, np.cumsum(speeds),
-                      n_knots=data.draw(st.integers(-1, 30)))
+        est = attempt(
+            SpeedProfilePhase.from_phase,
+            times,
+            np.cumsum(speeds),
+            n_knots=data.draw(st.integers(-1, 30)),
+        )
         if est is not None:
             finite(est.times, est.speeds)
             assert np.all(est.speeds > 0)
 
 
-_JSON = st.recursive(st.none() | st.booleans() | st.integers(-10**20, 10**20)
-                     | st.floats(allow_nan=False) | st.text(max_size=8),
-                     lambda inner: st.lists(inner, max_size=4)
-                     | st.dictionaries(st.text(max_size=8), inner, max_size=4), max_leaves=10)
+_JSON = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**20), 10**20)
+    | st.floats(allow_nan=False)
+    | st.text(max_size=8),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4)
+    ),
+    max_leaves=10,
+)
 
 
 @ENTRY
@@ -615,11 +761,48 @@ def test_load_mutated_model_files(tmp_path_factory: Any, data: st.DataObject) ->
         finite(out.mean, out.cov)
 
 
-_TOKENS = ["info", "condition", "sample", "fit", "MODEL", "DEMO", "-o", "OUT.json", "OUT.csv",
-           "OUT.npy", "--at", "--position", "--velocity", "--via", "--std", "--dofs",
-           "--velocity-std", "-n", "--steps", "--seed", "--dt", "--n-basis", "--method",
-           "--time-column", "0", "1", "2", "-1", "0.5", "0.5:1,2", "0.5:0,0@0.1", "1,2", "x,y",
-           "nan", "inf", "1e400", "abc", "", "--", "-h"]
+_TOKENS = [
+    "info",
+    "condition",
+    "sample",
+    "fit",
+    "MODEL",
+    "DEMO",
+    "-o",
+    "OUT.json",
+    "OUT.csv",
+    "OUT.npy",
+    "--at",
+    "--position",
+    "--velocity",
+    "--via",
+    "--std",
+    "--dofs",
+    "--velocity-std",
+    "-n",
+    "--steps",
+    "--seed",
+    "--dt",
+    "--n-basis",
+    "--method",
+    "--time-column",
+    "0",
+    "1",
+    "2",
+    "-1",
+    "0.5",
+    "0.5:1,2",
+    "0.5:0,0@0.1",
+    "1,2",
+    "x,y",
+    "nan",
+    "inf",
+    "1e400",
+    "abc",
+    "",
+    "--",
+    "-h",
+]
 
 
 @pytest.fixture(scope="module")
@@ -629,8 +812,10 @@ def cli_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     demo = tmp / "demo.csv"
     demo.write_text("t,x,y\n" + "\n".join(f"{a},{np.sin(a)},{a * a}" for a in t) + "\n")
     with contextlib.redirect_stdout(io.StringIO()):
-        assert cli_main(["fit", str(demo), str(demo), "-o", str(tmp / "model.json"),
-                         "--n-basis", "4"]) == 0
+        assert (
+            cli_main(["fit", str(demo), str(demo), "-o", str(tmp / "model.json"), "--n-basis", "4"])
+            == 0
+        )
     return tmp
 
 
@@ -639,8 +824,13 @@ def cli_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_cli_never_crashes(cli_files: Path, tokens: list[str]) -> None:
     tmp = cli_files
     model, demo = tmp / "model.json", tmp / "demo.csv"
-    subst = {"MODEL": str(model), "DEMO": str(demo), "OUT.json": str(tmp / "o.json"),
-             "OUT.csv": str(tmp / "o.csv"), "OUT.npy": str(tmp / "o.npy")}
+    subst = {
+        "MODEL": str(model),
+        "DEMO": str(demo),
+        "OUT.json": str(tmp / "o.json"),
+        "OUT.csv": str(tmp / "o.csv"),
+        "OUT.npy": str(tmp / "o.npy"),
+    }
     argv = [subst.get(x, x) for x in tokens]
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), quiet():
@@ -656,11 +846,14 @@ _CELLS = st.sampled_from(["0", "1", "-2.5", "1e3", "", " ", "nan", "inf", "abc",
 
 
 @ENTRY
-@given(st.lists(st.lists(_CELLS, min_size=1, max_size=4), min_size=0, max_size=8),
-       st.sampled_from(["t,x", "x,y", "t,x,y", "", "t,t", "0,1"]),
-       st.sampled_from([None, 0.1, -1.0]))
-def test_read_demos_csv(tmp_path_factory: Any, rows: list[list[str]], header: str,
-                        dt: float | None) -> None:
+@given(
+    st.lists(st.lists(_CELLS, min_size=1, max_size=4), min_size=0, max_size=8),
+    st.sampled_from(["t,x", "x,y", "t,x,y", "", "t,t", "0,1"]),
+    st.sampled_from([None, 0.1, -1.0]),
+)
+def test_read_demos_csv(
+    tmp_path_factory: Any, rows: list[list[str]], header: str, dt: float | None
+) -> None:
     f = tmp_path_factory.mktemp("csv") / "d.csv"
     f.write_text("\n".join([header] + [",".join(r) for r in rows]) + "\n", encoding="utf-8")
     r = attempt(read_demos, [f], dt=dt)
@@ -680,9 +873,12 @@ def test_trajectory_distribution_and_blend(data: st.DataObject) -> None:
     rng = np.random.default_rng(data.draw(st.integers(0, 1000)))
     a = rng.standard_normal((n, s, s))
     kind = data.draw(st.sampled_from(["psd", "psd", "singular", "non-psd", "non-sym"]))
-    cov = {"psd": a @ np.swapaxes(a, 1, 2) + 1e-3 * np.eye(s),
-           "singular": np.zeros((n, s, s)),
-           "non-psd": a @ np.swapaxes(a, 1, 2) - 100 * np.eye(s), "non-sym": a}[kind]
+    cov = {
+        "psd": a @ np.swapaxes(a, 1, 2) + 1e-3 * np.eye(s),
+        "singular": np.zeros((n, s, s)),
+        "non-psd": a @ np.swapaxes(a, 1, 2) - 100 * np.eye(s),
+        "non-sym": a,
+    }[kind]
     t = np.linspace(0, 1, n) if data.draw(st.integers(0, 3)) else np.linspace(1, 0, n)
     td = attempt(TrajectoryDistribution, t, rng.standard_normal((n, s)), cov)
     if td is None:

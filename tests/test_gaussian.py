@@ -191,8 +191,7 @@ def test_product_singular_active_factor_raises():
 
 def test_product_1d_against_numerical_density_product_on_a_grid():
     mus, sds, exps = [-0.4, 1.1], [0.7, 0.4], np.array([1.5, 0.6])
-    g = gaussian.product([np.array([m]) for m in mus],
-                         [np.array([[s * s]]) for s in sds], exps)
+    g = gaussian.product([np.array([m]) for m in mus], [np.array([[s * s]]) for s in sds], exps)
     x = np.linspace(-8, 8, 200001)
     dens = np.ones_like(x)
     for m, s, a in zip(mus, sds, exps, strict=True):

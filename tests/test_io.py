@@ -21,8 +21,12 @@ def _model(seed=0, *, basis=None, n_dofs=2, **kw):
     nw = n_dofs * basis.n_basis
     a = rng.standard_normal((nw, nw))
     kw.setdefault("duration", 1.3)
-    return ProMP(basis=basis, weight_mean=rng.standard_normal(nw),
-                 weight_cov=a @ a.T / nw + 1e-3 * np.eye(nw), **kw)
+    return ProMP(
+        basis=basis,
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=a @ a.T / nw + 1e-3 * np.eye(nw),
+        **kw,
+    )
 
 
 def _assert_same(p: ProMP, q: ProMP) -> None:
@@ -53,8 +57,10 @@ def _assert_same(p: ProMP, q: ProMP) -> None:
 def _fitted():
     rng = np.random.default_rng(3)
     t = np.linspace(0, 1, 40)
-    demos = [np.stack([np.sin(3 * t) * a, t * a], axis=1) + 0.01 * rng.standard_normal((40, 2))
-             for a in (0.8, 1.0, 1.2, 0.9)]
+    demos = [
+        np.stack([np.sin(3 * t) * a, t * a], axis=1) + 0.01 * rng.standard_normal((40, 2))
+        for a in (0.8, 1.0, 1.2, 0.9)
+    ]
     return ProMP.fit(demos, GaussianBasis(6), dt=t[1], dof_names=["shoulder", "elbow"])
 
 
@@ -63,10 +69,12 @@ CASES = {
     "noise_and_names": lambda: _model(1, observation_noise=[0.1, 0.02], dof_names=("a", "b")),
     "fitted": _fitted,
     "conditioned": lambda: _fitted().condition(0.5, position=[0.3, 0.2], position_std=0.0),
-    "batched": lambda: _model(2).condition(0.6, position=np.arange(8.0).reshape(4, 2) / 8,
-                                           position_std=0.01),
-    "speed_profile": lambda: _model(3, duration=None,
-                                    phase=SpeedProfilePhase([0, 0.3, 1.1], [1.0, 2.5, 0.7])),
+    "batched": lambda: _model(2).condition(
+        0.6, position=np.arange(8.0).reshape(4, 2) / 8, position_std=0.01
+    ),
+    "speed_profile": lambda: _model(
+        3, duration=None, phase=SpeedProfilePhase([0, 0.3, 1.1], [1.0, 2.5, 0.7])
+    ),
     "von_mises": lambda: _model(4, basis=VonMisesBasis(6, concentration=2.5), n_dofs=3),
     "retimed": lambda: _model(5).retimed(2.7),
 }
@@ -87,8 +95,16 @@ def test_round_trip_is_bit_exact(case, tmp_path):
 
 
 def test_round_trip_fit_info_with_non_finite_and_arrays(tmp_path):
-    p = _model(6, fit_info={"ll": float("-inf"), "hist": [1.5, float("nan")], "n": 3,
-                            "arr": np.arange(3.0), "note": "x"})
+    p = _model(
+        6,
+        fit_info={
+            "ll": float("-inf"),
+            "hist": [1.5, float("nan")],
+            "n": 3,
+            "arr": np.arange(3.0),
+            "note": "x",
+        },
+    )
     f = tmp_path / "m.json"
     p.save(f)
     q = promp.load(f)
@@ -138,19 +154,22 @@ def test_missing_file(tmp_path):
         promp.load(tmp_path / "nope.json")
 
 
-@pytest.mark.parametrize("content, match", [
-    ("hello", "not a promp model file \\(not JSON"),
-    (b"\xff\xfe\x00\x01garbage", "not a promp model file \\(not JSON"),
-    ("", "not JSON"),
-    ("[1, 2]", "no format 'promp-model'"),
-    ('{"format": "other", "version": 1, "model": {}}', "no format 'promp-model'"),
-    ('{"format": "promp-model", "version": 2, "model": {}}', "format version 2, newer"),
-    ('{"format": "promp-model", "version": "1", "model": {}}', "`version` must be a positive"),
-    ('{"format": "promp-model", "version": true, "model": {}}', "`version` must be a positive"),
-    ('{"format": "promp-model", "version": 0, "model": {}}', "`version` must be a positive"),
-    ('{"format": "promp-model", "version": 1, "model": [1]}', "`model` must be an object"),
-    ('{"format": "promp-model", "version": 1, "model": {}}', "invalid model content"),
-])
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("hello", "not a promp model file \\(not JSON"),
+        (b"\xff\xfe\x00\x01garbage", "not a promp model file \\(not JSON"),
+        ("", "not JSON"),
+        ("[1, 2]", "no format 'promp-model'"),
+        ('{"format": "other", "version": 1, "model": {}}', "no format 'promp-model'"),
+        ('{"format": "promp-model", "version": 2, "model": {}}', "format version 2, newer"),
+        ('{"format": "promp-model", "version": "1", "model": {}}', "`version` must be a positive"),
+        ('{"format": "promp-model", "version": true, "model": {}}', "`version` must be a positive"),
+        ('{"format": "promp-model", "version": 0, "model": {}}', "`version` must be a positive"),
+        ('{"format": "promp-model", "version": 1, "model": [1]}', "`model` must be an object"),
+        ('{"format": "promp-model", "version": 1, "model": {}}', "invalid model content"),
+    ],
+)
 def test_hostile_headers(tmp_path, content, match):
     with pytest.raises(ModelFileError, match=match):
         promp.load(_write(tmp_path, content))
@@ -178,41 +197,55 @@ def test_array_shape_larger_than_data(tmp_path):
         promp.load(_write(tmp_path, _with(doc, "weight_mean", _arr([10], short))))
 
 
-@pytest.mark.parametrize("entry, match", [
-    (_arr([10], "!!!not base64!!!" * 8), "not valid base64"),
-    (_arr([10], "é" * 120), "not valid base64"),
-    (_arr([10], 12345), "array data must be a base64 string"),
-    (_arr([-1], ""), "array shape must be a list"),
-    (_arr([1.5], ""), "array shape must be a list"),
-    (_arr("10", ""), "array shape must be a list"),
-    (_arr([1, 1, 1, 1, 10], ""), "array shape must be a list"),
-    (_arr([10], "", dtype="|O"), "malformed array entry"),
-    ({"__array__": True, "dtype": "<f8", "shape": [1], "data": "", "extra": 1},
-     "malformed array entry"),
-])
+@pytest.mark.parametrize(
+    "entry, match",
+    [
+        (_arr([10], "!!!not base64!!!" * 8), "not valid base64"),
+        (_arr([10], "é" * 120), "not valid base64"),
+        (_arr([10], 12345), "array data must be a base64 string"),
+        (_arr([-1], ""), "array shape must be a list"),
+        (_arr([1.5], ""), "array shape must be a list"),
+        (_arr("10", ""), "array shape must be a list"),
+        (_arr([1, 1, 1, 1, 10], ""), "array shape must be a list"),
+        (_arr([10], "", dtype="|O"), "malformed array entry"),
+        (
+            {"__array__": True, "dtype": "<f8", "shape": [1], "data": "", "extra": 1},
+            "malformed array entry",
+        ),
+    ],
+)
 def test_malformed_arrays(tmp_path, entry, match):
     f = _write(tmp_path, _with(_doc(tmp_path), "weight_mean", entry))
     with pytest.raises(ModelFileError, match=match):
         promp.load(f)
 
 
-@pytest.mark.parametrize("key, value, match", [
-    ("weight_mean", "a string", r"invalid model content: `weight_mean` must be an array"),
-    ("weight_mean", [1.0, "x"], r"invalid model content: `weight_mean` must be an array"),
-    ("weight_mean", {"a": 1}, r"invalid model content: `weight_mean` must be an array"),
-    ("weight_mean", None, r"invalid model content: `weight_mean` must be an array"),
-    ("weight_cov", [[1.0, 2.0], [3.0, 4.0]], r"invalid model content: `weight_cov` must have"),
-    ("basis", "gaussian", "invalid model content: `basis` and `phase` must be objects"),
-    ("basis", {"kind": "rbf"}, "invalid model content: `basis.kind` must be"),
-    ("basis", {"kind": "gaussian", "n_basis": "5", "width": 0.1, "margin": 0.0},
-     "invalid model content: `n_basis` must be an integer"),
-    ("basis", {"kind": "gaussian"}, "invalid model content: 'n_basis'"),
-    ("phase", {"kind": "linear", "duration": -1.0}, "invalid model content: `duration` must"),
-    ("phase", {"kind": "speed_profile", "times": "x", "speeds": [1]},
-     "invalid model content: `times` must be an array"),
-    ("observation_noise", [-1.0, 0.1], "invalid model content: `observation_noise` must be"),
-    ("dof_names", 7, "invalid model content"),
-])
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("weight_mean", "a string", r"invalid model content: `weight_mean` must be an array"),
+        ("weight_mean", [1.0, "x"], r"invalid model content: `weight_mean` must be an array"),
+        ("weight_mean", {"a": 1}, r"invalid model content: `weight_mean` must be an array"),
+        ("weight_mean", None, r"invalid model content: `weight_mean` must be an array"),
+        ("weight_cov", [[1.0, 2.0], [3.0, 4.0]], r"invalid model content: `weight_cov` must have"),
+        ("basis", "gaussian", "invalid model content: `basis` and `phase` must be objects"),
+        ("basis", {"kind": "rbf"}, "invalid model content: `basis.kind` must be"),
+        (
+            "basis",
+            {"kind": "gaussian", "n_basis": "5", "width": 0.1, "margin": 0.0},
+            "invalid model content: `n_basis` must be an integer",
+        ),
+        ("basis", {"kind": "gaussian"}, "invalid model content: 'n_basis'"),
+        ("phase", {"kind": "linear", "duration": -1.0}, "invalid model content: `duration` must"),
+        (
+            "phase",
+            {"kind": "speed_profile", "times": "x", "speeds": [1]},
+            "invalid model content: `times` must be an array",
+        ),
+        ("observation_noise", [-1.0, 0.1], "invalid model content: `observation_noise` must be"),
+        ("dof_names", 7, "invalid model content"),
+    ],
+)
 def test_wrong_types_and_values(tmp_path, key, value, match):
     f = _write(tmp_path, _with(_doc(tmp_path), key, value))
     with pytest.raises(ModelFileError, match=match):
@@ -223,13 +256,21 @@ def test_non_psd_and_non_finite_content(tmp_path):
     doc = _doc(tmp_path)
     n = len(doc["model"]["weight_cov"]["shape"]) and doc["model"]["weight_cov"]["shape"][0]
     bad = -np.eye(n)
-    f = _write(tmp_path, _with(doc, "weight_cov", _arr([n, n], base64.b64encode(
-        bad.astype("<f8").tobytes()).decode())))
+    f = _write(
+        tmp_path,
+        _with(
+            doc, "weight_cov", _arr([n, n], base64.b64encode(bad.astype("<f8").tobytes()).decode())
+        ),
+    )
     with pytest.raises(ModelFileError, match="`weight_cov` must be positive semi-definite"):
         promp.load(f)
     nan = np.full(n, np.nan)
-    f = _write(tmp_path, _with(doc, "weight_mean", _arr([n], base64.b64encode(
-        nan.astype("<f8").tobytes()).decode())))
+    f = _write(
+        tmp_path,
+        _with(
+            doc, "weight_mean", _arr([n], base64.b64encode(nan.astype("<f8").tobytes()).decode())
+        ),
+    )
     with pytest.raises(ModelFileError, match="`weight_mean` must be finite"):
         promp.load(f)
     text = json.dumps(_with(doc, "observation_noise", [0.1, 0.2])).replace("0.1", "NaN")

@@ -21,8 +21,12 @@ def _true_model(seed=0, n_dofs=2, n_basis=6):
     nw = n_dofs * n_basis
     a = rng.standard_normal((nw, nw)) * 0.3
     cov = a @ a.T / nw + 0.01 * np.eye(nw)
-    return ProMP(basis=GaussianBasis(n_basis), weight_mean=rng.standard_normal(nw),
-                 weight_cov=cov, duration=1.0)
+    return ProMP(
+        basis=GaussianBasis(n_basis),
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=cov,
+        duration=1.0,
+    )
 
 
 def _synthetic_demos(model, n_demos, *, noise, seed, offsets=True):
@@ -108,8 +112,9 @@ def _dense_log_likelihood(stats_demos, basis, mean, cov, noise_var):
     return total
 
 
-def _log_prior(demos, n_basis, cov, noise_var, *, nu0=1.0, prior_scale=0.1, alpha0=1.0,
-               noise_floor=1e-3):
+def _log_prior(
+    demos, n_basis, cov, noise_var, *, nu0=1.0, prior_scale=0.1, alpha0=1.0, noise_floor=1e-3
+):
     """The documented priors of fit_em (defaults), written out densely."""
     y = np.concatenate(demos)
     s = np.maximum(y.std(axis=0), 1e-6 * (1 + np.abs(y).max(axis=0)))
@@ -128,8 +133,9 @@ def test_em_converges_to_a_stationary_point_of_the_dense_log_posterior():
     zd = [(y, (t - t[0]) / (t[-1] - t[0])) for y, t in zip(demos, times, strict=True)]
 
     def objective(mean, cov, noise):
-        return (_dense_log_likelihood(zd, true.basis, mean, cov, noise)
-                + _log_prior(demos, 5, cov, noise))
+        return _dense_log_likelihood(zd, true.basis, mean, cov, noise) + _log_prior(
+            demos, 5, cov, noise
+        )
 
     best = objective(res.weight_mean, res.weight_cov, res.noise_var)
     assert_allclose(best, res.log_posterior[-1], rtol=1e-9)
@@ -143,10 +149,18 @@ def test_em_converges_to_a_stationary_point_of_the_dense_log_posterior():
             nv[dof] *= 1 + eps
             assert objective(res.weight_mean, res.weight_cov, nv) < best
         assert objective(res.weight_mean, res.weight_cov * (1 + eps), res.noise_var) < best
-        assert objective(res.weight_mean, res.weight_cov + eps * sym / 0.01 * 0.01,
-                         res.noise_var) < best
-        assert objective(res.weight_mean + eps * sd * rng.standard_normal(sd.size),
-                         res.weight_cov, res.noise_var) < best
+        assert (
+            objective(res.weight_mean, res.weight_cov + eps * sym / 0.01 * 0.01, res.noise_var)
+            < best
+        )
+        assert (
+            objective(
+                res.weight_mean + eps * sd * rng.standard_normal(sd.size),
+                res.weight_cov,
+                res.noise_var,
+            )
+            < best
+        )
 
 
 def test_em_many_distinct_phase_grids():
@@ -184,8 +198,11 @@ def test_em_single_demonstration_is_well_posed():
     assert ev[0] > 0 and np.linalg.matrix_rank(p.weight_cov) == p.n_weights
     assert np.all(p.observation_noise > 0)
     tr = p.trajectory(np.linspace(0, p.duration, 20))
-    assert_allclose(tr.position_mean, demos[0][np.linspace(0, len(demos[0]) - 1, 20)
-                                              .round().astype(int)], atol=0.1)
+    assert_allclose(
+        tr.position_mean,
+        demos[0][np.linspace(0, len(demos[0]) - 1, 20).round().astype(int)],
+        atol=0.1,
+    )
 
 
 def test_em_fewer_demos_than_weights_full_rank():
@@ -313,10 +330,13 @@ def test_em_callback_reports_every_iteration() -> None:
 
     rng = np.random.default_rng(0)
     t = np.linspace(0, 1, 40)
-    demos = [np.sin(np.pi * t)[:, None] * rng.normal(1, 0.1) + 0.01 * rng.normal(size=(40, 1))
-             for _ in range(8)]
+    demos = [
+        np.sin(np.pi * t)[:, None] * rng.normal(1, 0.1) + 0.01 * rng.normal(size=(40, 1))
+        for _ in range(8)
+    ]
     seen: list[tuple[int, float]] = []
-    p = promp.ProMP.fit(demos, promp.GaussianBasis(6), dt=t[1],
-                        callback=lambda it, lp: seen.append((it, lp)))
+    p = promp.ProMP.fit(
+        demos, promp.GaussianBasis(6), dt=t[1], callback=lambda it, lp: seen.append((it, lp))
+    )
     assert [i for i, _ in seen] == list(range(1, p.fit_info["n_iter"] + 1))
     assert np.all(np.diff([lp for _, lp in seen]) >= -1e-8)  # EM never decreases it

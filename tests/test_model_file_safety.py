@@ -42,8 +42,12 @@ def _model(n_basis: int = 5, n_dofs: int = 2) -> ProMP:
     rng = np.random.default_rng(0)
     nw = n_basis * n_dofs
     a = rng.standard_normal((nw, nw))
-    return ProMP(basis=GaussianBasis(n_basis), weight_mean=rng.standard_normal(nw),
-                 weight_cov=a @ a.T / nw + 0.1 * np.eye(nw), duration=1.0)
+    return ProMP(
+        basis=GaussianBasis(n_basis),
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=a @ a.T / nw + 0.1 * np.eye(nw),
+        duration=1.0,
+    )
 
 
 def _doc(tmp: Path, model: ProMP | None = None) -> dict[str, Any]:
@@ -53,8 +57,12 @@ def _doc(tmp: Path, model: ProMP | None = None) -> dict[str, Any]:
 
 
 def _arr(shape: list[int], raw: bytes, dtype: str = "<f8") -> dict[str, Any]:
-    return {"__array__": True, "dtype": dtype, "shape": shape,
-            "data": base64.b64encode(raw).decode("ascii")}
+    return {
+        "__array__": True,
+        "dtype": dtype,
+        "shape": shape,
+        "data": base64.b64encode(raw).decode("ascii"),
+    }
 
 
 @pytest.fixture
@@ -66,12 +74,15 @@ def tripwires(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         def refuse(*args: Any, **kwargs: Any) -> Any:
             calls.append(name)
             raise AssertionError(f"{name} called while loading")
+
         return refuse
 
-    for mod, names in ((pickle, ("loads", "load", "Unpickler")),
-                       (os, ("system", "popen", "execv", "execve", "spawnv")),
-                       (subprocess, ("Popen", "run", "call", "check_output")),
-                       (np, ("load",))):
+    for mod, names in (
+        (pickle, ("loads", "load", "Unpickler")),
+        (os, ("system", "popen", "execv", "execve", "spawnv")),
+        (subprocess, ("Popen", "run", "call", "check_output")),
+        (np, ("load",)),
+    ):
         for name in names:
             monkeypatch.setattr(mod, name, trip(f"{mod.__name__}.{name}"))
     return calls
@@ -95,8 +106,9 @@ def test_the_payload_is_armed(tmp_path: Path) -> None:
     assert marker.exists()
 
 
-def test_a_pickle_file_is_never_unpickled(tmp_path: Path, armed: tuple[Path, list[bytes]],
-                                          tripwires: list[str]) -> None:
+def test_a_pickle_file_is_never_unpickled(
+    tmp_path: Path, armed: tuple[Path, list[bytes]], tripwires: list[str]
+) -> None:
     marker, payloads = armed
     for i, payload in enumerate(payloads):
         for name in (f"m{i}.json", f"m{i}.pkl", f"m{i}.npy"):
@@ -108,7 +120,8 @@ def test_a_pickle_file_is_never_unpickled(tmp_path: Path, armed: tuple[Path, lis
 
 
 def test_pickle_smuggled_into_a_model_file_is_never_unpickled(
-        tmp_path: Path, armed: tuple[Path, list[bytes]], tripwires: list[str]) -> None:
+    tmp_path: Path, armed: tuple[Path, list[bytes]], tripwires: list[str]
+) -> None:
     marker, payloads = armed
     payload = payloads[2]
     doc = _doc(tmp_path)
@@ -166,8 +179,9 @@ def test_reduce_style_json_stays_inert_data(tmp_path: Path, tripwires: list[str]
     assert not marker.exists() and tripwires == []
 
 
-def test_cli_and_demonstration_files_never_unpickle(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_and_demonstration_files_never_unpickle(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     marker = tmp_path / "pwned"
     model = tmp_path / "m.json"
     model.write_bytes(_payloads(marker)[2])
@@ -207,8 +221,9 @@ ABSURD = [[10**9, 10**9], [10**12], [10**6] * 4, [2**62], [3, 10**18], [0, 10**3
 
 @pytest.mark.parametrize("shape", ABSURD, ids=[str(s) for s in ABSURD])
 @pytest.mark.parametrize("where", ["weight_mean", "weight_cov", "fit_info"])
-def test_absurd_array_sizes_fail_without_allocating(tmp_path: Path, shape: list[int],
-                                                    where: str) -> None:
+def test_absurd_array_sizes_fail_without_allocating(
+    tmp_path: Path, shape: list[int], where: str
+) -> None:
     doc = _doc(tmp_path)
     entry = _arr(shape, bytes(16))
     doc["model"][where] = {"a": entry} if where == "fit_info" else entry
@@ -217,8 +232,11 @@ def test_absurd_array_sizes_fail_without_allocating(tmp_path: Path, shape: list[
     _peak(tmp_path / "good.json")  # warm up: imports and caches are not the file's doing
     peak, error = _peak(f)
     assert isinstance(error, ModelFileError), error
-    assert re.search(r"needs (more data than is present|\d+ bytes, file holds)|no array of "
-                     r"shape", str(error)), error
+    assert re.search(
+        r"needs (more data than is present|\d+ bytes, file holds)|no array of "
+        r"shape",
+        str(error),
+    ), error
     size = f.stat().st_size
     assert peak < 10 * size, (peak, size)
 
@@ -233,8 +251,9 @@ def test_a_valid_load_allocates_in_proportion_to_the_file(tmp_path: Path) -> Non
     assert size > 30_000 and peak < 10 * size, (peak, size)  # measured ~6x
 
 
-def test_a_large_file_is_refused_before_reading(tmp_path: Path,
-                                                monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_large_file_is_refused_before_reading(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import promp.io as pio
 
     f = tmp_path / "big.json"
@@ -255,4 +274,3 @@ def test_huge_numbers_and_deep_nesting_are_model_file_errors(tmp_path: Path) -> 
         f.write_text(text.replace('"fit_info": null', f'"fit_info": {value}'))
         with pytest.raises(ModelFileError, match=match):
             promp.load(f)
-

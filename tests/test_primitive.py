@@ -25,9 +25,14 @@ def _model(seed=0, *, n_dofs=3, n_basis=6, phase=None, basis=None, noise=True, n
     a = rng.standard_normal((nw, nw))
     cov = a @ a.T / nw + 0.05 * np.eye(nw)  # full rank, with cross-DoF blocks
     kwargs = {"duration": T_} if phase is None else {"phase": phase}
-    return ProMP(basis=basis, weight_mean=rng.standard_normal(nw), weight_cov=cov,
-                 observation_noise=rng.uniform(0.02, 0.1, n_dofs) if noise else None,
-                 dof_names=names, **kwargs)
+    return ProMP(
+        basis=basis,
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=cov,
+        observation_noise=rng.uniform(0.02, 0.1, n_dofs) if noise else None,
+        dof_names=names,
+        **kwargs,
+    )
 
 
 def _time_features(p, t):
@@ -41,10 +46,8 @@ def _dense_phi(p, t):
     """Dense state observation matrices Phi_t (n, 2D, D*K) and dPhi_t/dt, by np.kron."""
     p0, p1, p2 = _time_features(p, t)
     eye = np.eye(p.n_dofs)
-    phi = np.stack([np.vstack([np.kron(eye, p0[i]), np.kron(eye, p1[i])])
-                    for i in range(len(t))])
-    dphi = np.stack([np.vstack([np.kron(eye, p1[i]), np.kron(eye, p2[i])])
-                     for i in range(len(t))])
+    phi = np.stack([np.vstack([np.kron(eye, p0[i]), np.kron(eye, p1[i])]) for i in range(len(t))])
+    dphi = np.stack([np.vstack([np.kron(eye, p1[i]), np.kron(eye, p2[i])]) for i in range(len(t))])
     return phi, dphi
 
 
@@ -64,15 +67,15 @@ def test_trajectory_moments_match_dense(phase):
     assert tr.mean.shape == (9, 2 * d) and tr.cov.shape == (9, 2 * d, 2 * d)
     assert_allclose(tr.mean, phi @ p.weight_mean, rtol=1e-12, atol=1e-12)
     assert_allclose(tr.cov, phi @ s @ phi.transpose(0, 2, 1), rtol=1e-11, atol=1e-12)
-    assert_allclose(tr.cross_cov, phi[:-1] @ s @ phi[1:].transpose(0, 2, 1),
-                    rtol=1e-11, atol=1e-12)
+    assert_allclose(tr.cross_cov, phi[:-1] @ s @ phi[1:].transpose(0, 2, 1), rtol=1e-11, atol=1e-12)
     assert_allclose(tr.mean_dot, dphi @ p.weight_mean, rtol=1e-11, atol=1e-11)
     cd = dphi @ s @ phi.transpose(0, 2, 1)
     assert_allclose(tr.cov_dot, cd + cd.transpose(0, 2, 1), rtol=1e-10, atol=1e-10)
     assert_allclose(tr.rate_cov, cd, rtol=1e-10, atol=1e-10)  # Cov(dy/dt, y)
     assert_allclose(tr.position_mean, tr.mean[:, :d], rtol=0, atol=0)
-    assert_allclose(tr.velocity_std, np.sqrt(np.diagonal(tr.cov, axis1=1, axis2=2)[:, d:]),
-                    rtol=1e-14)
+    assert_allclose(
+        tr.velocity_std, np.sqrt(np.diagonal(tr.cov, axis1=1, axis2=2)[:, d:]), rtol=1e-14
+    )
     assert_allclose(tr.position_cov, tr.cov[:, :d, :d], rtol=0, atol=0)
     assert_allclose(p.mean_positions(t), tr.position_mean, rtol=1e-12, atol=1e-13)
     # observation noise carried on positions as variances
@@ -167,11 +170,16 @@ def test_log_likelihood_matches_scipy_on_dense_covariance():
     ref = multivariate_normal(p.mean_positions(t).reshape(-1), cov).logpdf(y.reshape(-1))
     assert_allclose(p.log_likelihood(y, t), ref, rtol=1e-10)
     # a rank-deficient weight covariance works too (the Woodbury core stays positive definite)
-    q = ProMP(basis=p.basis, weight_mean=p.weight_mean, weight_cov=np.zeros_like(p.weight_cov),
-              duration=T_, observation_noise=p.observation_noise)
-    ref0 = multivariate_normal(q.mean_positions(t).reshape(-1),
-                               np.diag(np.tile(q.observation_noise**2, t.size))
-                               ).logpdf(y.reshape(-1))
+    q = ProMP(
+        basis=p.basis,
+        weight_mean=p.weight_mean,
+        weight_cov=np.zeros_like(p.weight_cov),
+        duration=T_,
+        observation_noise=p.observation_noise,
+    )
+    ref0 = multivariate_normal(
+        q.mean_positions(t).reshape(-1), np.diag(np.tile(q.observation_noise**2, t.size))
+    ).logpdf(y.reshape(-1))
     assert_allclose(q.log_likelihood(y, t), ref0, rtol=1e-10)
 
 
@@ -203,8 +211,9 @@ def test_condition_position_and_velocity_matches_dense(phase):
     pstd, vstd = np.array([0.01, 0.02, 0.05]), 0.1
     q = p.condition(t0, position=pos, velocity=vel, position_std=pstd, velocity_std=vstd)
     phi, _ = _dense_phi(p, np.array([t0]))
-    ref_mean, ref_cov = _dense_condition(p, phi[0], np.r_[pos, vel],
-                                         np.r_[pstd**2, np.full(3, vstd**2)])
+    ref_mean, ref_cov = _dense_condition(
+        p, phi[0], np.r_[pos, vel], np.r_[pstd**2, np.full(3, vstd**2)]
+    )
     assert_allclose(q.weight_mean, ref_mean, rtol=1e-9, atol=1e-10)
     assert_allclose(q.weight_cov, ref_cov, rtol=1e-9, atol=1e-10)
     assert len(q.via_points) == 1 and q.via_points[0].t == t0
@@ -231,9 +240,11 @@ def test_condition_subset_of_dofs_by_index_and_name():
 
 def test_condition_on_several_equals_sequential():
     p = _model(11)
-    vps = [ViaPoint(0.2, position=[0.1, 0.2, 0.3], position_std=0.05),
-           ViaPoint(0.8, velocity=[1.0, 0.0, -1.0], velocity_std=0.2, dofs=[0, 1, 2]),
-           ViaPoint(1.4, position=[0.5], position_std=0.0, dofs=[1])]
+    vps = [
+        ViaPoint(0.2, position=[0.1, 0.2, 0.3], position_std=0.05),
+        ViaPoint(0.8, velocity=[1.0, 0.0, -1.0], velocity_std=0.2, dofs=[0, 1, 2]),
+        ViaPoint(1.4, position=[0.5], position_std=0.0, dofs=[1]),
+    ]
     joint = p.condition_on(vps)
     seq = p
     for v in vps:
@@ -256,8 +267,9 @@ def test_condition_batched_equals_loop():
     assert q.batch_shape == (5,)
     assert q.weight_mean.shape == (5, p.n_weights)
     for i in range(5):
-        single = p.condition(0.7, position=targets[i], velocity=vel, position_std=0.02,
-                             velocity_std=0.3)
+        single = p.condition(
+            0.7, position=targets[i], velocity=vel, position_std=0.02, velocity_std=0.3
+        )
         assert_allclose(q.weight_mean[i], single.weight_mean, rtol=1e-10, atol=1e-12)
         assert_allclose(q.weight_cov, single.weight_cov, rtol=1e-10, atol=1e-12)
         assert_allclose(q.unbatched(i).weight_mean, single.weight_mean, rtol=1e-10, atol=1e-12)
@@ -285,33 +297,45 @@ def test_exact_conditioning_twice_where_variance_is_zero():
     with pytest.raises(promp.ConditioningError, match="`via_points`: exact observations"):
         q.condition(0.5, position=[0.3, 0.4, -0.1])
     with pytest.raises(promp.ConditioningError, match="inconsistent"):
-        p.condition_on([ViaPoint(0.5, position=[0.0], dofs=[0]),
-                        ViaPoint(0.5, position=[1.0], dofs=[0])])
+        p.condition_on(
+            [ViaPoint(0.5, position=[0.0], dofs=[0]), ViaPoint(0.5, position=[1.0], dofs=[0])]
+        )
 
 
 @FAST
-@given(t0=st.floats(0.0, T_), target=st.lists(st.floats(-2, 2), min_size=3, max_size=3),
-       std=st.one_of(st.just(0.0), st.floats(1e-3, 1.0)), seed=st.integers(0, 5),
-       use_velocity=st.booleans())
+@given(
+    t0=st.floats(0.0, T_),
+    target=st.lists(st.floats(-2, 2), min_size=3, max_size=3),
+    std=st.one_of(st.just(0.0), st.floats(1e-3, 1.0)),
+    seed=st.integers(0, 5),
+    use_velocity=st.booleans(),
+)
 def test_conditioning_never_increases_variance(t0, target, std, seed, use_velocity):
     p = _model(seed)
-    kw = {"velocity": target, "velocity_std": std} if use_velocity else \
-        {"position": target, "position_std": std}
+    kw = (
+        {"velocity": target, "velocity_std": std}
+        if use_velocity
+        else {"position": target, "position_std": std}
+    )
     q = p.condition(t0, **kw)
     drop = np.linalg.eigvalsh(p.weight_cov - q.weight_cov)
     assert drop[0] >= -1e-9 * max(drop[-1], 1.0)
     t = np.linspace(0, T_, 15)
     prior, post = p.trajectory(t), q.trajectory(t)
-    assert np.all(np.diagonal(post.cov, axis1=1, axis2=2)
-                  <= np.diagonal(prior.cov, axis1=1, axis2=2) + 1e-9)
+    assert np.all(
+        np.diagonal(post.cov, axis1=1, axis2=2) <= np.diagonal(prior.cov, axis1=1, axis2=2) + 1e-9
+    )
     ev = np.linalg.eigvalsh(q.weight_cov)
     assert ev[0] >= -1e-12 * ev[-1]
 
 
 @FAST
-@given(t0=st.floats(0.0, T_), pos=st.lists(st.floats(-3, 3), min_size=2, max_size=2),
-       vel=st.one_of(st.none(), st.lists(st.floats(-3, 3), min_size=2, max_size=2)),
-       seed=st.integers(0, 5))
+@given(
+    t0=st.floats(0.0, T_),
+    pos=st.lists(st.floats(-3, 3), min_size=2, max_size=2),
+    vel=st.one_of(st.none(), st.lists(st.floats(-3, 3), min_size=2, max_size=2)),
+    seed=st.integers(0, 5),
+)
 def test_zero_noise_conditioning_passes_through(t0, pos, vel, seed):
     p = _model(seed, n_dofs=2)
     q = p.condition(t0, position=pos, velocity=vel)
@@ -325,8 +349,9 @@ def test_zero_noise_conditioning_passes_through(t0, pos, vel, seed):
 # ---------------------------------------------------------------------------------- products
 def _hand_product(ps, alpha):
     lam = sum(a * np.linalg.inv(p.weight_cov) for p, a in zip(ps, alpha, strict=True))
-    eta = sum(a * np.linalg.solve(p.weight_cov, p.weight_mean)
-              for p, a in zip(ps, alpha, strict=True))
+    eta = sum(
+        a * np.linalg.solve(p.weight_cov, p.weight_mean) for p, a in zip(ps, alpha, strict=True)
+    )
     cov = np.linalg.inv(lam)
     return cov @ eta, cov
 
@@ -351,9 +376,11 @@ def test_product_zero_activation_drops_a_primitive():
 
 
 @FAST
-@given(seeds=st.lists(st.integers(0, 50), min_size=2, max_size=3),
-       alpha=st.lists(st.floats(0.1, 3.0), min_size=3, max_size=3),
-       order=st.permutations([0, 1, 2]))
+@given(
+    seeds=st.lists(st.integers(0, 50), min_size=2, max_size=3),
+    alpha=st.lists(st.floats(0.1, 3.0), min_size=3, max_size=3),
+    order=st.permutations([0, 1, 2]),
+)
 def test_product_commutes(seeds, alpha, order):
     ps = [_model(s, n_dofs=2, n_basis=4) for s in seeds]
     a = np.array(alpha[: len(ps)])

@@ -66,8 +66,7 @@ def rollouts(setup):
 @pytest.fixture(scope="module")
 def pushed(setup):
     _, _, dist, ctl, sim = setup
-    fb = execute_on_arm(ctl, 1, simulator=sim, push=PUSH, initial_state=dist.mean[0],
-                        noise=False)
+    fb = execute_on_arm(ctl, 1, simulator=sim, push=PUSH, initial_state=dist.mean[0], noise=False)
     ff = replay_mean_feedforward(dist, simulator=sim, push=PUSH)
     return fb, ff
 
@@ -105,8 +104,9 @@ def test_demonstration_velocities_are_the_derivative_of_positions():
 
 def test_demonstration_deviation_has_the_matern_correlation():
     ell, sd = 0.05, 0.05
-    demos = arm_demonstrations(3000, deviation_std=sd, correlation_time=ell, endpoint_std=0.0,
-                               joint_correlation=0.3, rng=2)
+    demos = arm_demonstrations(
+        3000, deviation_std=sd, correlation_time=ell, endpoint_std=0.0, joint_correlation=0.3, rng=2
+    )
     q = np.stack(demos.positions)
     dev = q - q.mean(axis=0)
     i, lag = 50, 5  # t = 0.5 s and 0.55 s
@@ -258,8 +258,9 @@ def test_feedforward_replay_without_push_tracks_the_mean_from_other_starts(setup
     _, _, dist, _, sim = setup
     offset = np.zeros(2 * D)
     offset[:D] = dist.position_std[0]
-    runs = replay_mean_feedforward(dist, simulator=sim,
-                                   initial_state=np.stack([dist.mean[0], dist.mean[0] + offset]))
+    runs = replay_mean_feedforward(
+        dist, simulator=sim, initial_state=np.stack([dist.mean[0], dist.mean[0] + offset])
+    )
     assert runs.n_rollouts == 2
     z = position_deviation(dist, runs.states)
     assert np.abs(z[0]).max() < 0.02
@@ -299,8 +300,9 @@ def test_torques_are_the_inverse_dynamics_of_the_commanded_accelerations(setup):
     err = np.abs(arm.torques[0] - ref).max(axis=0) / np.abs(ref).max(axis=0)
     assert err.max() < 0.1
     zero = np.stack([sim.inverse_dynamics(y[k, :D], y[k, D:], 0 * u[k]) for k in range(100)])
-    assert np.abs(arm.torques[0] - zero).max(axis=0).min() > 0.5 * np.abs(ref - zero).max(
-        axis=0).min()  # the accelerations matter: not just gravity and damping
+    assert (
+        np.abs(arm.torques[0] - zero).max(axis=0).min() > 0.5 * np.abs(ref - zero).max(axis=0).min()
+    )  # the accelerations matter: not just gravity and damping
 
 
 # ------------------------------------------------------------------ the example
@@ -348,8 +350,13 @@ def test_execute_on_arm_rejects_bad_input(setup):
     with pytest.raises(ValueError, match="integer multiple >= 2"):
         execute_on_arm(fine, 1, simulator=sim)
     two = promp.FeedbackController.from_trajectory(
-        promp.ProMP(basis=promp.GaussianBasis(5), weight_mean=np.zeros(10),
-                    weight_cov=np.eye(10), duration=1.0).trajectory(np.linspace(0, 1, 11)))
+        promp.ProMP(
+            basis=promp.GaussianBasis(5),
+            weight_mean=np.zeros(10),
+            weight_cov=np.eye(10),
+            duration=1.0,
+        ).trajectory(np.linspace(0, 1, 11))
+    )
     with pytest.raises(ValueError, match="the controller has 2 DoFs but `simulator` has 7"):
         execute_on_arm(two, 1, simulator=sim)
 

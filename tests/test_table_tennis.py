@@ -62,8 +62,7 @@ def test_drag_flight_matches_an_independent_ode_solver():
         v = y[3:]
         return np.concatenate([v, -cd * np.linalg.norm(v) * v - [0, 0, G]])
 
-    sol = solve_ivp(rhs, (0, 0.6), np.concatenate([p0, v0]), rtol=1e-11, atol=1e-12,
-                    t_eval=[0.6])
+    sol = solve_ivp(rhs, (0, 0.6), np.concatenate([p0, v0]), rtol=1e-11, atol=1e-12, t_eval=[0.6])
     f = simulate_ball(p0, v0, 600, model=BallModel(drag=cd))
     assert_allclose(f.position[0, -1], sol.y[:3, 0], atol=2e-6)
     assert_allclose(f.velocity[0, -1], sol.y[3:, 0], atol=2e-6)
@@ -77,8 +76,12 @@ def test_bounce_restitution_and_friction():
     e, k = 0.9, 0.85
     h0 = 0.5  # drop height of the ball's bottom above the table top
     z0 = table.height + 0.02 + h0
-    f = simulate_ball([0.0, -0.5, z0], [0.4, 0.0, 0.0], 1000,
-                      model=BallModel(drag=0.0, table_restitution=e, table_friction=k))
+    f = simulate_ball(
+        [0.0, -0.5, z0],
+        [0.4, 0.0, 0.0],
+        1000,
+        model=BallModel(drag=0.0, table_restitution=e, table_friction=k),
+    )
     z = f.position[0, :, 2]
     i = int(np.argmax(f.velocity[0, :, 2] > 0))  # first step after the bounce
     apex = z[i:].max() - (table.height + 0.02)
@@ -250,6 +253,7 @@ def test_analytical_strokes_return_the_ball_to_the_target(player: AnalyticalPlay
     acc = np.diff(qd, axis=1) / dt
     runs = []
     for i in range(2):  # executed on the arm by inverse dynamics, tracking the stroke
+
         def policy(k, y, i=i):
             return acc[i, k] + 400.0 * (q[i, k] - y[:7]) + 40.0 * (qd[i, k] - y[7:])
 
@@ -326,8 +330,9 @@ def test_validation_errors(arm: RacketArm, player: AnalyticalPlayer):
     with pytest.raises(ValueError, match="q_init"):
         arm.inverse_kinematics([0, -1.6, 1.0], [0, 1, 0], q_init=np.zeros(6))
     with pytest.raises(ValueError, match="measurement_delay"):
-        arm.run(lambda k, y: np.zeros(7), q0=player.q_rest, n_steps=2, dt=0.002,
-                measurement_delay=-1)
+        arm.run(
+            lambda k, y: np.zeros(7), q0=player.q_rest, n_steps=2, dt=0.002, measurement_delay=-1
+        )
     with pytest.raises(ValueError, match="duration"):
         quintic([0.0], [0.0], [1.0], [0.0], 0.0, [0.0])
     with pytest.raises(TypeError, match="arm"):

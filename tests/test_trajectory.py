@@ -17,9 +17,13 @@ def _model(seed, *, n_dofs=2, n_basis=6, basis=None):
     basis = GaussianBasis(n_basis, margin=0.1) if basis is None else basis
     nw = n_dofs * basis.n_basis
     a = rng.standard_normal((nw, nw))
-    return ProMP(basis=basis, weight_mean=rng.standard_normal(nw),
-                 weight_cov=a @ a.T / nw + 0.1 * np.eye(nw), duration=T_,
-                 observation_noise=rng.uniform(0.01, 0.1, n_dofs))
+    return ProMP(
+        basis=basis,
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=a @ a.T / nw + 0.1 * np.eye(nw),
+        duration=T_,
+        observation_noise=rng.uniform(0.01, 0.1, n_dofs),
+    )
 
 
 def _activations(t):
@@ -48,8 +52,9 @@ def test_blend_matches_per_step_product_by_hand():
     assert_allclose(out_c.mean, out.mean, rtol=1e-12, atol=1e-12)
     assert_allclose(out_c.cov, out.cov, rtol=1e-12, atol=1e-14)
     # noise: the smallest of the components'
-    assert_allclose(out.observation_noise,
-                    np.min([tr.observation_noise for tr in trs], axis=0), rtol=0, atol=0)
+    assert_allclose(
+        out.observation_noise, np.min([tr.observation_noise for tr in trs], axis=0), rtol=0, atol=0
+    )
 
 
 def test_consistent_kinematics_keeps_positions_and_differentiates_them():
@@ -64,17 +69,22 @@ def test_consistent_kinematics_keeps_positions_and_differentiates_them():
     # the velocity mean is the time derivative of the blended position mean (finite
     # differences of the blend on shifted grids) ...
     h = 1e-6
-    fd = (promp.blend(PS, t + h, _activations).position_mean
-          - promp.blend(PS, t - h, _activations).position_mean) / (2 * h)
+    fd = (
+        promp.blend(PS, t + h, _activations).position_mean
+        - promp.blend(PS, t - h, _activations).position_mean
+    ) / (2 * h)
     assert_allclose(out.velocity_mean, fd, rtol=0, atol=1e-6 * np.abs(fd).max())
     # ... which the per-step velocity mean is not, while the activations change
     assert np.abs(ref.velocity_mean - fd).max() > 1e-2 * np.abs(fd).max()
     # the symmetric part of Cov(q, qd) is half the derivative of Cov(q, q)
-    fd_qq = (promp.blend(PS, t + h, _activations).cov[:, :d, :d]
-             - promp.blend(PS, t - h, _activations).cov[:, :d, :d]) / (2 * h)
+    fd_qq = (
+        promp.blend(PS, t + h, _activations).cov[:, :d, :d]
+        - promp.blend(PS, t - h, _activations).cov[:, :d, :d]
+    ) / (2 * h)
     qv = out.cov[:, :d, d:]
-    assert_allclose(0.5 * (qv + np.swapaxes(qv, 1, 2)), 0.5 * fd_qq, rtol=0,
-                    atol=1e-6 * np.abs(fd_qq).max())
+    assert_allclose(
+        0.5 * (qv + np.swapaxes(qv, 1, 2)), 0.5 * fd_qq, rtol=0, atol=1e-6 * np.abs(fd_qq).max()
+    )
     assert np.all(np.linalg.eigvalsh(out.cov)[:, 0] > 0)
     # the position rows of mean_dot are analytic and unchanged
     assert_allclose(out.mean_dot[:, :d], ref.mean_dot[:, :d], rtol=0, atol=0)
@@ -129,13 +139,14 @@ def test_consistent_blend_derivatives_approximate_finite_differences():
     t = np.linspace(0.1, T_ - 0.1, 200)
     h = 1e-6
     out = promp.blend(PS, t, _activations)
-    fd_mean = (promp.blend(PS, t + h, _activations).mean
-               - promp.blend(PS, t - h, _activations).mean) / (2 * h)
-    fd_cov = (promp.blend(PS, t + h, _activations).cov
-              - promp.blend(PS, t - h, _activations).cov) / (2 * h)
+    fd_mean = (
+        promp.blend(PS, t + h, _activations).mean - promp.blend(PS, t - h, _activations).mean
+    ) / (2 * h)
+    fd_cov = (
+        promp.blend(PS, t + h, _activations).cov - promp.blend(PS, t - h, _activations).cov
+    ) / (2 * h)
     inner = slice(1, -1)  # np.gradient is first order at the ends
-    assert_allclose(out.mean_dot[inner], fd_mean[inner], rtol=0,
-                    atol=2e-3 * np.abs(fd_mean).max())
+    assert_allclose(out.mean_dot[inner], fd_mean[inner], rtol=0, atol=2e-3 * np.abs(fd_mean).max())
     assert_allclose(out.cov_dot[inner], fd_cov[inner], rtol=0, atol=2e-3 * np.abs(fd_cov).max())
 
 
@@ -215,8 +226,12 @@ def test_blend_primitive_errors():
         promp.blend([batched, PS[1]], t, a)
     with pytest.raises(ValueError, match="`t` must lie within"):
         promp.blend(PS[:2], np.linspace(0, 2 * T_, 5), a)
-    singular = ProMP(basis=PS[0].basis, weight_mean=PS[0].weight_mean,
-                     weight_cov=np.zeros_like(PS[0].weight_cov), duration=T_)
+    singular = ProMP(
+        basis=PS[0].basis,
+        weight_mean=PS[0].weight_mean,
+        weight_cov=np.zeros_like(PS[0].weight_cov),
+        duration=T_,
+    )
     with pytest.raises(ValueError, match="singular state covariance"):
         promp.blend([PS[0], singular], t, a)
 

@@ -27,9 +27,14 @@ def _model(seed=0, *, n_dofs=3, n_basis=5, duration=T_, basis=None, **kw):
     basis = GaussianBasis(n_basis) if basis is None else basis
     nw = n_dofs * basis.n_basis
     a = rng.standard_normal((nw, nw))
-    return ProMP(basis=basis, weight_mean=rng.standard_normal(nw),
-                 weight_cov=a @ a.T / nw + 0.1 * np.eye(nw), duration=duration,
-                 observation_noise=np.full(n_dofs, 0.05), **kw)
+    return ProMP(
+        basis=basis,
+        weight_mean=rng.standard_normal(nw),
+        weight_cov=a @ a.T / nw + 0.1 * np.eye(nw),
+        duration=duration,
+        observation_noise=np.full(n_dofs, 0.05),
+        **kw,
+    )
 
 
 def _demos(n=3, steps=20, dofs=2, seed=0):
@@ -85,8 +90,11 @@ def test_fit_shapes_and_counts():
 def test_fit_non_increasing_times():
     times = [np.linspace(0, 1, 20) for _ in range(3)]
     times[1][7] = times[1][6]
-    with pytest.raises(ValueError, match=r"`times\[1\]` must be strictly increasing, got "
-                                         r"times\[1\]\[6\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"`times\[1\]` must be strictly increasing, got "
+        r"times\[1\]\[6\]",
+    ):
         ProMP.fit(_demos(), GaussianBasis(4), times=times)
     with pytest.raises(ValueError, match=r"`times\[0\]` must be strictly increasing"):
         ProMP.fit(_demos(1), GaussianBasis(4), times=[np.linspace(1, 0, 20)])
@@ -123,17 +131,25 @@ def test_fit_options():
 def test_constructor_validation():
     b = GaussianBasis(3)
     eye = np.eye(6)
-    with pytest.raises(ValueError, match=r"`weight_mean` length must be a multiple of "
-                                         r"basis.n_basis=3, got 5"):
+    with pytest.raises(
+        ValueError,
+        match=r"`weight_mean` length must be a multiple of "
+        r"basis.n_basis=3, got 5",
+    ):
         ProMP(basis=b, weight_mean=np.zeros(5), weight_cov=np.eye(5), duration=1.0)
     nonsym = eye.copy()
     nonsym[0, 1] = 0.5
     with pytest.raises(ValueError, match=r"`weight_cov` must be symmetric, got max \|C - C\^T\|"):
         ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=nonsym, duration=1.0)
-    with pytest.raises(ValueError, match="`weight_cov` must be positive semi-definite, got "
-                                         "smallest eigenvalue -1"):
-        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=np.diag([1, 1, 1, 1, 1, -1.0]),
-              duration=1.0)
+    with pytest.raises(
+        ValueError, match="`weight_cov` must be positive semi-definite, got smallest eigenvalue -1"
+    ):
+        ProMP(
+            basis=b,
+            weight_mean=np.zeros(6),
+            weight_cov=np.diag([1, 1, 1, 1, 1, -1.0]),
+            duration=1.0,
+        )
     with pytest.raises(ValueError, match=r"`weight_cov` must have shape \(6, 6\), got \(5, 5\)"):
         ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=np.eye(5), duration=1.0)
     with pytest.raises(ValueError, match="`weight_cov` must be finite"):
@@ -145,8 +161,9 @@ def test_constructor_validation():
     with pytest.raises(ValueError, match=r"give `duration` \(seconds\) or `phase`"):
         ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye)
     with pytest.raises(ValueError, match="`duration`=2.0 disagrees with phase.duration=1.0"):
-        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=2.0,
-              phase=LinearPhase(1.0))
+        ProMP(
+            basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=2.0, phase=LinearPhase(1.0)
+        )
     with pytest.raises(ValueError, match=r"`duration` must be > 0.0"):
         ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=-1.0)
     with pytest.raises(TypeError, match="`phase` must be a LinearPhase or SpeedProfilePhase"):
@@ -154,24 +171,36 @@ def test_constructor_validation():
     with pytest.raises(TypeError, match="`basis` must be a GaussianBasis or VonMisesBasis"):
         ProMP(basis=None, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0)
     with pytest.raises(ValueError, match="`dof_names` must be 2 distinct names"):
-        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0,
-              dof_names=("a", "a"))
+        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0, dof_names=("a", "a"))
     with pytest.raises(ValueError, match="`dof_names` must be 2 distinct names"):
         ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0, dof_names=("a",))
     with pytest.raises(ValueError, match="`observation_noise` must be >= 0"):
-        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0,
-              observation_noise=[-0.1, 0.1])
+        ProMP(
+            basis=b,
+            weight_mean=np.zeros(6),
+            weight_cov=eye,
+            duration=1.0,
+            observation_noise=[-0.1, 0.1],
+        )
     with pytest.raises(ValueError, match="`observation_noise` must be a scalar or have length 2"):
-        ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=eye, duration=1.0,
-              observation_noise=[0.1, 0.1, 0.1])
+        ProMP(
+            basis=b,
+            weight_mean=np.zeros(6),
+            weight_cov=eye,
+            duration=1.0,
+            observation_noise=[0.1, 0.1, 0.1],
+        )
     with pytest.raises(TypeError, match="`weight_mean` must be an array of numbers, got str"):
         ProMP(basis=b, weight_mean="zeros", weight_cov=eye, duration=1.0)
 
 
 # ---------------------------------------------------------------------------------- queries
 def test_times_outside_the_movement_and_non_increasing():
-    with pytest.raises(ValueError, match=r"`t` must lie within \[0, duration=1.5\] for a "
-                                         r"stroke basis, got range \[0, 2\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"`t` must lie within \[0, duration=1.5\] for a "
+        r"stroke basis, got range \[0, 2\]",
+    ):
         P.trajectory(np.linspace(0, 2.0, 5))
     with pytest.raises(ValueError, match=r"`t` must lie within \[0, duration=1.5\]"):
         P.trajectory([-0.1, 0.5])
@@ -184,8 +213,9 @@ def test_times_outside_the_movement_and_non_increasing():
     with pytest.raises(ValueError, match=r"`via_points\[0\].t` must lie within \[0, duration"):
         P.condition(1.7, position=np.zeros(3))
     with pytest.raises(ValueError, match=r"`via_points\[1\].t` must lie within"):
-        P.condition_on([ViaPoint(0.5, position=np.zeros(3)), ViaPoint(-0.5, velocity=[0.0],
-                                                                         dofs=[0])])
+        P.condition_on(
+            [ViaPoint(0.5, position=np.zeros(3)), ViaPoint(-0.5, velocity=[0.0], dofs=[0])]
+        )
     for f in (P.trajectory, P.mean_positions, P.position_cov):
         with pytest.raises(ValueError, match=r"`t` must be strictly increasing, got t\[1\]"):
             f([0.0, 0.5, 0.5])
@@ -225,8 +255,11 @@ def test_condition_bad_targets_and_stds():
         P.condition(0.5, position=[0.0, np.nan, 0.0])
     with pytest.raises(ValueError, match="`velocity` must be finite"):
         P.condition(0.5, velocity=[0.0, np.inf, 0.0])
-    with pytest.raises(ValueError, match=r"`via_points\[0\].position` must have 3 value\(s\) "
-                                         r"\(one per selected DoF\), got shape \(2,\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"`via_points\[0\].position` must have 3 value\(s\) "
+        r"\(one per selected DoF\), got shape \(2,\)",
+    ):
         P.condition(0.5, position=[0.0, 1.0])
     with pytest.raises(ValueError, match=r"`via_points\[0\].velocity` must have 1 value"):
         P.condition(0.5, velocity=[0.0, 1.0], dofs=[2])
@@ -234,8 +267,11 @@ def test_condition_bad_targets_and_stds():
         P.condition(0.5, position=np.zeros(3), position_std=-0.1)
     with pytest.raises(ValueError, match="`velocity_std` must be >= 0"):
         P.condition(0.5, velocity=np.zeros(3), velocity_std=[0.1, -0.1, 0.1])
-    with pytest.raises(ValueError, match=r"`via_points\[0\].position_std` must be a scalar or "
-                                         r"have length 3, got shape \(2,\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"`via_points\[0\].position_std` must be a scalar or "
+        r"have length 3, got shape \(2,\)",
+    ):
         P.condition(0.5, position=np.zeros(3), position_std=[0.1, 0.1])
     with pytest.raises(ValueError, match="`position_std` must be finite"):
         P.condition(0.5, position=np.zeros(3), position_std=np.nan)
@@ -310,8 +346,12 @@ def test_product_bad_primitives_and_activations():
         promp.product([P, q], [0.0, 0.0])
     with pytest.raises(ValueError, match="`activations` must be finite"):
         promp.product([P, q], [np.nan, 1.0])
-    singular = ProMP(basis=P.basis, weight_mean=P.weight_mean,
-                     weight_cov=np.zeros_like(P.weight_cov), duration=T_)
+    singular = ProMP(
+        basis=P.basis,
+        weight_mean=P.weight_mean,
+        weight_cov=np.zeros_like(P.weight_cov),
+        duration=T_,
+    )
     with pytest.raises(ValueError, match=r"`primitives\[1\]` has a singular covariance"):
         promp.product([P, singular])
 
@@ -406,8 +446,13 @@ def test_public_functions_leave_caller_arrays_unchanged(tmp_path):
         ph.z(x["t"]), ph.dz(x["t"]), ph.ddz(x["t"])
     SpeedProfilePhase.from_phase(x["t"], x["t"] ** 2 + x["t"])
 
-    p = ProMP(basis=b, weight_mean=x["mean"], weight_cov=x["cov"], duration=1.2,
-              observation_noise=x["noise"])
+    p = ProMP(
+        basis=b,
+        weight_mean=x["mean"],
+        weight_cov=x["cov"],
+        duration=1.2,
+        observation_noise=x["noise"],
+    )
     q = ProMP(basis=b, weight_mean=x["mean"][::-1], weight_cov=x["cov"], phase=spp)
     p.trajectory(x["t"])
     p.features(x["t"])
@@ -415,24 +460,38 @@ def test_public_functions_leave_caller_arrays_unchanged(tmp_path):
     p.position_cov(x["t"])
     p.sample(x["t"], 3, rng=0, with_noise=True)
     p.log_likelihood(x["obs"], x["t"])
-    c = p.condition(0.4, position=x["pos"], velocity=x["pos"], position_std=x["std"],
-                    velocity_std=x["std"], dofs=[0, 1])
+    c = p.condition(
+        0.4,
+        position=x["pos"],
+        velocity=x["pos"],
+        position_std=x["std"],
+        velocity_std=x["std"],
+        dofs=[0, 1],
+    )
     c.trajectory(x["t"])
     p.condition(0.4, position=x["pos_b"], position_std=x["std"]).sample(x["t"], 2, rng=1)
-    p.condition_on([ViaPoint(0.2, position=x["pos"], position_std=x["std"]),
-                    ViaPoint(0.9, velocity=x["pos"][:1], dofs=[1])])
+    p.condition_on(
+        [
+            ViaPoint(0.2, position=x["pos"], position_std=x["std"]),
+            ViaPoint(0.9, velocity=x["pos"][:1], dofs=[1]),
+        ]
+    )
     p.retimed(2.0).trajectory(x["t"])
     p.with_phase(spp).trajectory(x["t"])
-    q2 = ProMP(basis=b, weight_mean=x["mean"], weight_cov=x["cov"], duration=1.2,
-               observation_noise=x["noise"] * 2)
+    q2 = ProMP(
+        basis=b,
+        weight_mean=x["mean"],
+        weight_cov=x["cov"],
+        duration=1.2,
+        observation_noise=x["noise"] * 2,
+    )
     promp.product([p, q2], x["alpha"])
     promp.product([p, q2])
     promp.blend([p, q2], x["t"], x["acts"])
     promp.blend([p, q2], x["t"], x["acts"], kinematics="per_step")
     promp.blend([p.trajectory(x["t"]), q.trajectory(x["t"])], x["t"], lambda tt: x["acts"])
     ProMP.fit([x["demo0"], x["demo1"]], b, times=[x["demo_t0"], x["demo_t1"]], max_iter=30)
-    ProMP.fit([x["demo0"], x["demo1"]], b, times=[x["demo_t0"], x["demo_t1"]],
-              method="two_stage")
+    ProMP.fit([x["demo0"], x["demo1"]], b, times=[x["demo_t0"], x["demo_t1"]], method="two_stage")
     ProMP.fit(x["demo_arr"], b, dt=0.1, max_iter=30)
     ProMP.fit([x["demo0"]], VonMisesBasis(k), times=[x["demo_t0"]], period=0.5)
     ProMP.fit([x["demo0"]], b, phases=[np.linspace(0, 1, 20)])

@@ -95,8 +95,11 @@ def render() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true",
-                        help="exit 1 if docs/bad_input.md is out of date, write nothing")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 if docs/bad_input.md is out of date, write nothing",
+    )
     args = parser.parse_args(argv)
     text = render()
     if args.check:

@@ -143,9 +143,7 @@ def check_covariance(
     return c
 
 
-def check_std(
-    std: ArrayLike, name: str, n: int, *, allow_zero: bool = True
-) -> FloatArray:
+def check_std(std: ArrayLike, name: str, n: int, *, allow_zero: bool = True) -> FloatArray:
     """A scalar or length-``n`` array of standard deviations, broadcast to length ``n``."""
     s = check_array(std, name, ndim=(0, 1))
     if s.ndim == 0:

@@ -103,8 +103,12 @@ class GaussianBasis:
         return _softmax_derivatives(g, -diff / h, np.full_like(diff, -1.0 / h), d)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": "gaussian", "n_basis": self.n_basis, "width": self.width,
-                "margin": self.margin}
+        return {
+            "kind": "gaussian",
+            "n_basis": self.n_basis,
+            "width": self.width,
+            "margin": self.margin,
+        }
 
 
 @dataclass(frozen=True)

@@ -165,8 +165,9 @@ def _parse_via(text: str) -> tuple[float, list[float], float | None]:
     """``T:V,V,...`` or ``T:V,V,...@STD`` -> (t, values, std or None)."""
     m = _VIA.match(text.strip())
     if m is None:
-        raise CLIError(f"--via: expected T:V,V,... or T:V,V,...@STD (e.g. 0.5:1.0,2.0@0.01), "
-                       f"got {text!r}")
+        raise CLIError(
+            f"--via: expected T:V,V,... or T:V,V,...@STD (e.g. 0.5:1.0,2.0@0.01), got {text!r}"
+        )
     t = _number(m["t"], "--via time")
     values = _numbers(m["values"], "--via")
     std = None if m["std"] is None else _number(m["std"], "--via std")
@@ -217,72 +218,136 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"promp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    p = sub.add_parser("fit", help="learn a primitive from demonstration files",
-                       description="Learn a ProMP from demonstration files (one per "
-                       "demonstration) and write a model file.", epilog=_FIT_EPILOG,
-                       formatter_class=fmt)
+    p = sub.add_parser(
+        "fit",
+        help="learn a primitive from demonstration files",
+        description="Learn a ProMP from demonstration files (one per "
+        "demonstration) and write a model file.",
+        epilog=_FIT_EPILOG,
+        formatter_class=fmt,
+    )
     p.add_argument("demos", nargs="+", metavar="DEMO", help="demonstration files (.csv/.npy/.npz)")
     p.add_argument("-o", "--output", required=True, metavar="MODEL", help="model file to write")
-    p.add_argument("--n-basis", type=_positive_int, default=20, metavar="K",
-                   help="basis functions per DoF (default: 20)")
-    p.add_argument("--basis", choices=("gaussian", "vonmises"), default="gaussian",
-                   help="gaussian for strokes, vonmises for rhythmic movements (default: gaussian)")
+    p.add_argument(
+        "--n-basis",
+        type=_positive_int,
+        default=20,
+        metavar="K",
+        help="basis functions per DoF (default: 20)",
+    )
+    p.add_argument(
+        "--basis",
+        choices=("gaussian", "vonmises"),
+        default="gaussian",
+        help="gaussian for strokes, vonmises for rhythmic movements (default: gaussian)",
+    )
     _add_demo_options(p)
-    p.add_argument("--method", choices=("em", "two_stage"), default="em",
-                   help="em: EM with a prior, also learns the observation noise (default); "
-                   "two_stage: least squares per demo, then mean and covariance")
+    p.add_argument(
+        "--method",
+        choices=("em", "two_stage"),
+        default="em",
+        help="em: EM with a prior, also learns the observation noise (default); "
+        "two_stage: least squares per demo, then mean and covariance",
+    )
     p.set_defaults(func=_cmd_fit)
 
-    p = sub.add_parser("info", help="describe a model file",
-                       description="Print a model's DoFs, basis, duration, learner and fit "
-                       "statistics.", epilog=_INFO_EPILOG, formatter_class=fmt)
+    p = sub.add_parser(
+        "info",
+        help="describe a model file",
+        description="Print a model's DoFs, basis, duration, learner and fit statistics.",
+        epilog=_INFO_EPILOG,
+        formatter_class=fmt,
+    )
     p.add_argument("model", metavar="MODEL", help="model file")
     p.set_defaults(func=_cmd_info)
 
-    p = sub.add_parser("condition", help="condition a model on via-points",
-                       description="Condition a model on desired positions and/or velocities "
-                       "(seed eq. 8-11) and write the conditioned model.",
-                       epilog=_CONDITION_EPILOG, formatter_class=fmt)
+    p = sub.add_parser(
+        "condition",
+        help="condition a model on via-points",
+        description="Condition a model on desired positions and/or velocities "
+        "(seed eq. 8-11) and write the conditioned model.",
+        epilog=_CONDITION_EPILOG,
+        formatter_class=fmt,
+    )
     p.add_argument("model", metavar="MODEL", help="model file to read")
     p.add_argument("-o", "--output", required=True, metavar="MODEL", help="model file to write")
     p.add_argument("--at", type=float, metavar="T", help="time (s) of --position/--velocity")
     p.add_argument("--position", metavar="V,V,...", help="desired positions at --at")
     p.add_argument("--velocity", metavar="V,V,...", help="desired velocities at --at")
-    p.add_argument("--std", default="0", metavar="S",
-                   help="position standard deviation, one value or one per DoF (default: 0)")
-    p.add_argument("--velocity-std", default="0", metavar="S",
-                   help="velocity standard deviation, one value or one per DoF (default: 0)")
-    p.add_argument("--dofs", metavar="NAME_OR_INDEX,...",
-                   help="the DoFs the values refer to (default: all)")
-    p.add_argument("--via", action="append", default=[], metavar="T:V,V,...[@STD]",
-                   help="a position via-point; repeatable")
+    p.add_argument(
+        "--std",
+        default="0",
+        metavar="S",
+        help="position standard deviation, one value or one per DoF (default: 0)",
+    )
+    p.add_argument(
+        "--velocity-std",
+        default="0",
+        metavar="S",
+        help="velocity standard deviation, one value or one per DoF (default: 0)",
+    )
+    p.add_argument(
+        "--dofs", metavar="NAME_OR_INDEX,...", help="the DoFs the values refer to (default: all)"
+    )
+    p.add_argument(
+        "--via",
+        action="append",
+        default=[],
+        metavar="T:V,V,...[@STD]",
+        help="a position via-point; repeatable",
+    )
     p.set_defaults(func=_cmd_condition)
 
-    p = sub.add_parser("sample", help="draw trajectories from a model",
-                       description="Draw sample trajectories on evenly spaced times over the "
-                       "model's duration.", epilog=_SAMPLE_EPILOG, formatter_class=fmt)
+    p = sub.add_parser(
+        "sample",
+        help="draw trajectories from a model",
+        description="Draw sample trajectories on evenly spaced times over the model's duration.",
+        epilog=_SAMPLE_EPILOG,
+        formatter_class=fmt,
+    )
     p.add_argument("model", metavar="MODEL", help="model file")
-    p.add_argument("-n", "--n-samples", type=_positive_int, required=True, metavar="N",
-                   help="number of trajectories")
-    p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="output file, .csv or .npy")
+    p.add_argument(
+        "-n",
+        "--n-samples",
+        type=_positive_int,
+        required=True,
+        metavar="N",
+        help="number of trajectories",
+    )
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output file, .csv or .npy")
     p.add_argument("--seed", type=_seed, metavar="S", help="random seed (default: fresh)")
-    p.add_argument("--steps", type=_positive_int, default=100, metavar="M",
-                   help="time steps per trajectory (default: 100)")
+    p.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=100,
+        metavar="M",
+        help="time steps per trajectory (default: 100)",
+    )
     p.set_defaults(func=_cmd_sample)
 
-    p = sub.add_parser("plot", help="plot a model (and demonstrations) to an image",
-                       description="Plot a model to an image file (needs matplotlib: "
-                       "pip install \"promp[plot]\").", epilog=_PLOT_EPILOG, formatter_class=fmt)
+    p = sub.add_parser(
+        "plot",
+        help="plot a model (and demonstrations) to an image",
+        description='Plot a model to an image file (needs matplotlib: pip install "promp[plot]").',
+        epilog=_PLOT_EPILOG,
+        formatter_class=fmt,
+    )
     p.add_argument("model", metavar="MODEL", help="model file")
-    p.add_argument("-o", "--output", required=True, metavar="FIG",
-                   help="image file (.png, .pdf, .svg, ...)")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="FIG", help="image file (.png, .pdf, .svg, ...)"
+    )
     p.add_argument("--demos", nargs="+", metavar="DEMO", help="demonstration files to overlay")
     _add_demo_options(p)
-    p.add_argument("--n-samples", type=int, default=5, metavar="N",
-                   help="sample trajectories to draw (default: 5)")
-    p.add_argument("--seed", type=_seed, default=0, metavar="S",
-                   help="random seed of the samples (default: 0)")
+    p.add_argument(
+        "--n-samples",
+        type=int,
+        default=5,
+        metavar="N",
+        help="sample trajectories to draw (default: 5)",
+    )
+    p.add_argument(
+        "--seed", type=_seed, default=0, metavar="S", help="random seed of the samples (default: 0)"
+    )
     p.add_argument("--title", help="figure title (default: the model file name)")
     p.set_defaults(func=_cmd_plot)
 
@@ -294,12 +359,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_demo_options(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--time-column", metavar="NAME",
-                   help="column holding the sample times (default: 't' or 'time' if present)")
-    g.add_argument("--dt", type=_positive_float, metavar="DT",
-                   help="common sampling period in seconds")
-    p.add_argument("--columns", metavar="A,B,...",
-                   help="DoF columns to use, in order (names or indices; default: all others)")
+    g.add_argument(
+        "--time-column",
+        metavar="NAME",
+        help="column holding the sample times (default: 't' or 'time' if present)",
+    )
+    g.add_argument(
+        "--dt", type=_positive_float, metavar="DT", help="common sampling period in seconds"
+    )
+    p.add_argument(
+        "--columns",
+        metavar="A,B,...",
+        help="DoF columns to use, in order (names or indices; default: all others)",
+    )
 
 
 # --------------------------------------------------------------------------- helpers
@@ -313,8 +385,7 @@ def _check_output(path: str, suffixes: Sequence[str] | None = None) -> None:
         raise CLIError(f"output {path!r} must end in {' or '.join(suffixes)}")
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
-        raise CLIError(f"cannot write {path!r}: directory {os.path.dirname(path)!r} does not "
-                       "exist")
+        raise CLIError(f"cannot write {path!r}: directory {os.path.dirname(path)!r} does not exist")
     if os.path.isdir(path):
         raise CLIError(f"cannot write {path!r}: it is a directory")
 
@@ -329,8 +400,10 @@ def _load_model(path: str) -> ProMP:
 
 def _unbatched(model: ProMP, path: str, what: str) -> None:
     if model.batch_shape:
-        raise CLIError(f"{path!r} holds a batched model ({model.batch_shape[0]} targets); "
-                       f"{what} needs a single primitive")
+        raise CLIError(
+            f"{path!r} holds a batched model ({model.batch_shape[0]} targets); "
+            f"{what} needs a single primitive"
+        )
 
 
 def _dof_label(model: ProMP) -> str:
@@ -339,12 +412,11 @@ def _dof_label(model: ProMP) -> str:
     return f"{model.n_dofs} DoF{'s' if model.n_dofs != 1 else ''}{names}"
 
 
-def _read(args: argparse.Namespace, paths: Sequence[str], progress: bool = False
-          ) -> Demonstrations:
+def _read(args: argparse.Namespace, paths: Sequence[str], progress: bool = False) -> Demonstrations:
     cols = None if args.columns is None else _names(args.columns, "--columns")
-    return read_demos(paths, time_column=args.time_column, dt=args.dt, columns=cols,
-                      progress=progress)
-
+    return read_demos(
+        paths, time_column=args.time_column, dt=args.dt, columns=cols, progress=progress
+    )
 
 
 class _EMBar:
@@ -377,17 +449,27 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     many = len(args.demos) >= PROGRESS_MIN_DEMOS
     data = _read(args, args.demos, progress=many)
     if data.times is None:
-        raise CLIError(f"{data.paths[0]}: no sample times (no 't' or 'time' column); give "
-                       "--time-column NAME or --dt DT")
+        raise CLIError(
+            f"{data.paths[0]}: no sample times (no 't' or 'time' column); give "
+            "--time-column NAME or --dt DT"
+        )
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
     if many:
-        _status(f"fitting {data.n_demos} demonstrations ({data.n_dofs} DoFs, {args.n_basis} "
-                f"{args.basis} basis functions, {args.method}) ...")
+        _status(
+            f"fitting {data.n_demos} demonstrations ({data.n_dofs} DoFs, {args.n_basis} "
+            f"{args.basis} basis functions, {args.method}) ..."
+        )
     start = time.perf_counter()
     bar = _em_progress(many and args.method == "em")
     try:
-        model = ProMP.fit(list(data.demos), basis, times=list(data.times), method=args.method,
-                          dof_names=data.dof_names, callback=bar)
+        model = ProMP.fit(
+            list(data.demos),
+            basis,
+            times=list(data.times),
+            method=args.method,
+            dof_names=data.dof_names,
+            callback=bar,
+        )
     finally:
         if bar is not None:
             bar.close()
@@ -398,9 +480,12 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     how = str(info.get("method", args.method))
     if how == "em":
         how += f": {info.get('n_iter')} iterations, " + (
-            "converged" if info.get("converged") else "NOT converged")
-    print(f"wrote {args.output}: {data.n_demos} demonstrations, {_dof_label(model)}, "
-          f"duration {model.duration:.4g} s, {how}")
+            "converged" if info.get("converged") else "NOT converged"
+        )
+    print(
+        f"wrote {args.output}: {data.n_demos} demonstrations, {_dof_label(model)}, "
+        f"duration {model.duration:.4g} s, {how}"
+    )
     return EXIT_OK
 
 
@@ -409,34 +494,56 @@ def _cmd_info(args: argparse.Namespace) -> int:
     names = model.dof_names or tuple(f"q{i}" for i in range(model.n_dofs))
     rows: list[tuple[str, str]] = [
         ("model", args.model),
-        ("DoFs", f"{model.n_dofs}: {', '.join(names)}"
-         + ("" if model.dof_names else " (unnamed)")),
+        ("DoFs", f"{model.n_dofs}: {', '.join(names)}" + ("" if model.dof_names else " (unnamed)")),
     ]
     b = model.basis.to_dict()
-    params = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                       for k, v in b.items() if k not in ("kind", "n_basis"))
-    rows.append(("basis", f"{b['kind']}, {model.n_basis} functions per DoF"
-                 + (f" ({params})" if params else "")))
+    params = ", ".join(
+        f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+        for k, v in b.items()
+        if k not in ("kind", "n_basis")
+    )
+    rows.append(
+        (
+            "basis",
+            f"{b['kind']}, {model.n_basis} functions per DoF" + (f" ({params})" if params else ""),
+        )
+    )
     ph = model.phase.to_dict() if model.phase is not None else {"kind": "linear"}
     rows.append(("duration", f"{model.duration:.6g} s ({ph['kind']} phase)"))
-    rows.append(("weights", f"{model.n_weights}"
-                 + (f", batched: {model.batch_shape[0]} targets" if model.batch_shape else "")))
+    rows.append(
+        (
+            "weights",
+            f"{model.n_weights}"
+            + (f", batched: {model.batch_shape[0]} targets" if model.batch_shape else ""),
+        )
+    )
     if model.observation_noise is not None:
-        rows.append(("noise std", ", ".join(f"{n} {s:.4g}" for n, s in
-                                            zip(names, model.observation_noise, strict=True))))
+        rows.append(
+            (
+                "noise std",
+                ", ".join(
+                    f"{n} {s:.4g}" for n, s in zip(names, model.observation_noise, strict=True)
+                ),
+            )
+        )
     info = model.fit_info
     if info:
         learner = str(info.get("method", "unknown"))
         learner += {"em": " (EM with a prior)", "two_stage": " (two-stage estimate)"}.get(
-            learner, "")
+            learner, ""
+        )
         if info.get("n_demos") is not None:
             learner += f", {info['n_demos']} demonstrations"
         rows.append(("learner", learner))
         if info.get("n_iter") is not None:
             conv = info.get("converged")
-            rows.append(("iterations", f"{info['n_iter']}"
-                         + ("" if conv is None else " (converged)" if conv
-                            else " (not converged)")))
+            rows.append(
+                (
+                    "iterations",
+                    f"{info['n_iter']}"
+                    + ("" if conv is None else " (converged)" if conv else " (not converged)"),
+                )
+            )
         ll = info.get("log_likelihood")
         if isinstance(ll, (int, float)):
             rows.append(("log-likelihood", f"{ll:.6g}"))
@@ -444,11 +551,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
         rows.append(("learner", "unknown (no fit information in the file)"))
     for i, vp in enumerate(model.via_points):
         parts = [f"t={vp.t:g}"]
-        for kind, val, std in (("position", vp.position, vp.position_std),
-                               ("velocity", vp.velocity, vp.velocity_std)):
+        for kind, val, std in (
+            ("position", vp.position, vp.position_std),
+            ("velocity", vp.velocity, vp.velocity_std),
+        ):
             if val is not None:
-                parts.append(f"{kind} {np.round(np.asarray(val), 6).tolist()} "
-                             f"std {np.round(np.asarray(std), 6).tolist()}")
+                parts.append(
+                    f"{kind} {np.round(np.asarray(val), 6).tolist()} "
+                    f"std {np.round(np.asarray(std), 6).tolist()}"
+                )
         if vp.dofs is not None:
             parts.append(f"dofs {list(vp.dofs)}")
         rows.append((f"via-point {i}", ", ".join(parts)))
@@ -474,8 +585,12 @@ def _resolve_dofs(model: ProMP, text: str | None) -> list[int | str] | None:
         else:
             have = f"names {', '.join(names)} or " if names else ""
             raise CLIError(f"--dofs: unknown DoF {tok!r}; use {have}indices 0..{model.n_dofs - 1}")
-    if len({model.dof_names.index(j) if isinstance(j, str) else j  # type: ignore[union-attr]
-            for j in out}) != len(out):
+    if len(
+        {
+            model.dof_names.index(j) if isinstance(j, str) else j  # type: ignore[union-attr]
+            for j in out
+        }
+    ) != len(out):
         raise CLIError(f"--dofs: names a DoF twice: {text!r}")
     return out
 
@@ -486,8 +601,9 @@ def _sized(values: list[float], n: int, option: str, model: ProMP, scalar_ok: bo
     if len(values) != n:
         which = "the selected DoFs" if n != model.n_dofs else f"the model has {_dof_label(model)}"
         one = "one value or " if scalar_ok else ""
-        raise CLIError(f"{option}: got {len(values)} value(s), expected {one}{n} (one per "
-                       f"DoF; {which})")
+        raise CLIError(
+            f"{option}: got {len(values)} value(s), expected {one}{n} (one per DoF; {which})"
+        )
     return values
 
 
@@ -499,8 +615,10 @@ def _cmd_condition(args: argparse.Namespace) -> int:
     if args.at is not None and not has_target:
         raise CLIError("--at needs --position and/or --velocity")
     if args.at is None and not args.via:
-        raise CLIError("nothing to condition on: give --at T with --position/--velocity, "
-                       "and/or --via T:V,V,...")
+        raise CLIError(
+            "nothing to condition on: give --at T with --position/--velocity, "
+            "and/or --via T:V,V,..."
+        )
     model = _load_model(args.model)
     dofs = _resolve_dofs(model, args.dofs)
     n = model.n_dofs if dofs is None else len(dofs)
@@ -511,12 +629,21 @@ def _cmd_condition(args: argparse.Namespace) -> int:
             raise CLIError(f"{name} must be >= 0, got {text}")
     vps: list[ViaPoint] = []
     if args.at is not None:
-        pos = None if args.position is None else _sized(
-            _numbers(args.position, "--position"), n, "--position", model, False)
-        vel = None if args.velocity is None else _sized(
-            _numbers(args.velocity, "--velocity"), n, "--velocity", model, False)
-        vps.append(ViaPoint(args.at, position=pos, velocity=vel, position_std=std,
-                            velocity_std=vstd, dofs=dofs))
+        pos = (
+            None
+            if args.position is None
+            else _sized(_numbers(args.position, "--position"), n, "--position", model, False)
+        )
+        vel = (
+            None
+            if args.velocity is None
+            else _sized(_numbers(args.velocity, "--velocity"), n, "--velocity", model, False)
+        )
+        vps.append(
+            ViaPoint(
+                args.at, position=pos, velocity=vel, position_std=std, velocity_std=vstd, dofs=dofs
+            )
+        )
     for text in args.via:
         t, values, s = _parse_via(text)
         vals = _sized(values, n, f"--via {text}", model, False)
@@ -540,8 +667,14 @@ def _cmd_sample(args: argparse.Namespace) -> int:
         np.save(args.output, samples, allow_pickle=False)
     else:
         names = model.dof_names or tuple(f"q{i}" for i in range(d))
-        table = np.concatenate([np.repeat(np.arange(ns), m)[:, None],
-                                np.tile(t, ns)[:, None], samples.reshape(ns * m, d)], axis=1)
+        table = np.concatenate(
+            [
+                np.repeat(np.arange(ns), m)[:, None],
+                np.tile(t, ns)[:, None],
+                samples.reshape(ns * m, d),
+            ],
+            axis=1,
+        )
         import csv
 
         with open(args.output, "w", newline="", encoding="utf-8") as f:
@@ -561,18 +694,29 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if args.demos:
         data = _read(args, args.demos)
         if data.n_dofs != model.n_dofs:
-            raise CLIError(f"{data.paths[0]}: demonstrations have {data.n_dofs} DoF columns, "
-                           f"the model has {_dof_label(model)}")
+            raise CLIError(
+                f"{data.paths[0]}: demonstrations have {data.n_dofs} DoF columns, "
+                f"the model has {_dof_label(model)}"
+            )
         demos, times = list(data.demos), data.times
-        if (data.dof_names is not None and model.dof_names is not None
-                and data.dof_names != model.dof_names
-                and set(data.dof_names) == set(model.dof_names)):
+        if (
+            data.dof_names is not None
+            and model.dof_names is not None
+            and data.dof_names != model.dof_names
+            and set(data.dof_names) == set(model.dof_names)
+        ):
             order = [data.dof_names.index(n) for n in model.dof_names]
             demos = [y[:, order] for y in demos]
     from .plotting import plot_primitive
 
-    fig = plot_primitive(model, demos=demos, demo_times=times, n_samples=args.n_samples,
-                         rng=args.seed, title=args.title or os.path.basename(args.model))
+    fig = plot_primitive(
+        model,
+        demos=demos,
+        demo_times=times,
+        n_samples=args.n_samples,
+        rng=args.seed,
+        title=args.title or os.path.basename(args.model),
+    )
     try:
         fig.savefig(args.output, dpi=120)
     finally:
@@ -590,8 +734,9 @@ def _cmd_reproduce(argv: list[str]) -> int:
     except ModuleNotFoundError as exc:
         if exc.name not in ("promp.experiments", name):
             raise
-        raise CLIError(f"'promp reproduce' is not available: this installation has no {name} "
-                       "module yet") from None
+        raise CLIError(
+            f"'promp reproduce' is not available: this installation has no {name} module yet"
+        ) from None
     code = module.main(argv)
     return EXIT_OK if code is None else int(code)
 
@@ -623,8 +768,10 @@ def main(argv: list[str] | None = None) -> int:
         try:
             code = _run(args)
         except MemoryError:
-            print("promp: error: not enough memory for this request (fewer samples or steps)",
-                  file=sys.stderr)
+            print(
+                "promp: error: not enough memory for this request (fewer samples or steps)",
+                file=sys.stderr,
+            )
             return EXIT_ERROR
         except (CLIError, ValueError, TypeError, OSError, ImportError) as exc:
             _print_warnings(caught)
@@ -647,8 +794,9 @@ def _run(args: list[str]) -> int:
     except SystemExit as exc:  # --help and --version print, then exit 0
         return int(exc.code) if isinstance(exc.code, int) else EXIT_OK
     if ns.command is None:
-        raise CLIError("choose a command: fit, info, condition, sample, plot or reproduce "
-                       "(see 'promp --help')")
+        raise CLIError(
+            "choose a command: fit, info, condition, sample, plot or reproduce (see 'promp --help')"
+        )
     return int(ns.func(ns))
 
 

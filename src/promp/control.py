@@ -42,8 +42,6 @@ from .trajectory import TrajectoryDistribution
 FloatArray = NDArray[np.float64]
 
 
-
-
 def uniform_dt(t: FloatArray, *, min_steps: int = 3, who: str = "the controller") -> float:
     """The step of a uniform time grid, or a ``ValueError`` saying how to make one."""
     if t.shape[0] < min_steps:
@@ -87,8 +85,7 @@ def _regularizer(dist: TrajectoryDistribution, regularization: Any) -> FloatArra
     if r.ndim == 1:
         if r.shape != (s,) or np.any(r < 0):
             raise ValueError(
-                f"`regularization` must be >= 0 with shape ({s},) (variances of [q, qd]), "
-                f"got {r}"
+                f"`regularization` must be >= 0 with shape ({s},) (variances of [q, qd]), got {r}"
             )
         return np.diag(r)
     return check_covariance(r, "regularization", s)
@@ -105,7 +102,7 @@ def _tri_solve(lf: FloatArray, b: FloatArray, *, transpose: bool = False) -> Flo
     rows = range(m - 1, -1, -1) if transpose else range(m)
     for i in rows:
         if transpose:  # row i of L^T is column i of L, entries below the diagonal
-            acc = np.einsum("nj,njk->nk", lf[:, i + 1:, i], x[:, i + 1:])
+            acc = np.einsum("nj,njk->nk", lf[:, i + 1 :, i], x[:, i + 1 :])
         else:
             acc = np.einsum("nj,njk->nk", lf[:, i, :i], x[:, :i])
         x[:, i] = (b[:, i] - acc) / lf[:, i, i, None]
@@ -141,8 +138,10 @@ def _psd_sqrt_factor(a: FloatArray) -> FloatArray:
         return vec * np.sqrt(np.maximum(ev, 0.0))[..., None, :]
 
 
-_NOT_FINITE = ("controller {name} is not finite; the distribution's covariance is too close to "
-               "singular: pass a larger `regularization`")
+_NOT_FINITE = (
+    "controller {name} is not finite; the distribution's covariance is too close to "
+    "singular: pass a larger `regularization`"
+)
 
 
 class ControlNoiseWarning(UserWarning):
@@ -150,7 +149,11 @@ class ControlNoiseWarning(UserWarning):
 
 
 def _match_moments(
-    f: FloatArray, sig: FloatArray, sig_r: FloatArray, ad: FloatArray, bd: FloatArray,
+    f: FloatArray,
+    sig: FloatArray,
+    sig_r: FloatArray,
+    ad: FloatArray,
+    bd: FloatArray,
     noise: FloatArray,
     warn: bool,
 ) -> FloatArray:
@@ -292,9 +295,7 @@ class FeedbackController:
         ((101, 1, 2), (101, 1), (101, 1, 1))
         """
         if not isinstance(dist, TrajectoryDistribution):
-            raise TypeError(
-                f"`dist` must be a TrajectoryDistribution, got {type(dist).__name__}"
-            )
+            raise TypeError(f"`dist` must be a TrajectoryDistribution, got {type(dist).__name__}")
         if dist.batch_shape:
             raise ValueError("`dist` is batched; derive one controller per member")
         if method not in ("discrete", "continuous"):
@@ -344,8 +345,9 @@ class FeedbackController:
 
         if method == "discrete":
             try:
-                gain = _match_moments(f, sig, sig_r, ad, bd, su[:-1] / dt,
-                                      warn=control_noise is not None)  # (n-1, D, 2D)
+                gain = _match_moments(
+                    f, sig, sig_r, ad, bd, su[:-1] / dt, warn=control_noise is not None
+                )  # (n-1, D, 2D)
             except np.linalg.LinAlgError:  # e.g. a (numerically) zero Sigma_t + R
                 raise ValueError(_NOT_FINITE.format(name="K")) from None
             ff = (bd_pinv @ (mu[1:] - mu[:-1] @ ad.T)[..., None])[..., 0] - np.einsum(
@@ -365,9 +367,7 @@ class FeedbackController:
             else:
                 # Only the symmetric part of Cov(qd, qdd) is known: take it symmetric
                 cd = np.asarray(dist.cov_dot)
-                rate = np.concatenate(
-                    [cd[:, d:, :d] - sig[:, d:, d:], 0.5 * cd[:, d:, d:]], axis=2
-                )
+                rate = np.concatenate([cd[:, d:, :d] - sig[:, d:, d:], 0.5 * cd[:, d:, d:]], axis=2)
             # B^+ (Cov(ydot, y) - A Sigma - B Sigma_u B^T / 2): the velocity rows
             m = rate.copy()
             m[:, :, d:] -= 0.5 * su
@@ -379,8 +379,9 @@ class FeedbackController:
                 raise ValueError(_NOT_FINITE.format(name=name))
         return cls(_ro(dist.t), _ro(gain), _ro(ff), _ro(su), _ro(mu[0]), _ro(sig[0]), method)
 
-    def control(self, step: int, state: ArrayLike, *, rng: Any = None,
-                noise: bool = False) -> FloatArray:
+    def control(
+        self, step: int, state: ArrayLike, *, rng: Any = None, noise: bool = False
+    ) -> FloatArray:
         """The control ``u = K y + k`` (plus ``eps_u`` if ``noise``) for one state at ``step``.
 
         For use inside a robot loop: ``state`` is ``(2D,)`` or a batch ``(n, 2D)``.
@@ -408,8 +409,7 @@ class FeedbackController:
         u = y @ self.K[i].T + self.k[i]
         if noise:
             gen = check_rng(rng)
-            fac = np.linalg.cholesky(self.control_noise[i] / self.dt
-                                     + 1e-300 * np.eye(self.n_dofs))
+            fac = np.linalg.cholesky(self.control_noise[i] / self.dt + 1e-300 * np.eye(self.n_dofs))
             u = u + gen.standard_normal(u.shape) @ fac.T
         return u
 
@@ -436,9 +436,11 @@ def _noise_factors(su: FloatArray, dt: float) -> FloatArray:
     return v * np.sqrt(np.maximum(w, 0.0))[..., None, :]
 
 
-_DIVERGES = ("the closed loop diverges ({what} overflow): the controller's gains are too large "
-             "for its time step; derive it on a finer grid, with method='discrete', or with a "
-             "larger `regularization`")
+_DIVERGES = (
+    "the closed loop diverges ({what} overflow): the controller's gains are too large "
+    "for its time step; derive it on a finer grid, with method='discrete', or with a "
+    "larger `regularization`"
+)
 
 
 @np.errstate(over="ignore", invalid="ignore")  # an overflow is reported below, as an error
@@ -557,10 +559,16 @@ def closed_loop_moments(
         )
     d, n, dt = controller.n_dofs, controller.n_steps, controller.dt
     s = 2 * d
-    m0 = controller.initial_mean if initial_mean is None else check_array(
-        initial_mean, "initial_mean", shape=(s,))
-    c0 = controller.initial_cov if initial_cov is None else check_covariance(
-        initial_cov, "initial_cov", s)
+    m0 = (
+        controller.initial_mean
+        if initial_mean is None
+        else check_array(initial_mean, "initial_mean", shape=(s,))
+    )
+    c0 = (
+        controller.initial_cov
+        if initial_cov is None
+        else check_covariance(initial_cov, "initial_cov", s)
+    )
     ad, bd = discrete_matrices(d, dt)
     mcl = ad[None] + bd[None] @ controller.K  # (n, 2D, 2D)
     noise = bd[None] @ (controller.control_noise / dt) @ bd.T[None]

@@ -85,8 +85,6 @@ class _Table:
         return f"line {self.lines[row]}" if self.lines is not None else f"row {row}"
 
 
-
-
 def _format(path: str) -> str:
     ext = os.path.splitext(path)[1].lower()
     if ext not in (".csv", ".npy", ".npz"):
@@ -139,8 +137,9 @@ def _read_csv(path: str) -> _Table:
         )
     if any(not c for c in names):
         col = names.index("") + 1
-        raise DemoFileError(f"{path}: header row (line {header_line}) has an empty name in "
-                            f"column {col}")
+        raise DemoFileError(
+            f"{path}: header row (line {header_line}) has an empty name in column {col}"
+        )
     dup = sorted({c for c in names if names.count(c) > 1})
     if dup:
         raise DemoFileError(f"{path}: header row names column(s) {dup} more than once")
@@ -190,8 +189,11 @@ def _header_fits(fp: Any, available: int) -> str | None:
     header numpy would read). numpy allocates the whole array before reading any data."""
     try:
         major, _ = np.lib.format.read_magic(fp)
-        reader = (np.lib.format.read_array_header_1_0 if major == 1
-                  else np.lib.format.read_array_header_2_0)
+        reader = (
+            np.lib.format.read_array_header_1_0
+            if major == 1
+            else np.lib.format.read_array_header_2_0
+        )
         shape, _, dtype = reader(fp)
     except (ValueError, OSError, EOFError):
         return None  # numpy's own reading reports it
@@ -261,8 +263,9 @@ def _read_array(path: str, ext: str) -> _Table:
             if tkey is not None:
                 times = _numeric(arrays[tkey], path, f"array {tkey!r}")
                 if times.ndim != 1:
-                    raise DemoFileError(f"{path}: array {tkey!r} must be 1-D, got shape "
-                                        f"{times.shape}")
+                    raise DemoFileError(
+                        f"{path}: array {tkey!r} must be 1-D, got shape {times.shape}"
+                    )
             if "dof_names" in arrays:
                 dn = arrays["dof_names"]
                 if dn.dtype.kind != "U" or dn.ndim != 1:
@@ -280,9 +283,7 @@ def _read_array(path: str, ext: str) -> _Table:
         raise DemoFileError(f"{path}: expected a numeric array")
     data = _numeric(raw, path, what)
     if data.ndim != 2:
-        raise DemoFileError(
-            f"{path}: {what} must be 2-D (n_steps, n_dofs), got shape {data.shape}"
-        )
+        raise DemoFileError(f"{path}: {what} must be 2-D (n_steps, n_dofs), got shape {data.shape}")
     if names is not None and len(names) != data.shape[1]:
         raise DemoFileError(
             f"{path}: `dof_names` has {len(names)} names for {data.shape[1]} columns"
@@ -355,18 +356,23 @@ def _split(
     times = tab.times
     if time_column is not None:
         if times is not None:
-            raise DemoFileError(f"{tab.path}: the file has its own times 't'; drop the time "
-                                "column option")
+            raise DemoFileError(
+                f"{tab.path}: the file has its own times 't'; drop the time column option"
+            )
         tcol = _column(tab, time_column, "time column")
         if sel is not None and tcol in sel:
-            raise DemoFileError(f"{tab.path}: column {time_column!r} is the time column; it "
-                                "cannot also be a DoF")
+            raise DemoFileError(
+                f"{tab.path}: column {time_column!r} is the time column; it cannot also be a DoF"
+            )
     elif times is not None:
         if dt is not None:
             raise DemoFileError(f"{tab.path}: the file has its own times 't'; drop `dt`")
     elif tab.names is not None:
-        found = [i for i, c in enumerate(tab.names)
-                 if c.lower() in TIME_NAMES and (sel is None or i not in sel)]
+        found = [
+            i
+            for i, c in enumerate(tab.names)
+            if c.lower() in TIME_NAMES and (sel is None or i not in sel)
+        ]
         if found and dt is not None:
             if not explicit:
                 raise DemoFileError(
@@ -466,8 +472,11 @@ def read_demos(
         if use is None and names is not None and tab.names is not None:
             # match later files by the first named file's columns (any order)
             missing = [c for c in names if c not in tab.names]
-            extra = [c for c in tab.names if c not in names and c.lower() not in TIME_NAMES
-                     and c != time_column]
+            extra = [
+                c
+                for c in tab.names
+                if c not in names and c.lower() not in TIME_NAMES and c != time_column
+            ]
             if missing or extra:
                 raise DemoFileError(
                     f"{path}: columns do not match {first_named}: "
@@ -486,8 +495,9 @@ def read_demos(
             if names is None:
                 names, first_named = n, path
             elif n != names:
-                raise DemoFileError(f"{path}: DoF columns {list(n)} do not match {first_named}: "
-                                    f"{list(names)}")
+                raise DemoFileError(
+                    f"{path}: DoF columns {list(n)} do not match {first_named}: {list(names)}"
+                )
         demos.append(_ro(y))
         times.append(None if t is None else _ro(t))
     out_times: tuple[FloatArray, ...] | None
@@ -514,5 +524,11 @@ def _progress(files: list[str], show: bool) -> Iterable[str]:
         from tqdm import tqdm
     except ImportError:  # the optional extra promp[progress]; quietly go without a bar
         return files
-    return tqdm(files, desc="reading demonstrations", unit="file", file=sys.stderr,
-                leave=False, disable=None)
+    return tqdm(
+        files,
+        desc="reading demonstrations",
+        unit="file",
+        file=sys.stderr,
+        leave=False,
+        disable=None,
+    )

@@ -593,8 +593,9 @@ def simulate_dmp(
     # The held-acceleration PD loop diverges on too coarse a grid: refuse rather than return
     # states that grow without bound (and overflow to inf/NaN on a long grid).
     kp, kd = dmp.stiffness, dmp.damping
-    loop = np.array([[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt],
-                     [-kp * dt, 1.0 - kd * dt]])
+    loop = np.array(
+        [[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt], [-kp * dt, 1.0 - kd * dt]]
+    )
     rho = float(np.max(np.abs(np.linalg.eigvals(loop))))
     if rho > 1.0 + 1e-9:
         raise ValueError(

@@ -261,8 +261,9 @@ class ShapeResult:
             start_error_conditioned_exact=_ro(cols["start_error_conditioned_exact"]),
             observation_noise=_ro(np.stack(noise)),  # type: ignore[arg-type]
             weight_cov_rank=_ro([_rank(m.weight_cov) for m in models], np.intp),
-            converged=_ro([bool((m.fit_info or {}).get("converged", True)) for m in models],
-                          np.bool_),
+            converged=_ro(
+                [bool((m.fit_info or {}).get("converged", True)) for m in models], np.bool_
+            ),
         )
 
     @property
@@ -340,15 +341,22 @@ class LasaEvaluation:
         RMSE (mm) of the unconditioned mean and of the start-conditioned predictions (std =
         observation noise, and exact).
         """
-        cols = [("LL/step", "mean_log_likelihood_per_step"), ("RMSE mean", "mean_rmse"),
-                ("RMSE start σ", "mean_rmse_conditioned"),
-                ("RMSE start exact", "mean_rmse_conditioned_exact")]
+        cols = [
+            ("LL/step", "mean_log_likelihood_per_step"),
+            ("RMSE mean", "mean_rmse"),
+            ("RMSE start σ", "mean_rmse_conditioned"),
+            ("RMSE start exact", "mean_rmse_conditioned_exact"),
+        ]
         if not self.condition_on_start:
             cols = cols[:2]
         head = ["shape"] + [f"{_LABELS.get(m, m)} {c}" for m in self.methods for c, _ in cols]
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        table = np.array([[getattr(self.result(n, m), a) for m in self.methods for _, a in cols]
-                          for n in self.names])
+        table = np.array(
+            [
+                [getattr(self.result(n, m), a) for m in self.methods for _, a in cols]
+                for n in self.names
+            ]
+        )
         for n, row in zip(self.names, table, strict=True):
             lines.append("| " + " | ".join([n] + [_fmt(v, digits) for v in row]) + " |")
         with warnings.catch_warnings():  # all-NaN columns (failed runs) print as n/a
@@ -366,8 +374,9 @@ def _progress(items: list[str], show: bool) -> Iterable[str]:
         from tqdm import tqdm
     except ImportError:  # the optional extra promp[progress]; quietly go without a bar
         return items
-    return tqdm(items, desc="LASA leave-one-out", unit="shape", file=sys.stderr, leave=False,
-                disable=None)
+    return tqdm(
+        items, desc="LASA leave-one-out", unit="shape", file=sys.stderr, leave=False, disable=None
+    )
 
 
 def _check_names(names: Sequence[str] | None) -> tuple[str, ...]:
@@ -464,12 +473,27 @@ def lasa_leave_one_out(
                 with warnings.catch_warnings():
                     # recorded per fold in ShapeResult.converged instead of warned 7 times
                     warnings.simplefilter("ignore", ConvergenceWarning)
-                    model = ProMP.fit([shape.positions[i] for i in train], basis,
-                                      times=[shape.times[i] for i in train], method=method)
-                scores.append(score_held_out(model, shape.positions[held], shape.times[held],
-                                             condition_on_start=condition_on_start))
+                    model = ProMP.fit(
+                        [shape.positions[i] for i in train],
+                        basis,
+                        times=[shape.times[i] for i in train],
+                        method=method,
+                    )
+                scores.append(
+                    score_held_out(
+                        model,
+                        shape.positions[held],
+                        shape.times[held],
+                        condition_on_start=condition_on_start,
+                    )
+                )
                 models.append(model)
             results.append(ShapeResult.from_scores(shape.name, method, scores, models))
-    return LasaEvaluation(names=tuple(canonical), methods=meths, n_basis=k,
-                          basis_width=float(basis.width),  # type: ignore[arg-type]
-                          condition_on_start=condition_on_start, results=tuple(results))
+    return LasaEvaluation(
+        names=tuple(canonical),
+        methods=meths,
+        n_basis=k,
+        basis_width=float(basis.width),  # type: ignore[arg-type]
+        condition_on_start=condition_on_start,
+        results=tuple(results),
+    )

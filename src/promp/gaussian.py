@@ -50,7 +50,10 @@ def psd_factor(cov: FloatArray, *, rank_tol: float = 1e-12) -> FloatArray:
 
 
 def _robust_pinv_solve(
-    s: FloatArray, rhs: FloatArray, rcond: float, ref: FloatArray | None = None,
+    s: FloatArray,
+    rhs: FloatArray,
+    rcond: float,
+    ref: FloatArray | None = None,
     noise: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
     """Solve ``S X = rhs`` for symmetric PSD ``S = A + noise``; return ``X``, a basis of the
@@ -117,7 +120,7 @@ def _robust_pinv_solve(
     noisy = np.diag(noise) > 0
     if np.any(noisy) and null.shape[1]:  # noise explains any innovation it takes part in
         _, sv, vt = np.linalg.svd(null[noisy])
-        null = null @ vt[int(np.sum(sv > 1e-6)):].T
+        null = null @ vt[int(np.sum(sv > 1e-6)) :].T
     return x, null, root, ill
 
 
@@ -175,7 +178,8 @@ def condition(
     top = float(np.max(np.abs(np.diag(cov)), initial=0.0))
     ref = np.einsum("ij,ij->i", h, h) * top
     broken = np.einsum("ji,ji->i", ph, ph) > 4.0 * cov.shape[0] * top * np.maximum(
-        np.einsum("ij,ji->i", h, ph), 0.0)
+        np.einsum("ij,ji->i", h, ph), 0.0
+    )
     ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma
     gain = gain_t.T  # (n, m)
@@ -226,9 +230,7 @@ _NOT_PD = (
 )
 
 
-def product(
-    means: list[FloatArray], covs: list[FloatArray], exponents: FloatArray
-) -> Gaussian:
+def product(means: list[FloatArray], covs: list[FloatArray], exponents: FloatArray) -> Gaussian:
     """Normalised product ``prod_i N(x | mu_i, Sigma_i)^{alpha_i}`` (information form).
 
     Each factor with ``alpha_i > 0`` needs a full-rank covariance; factors with ``alpha_i = 0``

@@ -32,8 +32,12 @@ class ModelFileError(ValueError):
 def _encode(x: Any) -> Any:
     if isinstance(x, np.ndarray):
         a = np.require(x, dtype="<f8", requirements="C")  # keeps 0-d arrays 0-d
-        return {"__array__": True, "dtype": "<f8", "shape": list(a.shape),
-                "data": base64.b64encode(a.tobytes()).decode("ascii")}
+        return {
+            "__array__": True,
+            "dtype": "<f8",
+            "shape": list(a.shape),
+            "data": base64.b64encode(a.tobytes()).decode("ascii"),
+        }
     if isinstance(x, dict):
         return {str(k): _encode(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -51,9 +55,11 @@ def _decode(x: Any, where: str, budget: list[int]) -> Any:
             if set(x) != {"__array__", "dtype", "shape", "data"} or x["dtype"] != "<f8":
                 raise ModelFileError(f"{where}: malformed array entry")
             shape, data = x["shape"], x["data"]
-            if (not isinstance(shape, list) or len(shape) > 4
-                    or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s
-                               for s in shape)):
+            if (
+                not isinstance(shape, list)
+                or len(shape) > 4
+                or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s for s in shape)
+            ):
                 raise ModelFileError(f"{where}: array shape must be a list of <= 4 sizes >= 0")
             if not isinstance(data, str):
                 raise ModelFileError(f"{where}: array data must be a base64 string")

@@ -90,8 +90,9 @@ def demo_statistics(
     y_all = np.concatenate(ys, axis=0)
     yy = np.array([np.einsum("td,td->d", y, y) for y in ys])
     n_obs = np.array([y.shape[0] for y in ys], dtype=float)
-    return DemoStatistics(gram, np.asarray(group), proj, yy, n_obs, y_all.var(axis=0),
-                          np.abs(y_all).max(axis=0))
+    return DemoStatistics(
+        gram, np.asarray(group), proj, yy, n_obs, y_all.var(axis=0), np.abs(y_all).max(axis=0)
+    )
 
 
 @dataclass(frozen=True)
@@ -154,8 +155,8 @@ def _residual_ss(stats: DemoStatistics, w: FloatArray) -> FloatArray:
     """``sum_t (y - P w)^2`` per demo and DoF, ``(n_demos, D)``, from the statistics."""
     wb = w.reshape(stats.n_demos, stats.n_dofs, stats.n_basis)  # (N, D, K)
     gw = np.einsum("nkl,ndl->ndk", stats.gram[stats.group], wb, optimize=True)
-    return stats.yy - 2 * np.einsum("ndk,nkd->nd", wb, stats.proj) + np.einsum(
-        "ndk,ndk->nd", wb, gw
+    return (
+        stats.yy - 2 * np.einsum("ndk,nkd->nd", wb, stats.proj) + np.einsum("ndk,ndk->nd", wb, gw)
     )
 
 
@@ -211,9 +212,7 @@ def fit_em(
     k, d, n = stats.n_basis, stats.n_dofs, stats.n_demos
     nw = k * d
     scale = _scale(stats)
-    s0 = (
-        np.kron(np.diag((prior_scale * scale) ** 2), np.eye(k)) if prior_cov is None else prior_cov
-    )
+    s0 = np.kron(np.diag((prior_scale * scale) ** 2), np.eye(k)) if prior_cov is None else prior_cov
     mu0 = np.zeros(nw) if prior_mean is None else prior_mean
     nu0, kappa0 = float(prior_strength), float(mean_prior_strength)
     alpha0 = float(noise_prior_strength)
@@ -265,8 +264,10 @@ def fit_em(
             try:
                 lc = np.linalg.cholesky(symmetrize(lam))
             except np.linalg.LinAlgError:
-                raise ValueError("EM: posterior precision not positive definite; increase "
-                                 "`noise_floor` or `prior_strength`") from None
+                raise ValueError(
+                    "EM: posterior precision not positive definite; increase "
+                    "`noise_floor` or `prior_strength`"
+                ) from None
             lc_inv = np.linalg.solve(lc, np.broadcast_to(eye, lc.shape))
             v = np.swapaxes(lc_inv, -1, -2) @ lc_inv  # (chunk, nw, nw)
             logdet_lam[start:stop] = 2 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), axis=1)
@@ -316,8 +317,11 @@ def fit_em(
 
     if not converged:
         # with max_iter=1 there is no change to report yet
-        change = (abs(lp_hist[-1] - lp_hist[-2]) / (abs(lp_hist[-1]) + 1)
-                  if len(lp_hist) > 1 else float("inf"))
+        change = (
+            abs(lp_hist[-1] - lp_hist[-2]) / (abs(lp_hist[-1]) + 1)
+            if len(lp_hist) > 1
+            else float("inf")
+        )
         warnings.warn(
             f"EM did not converge in {max_iter} iterations (last relative change "
             f"{change:.2g} > tol={tol:g}); "

@@ -140,8 +140,9 @@ class SpeedProfilePhase:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SpeedProfilePhase):
             return NotImplemented
-        return bool(np.array_equal(self.times, other.times)
-                    and np.array_equal(self.speeds, other.speeds))
+        return bool(
+            np.array_equal(self.times, other.times) and np.array_equal(self.speeds, other.speeds)
+        )
 
     def __hash__(self) -> int:
         return hash((self.times.tobytes(), self.speeds.tobytes()))

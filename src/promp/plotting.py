@@ -24,18 +24,25 @@ def _plt() -> Any:
 
 def _axes(n_dofs: int, title: str | None) -> tuple[Any, Any]:
     plt = _plt()
-    fig, axes = plt.subplots(n_dofs, 1, figsize=(7, 2.4 * n_dofs + 0.6), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(n_dofs, 1, figsize=(7, 2.4 * n_dofs + 0.6), sharex=True, squeeze=False)
     if title:
         fig.suptitle(title)
     return fig, axes[:, 0]
 
 
-def band(ax: Any, t: np.ndarray, mean: np.ndarray, std: np.ndarray, color: str,
-         label: str | None = None) -> None:
+def band(
+    ax: Any, t: np.ndarray, mean: np.ndarray, std: np.ndarray, color: str, label: str | None = None
+) -> None:
     """Mean line and a +/- 2 std band."""
-    ax.fill_between(t, mean - 2 * std, mean + 2 * std, color=color, alpha=0.25, lw=0,
-                    label=None if label is None else f"{label} ±2 std")
+    ax.fill_between(
+        t,
+        mean - 2 * std,
+        mean + 2 * std,
+        color=color,
+        alpha=0.25,
+        lw=0,
+        label=None if label is None else f"{label} ±2 std",
+    )
     ax.plot(t, mean, color=color, lw=2, label=None if label is None else f"{label} mean")
 
 
@@ -70,8 +77,14 @@ def plot_primitive(
                     td = (td - td[0]) / (td[-1] - td[0]) * model.duration
                 else:
                     td = np.linspace(0, model.duration, y.shape[0])
-                ax.plot(td, y[:, d], color="0.55", lw=0.8, alpha=0.8,
-                        label="demonstrations" if i == 0 else None)
+                ax.plot(
+                    td,
+                    y[:, d],
+                    color="0.55",
+                    lw=0.8,
+                    alpha=0.8,
+                    label="demonstrations" if i == 0 else None,
+                )
         if pdist is not None:
             band(ax, tt, pdist.position_mean[:, d], pdist.position_std[:, d], "0.5", "prior")
         band(ax, tt, dist.position_mean[:, d], dist.position_std[:, d], "C0", "ProMP")
@@ -113,8 +126,14 @@ def plot_rollouts(
     for ax, d in zip(axes, sel, strict=True):
         band(ax, dist.t, dist.position_mean[:, d], dist.position_std[:, d], "C0", "desired")
         for i, s in enumerate(states[:n_show]):
-            ax.plot(tt, s[:, d], color="C3", lw=0.7, alpha=0.6,
-                    label="closed-loop rollouts" if i == 0 else None)
+            ax.plot(
+                tt,
+                s[:, d],
+                color="C3",
+                lw=0.7,
+                alpha=0.6,
+                label="closed-loop rollouts" if i == 0 else None,
+            )
         for s, color, label in extra:
             ax.plot(tt, s[:, d], color=color, lw=1.6, label=label)
         ax.set_ylabel(f"q{d}")

@@ -41,8 +41,6 @@ from .trajectory import TrajectoryDistribution
 FloatArray = NDArray[np.float64]
 
 
-
-
 def _adopt(a: Any) -> FloatArray:
     """An internal result for a new value: a frozen float64 array is shared, not copied.
 
@@ -62,10 +60,10 @@ def _symmetrize_inplace(c: FloatArray, block: int = 256) -> FloatArray:
     """
     m = c.shape[0]
     for i in range(0, m, block):
-        u = c[i:i + block, i:i + block]
+        u = c[i : i + block, i : i + block]
         u[...] = 0.5 * (u + u.T)
         for j in range(i + block, m, block):
-            u, low = c[i:i + block, j:j + block], c[j:j + block, i:i + block]
+            u, low = c[i : i + block, j : j + block], c[j : j + block, i : i + block]
             avg = 0.5 * (u + low.T)
             u[...] = avg
             low[...] = avg.T
@@ -232,8 +230,11 @@ class ProMP:
         object.__setattr__(self, "observation_noise", None if noise is None else _ro(noise))
         object.__setattr__(self, "dof_names", names)
         vps = self.via_points
-        if (isinstance(vps, (str, bytes)) or not isinstance(vps, Sequence)
-                or not all(isinstance(v, ViaPoint) for v in vps)):
+        if (
+            isinstance(vps, (str, bytes))
+            or not isinstance(vps, Sequence)
+            or not all(isinstance(v, ViaPoint) for v in vps)
+        ):
             raise TypeError(f"`via_points` must be a sequence of ViaPoint, got {vps!r}")
         object.__setattr__(self, "via_points", tuple(vps))
 
@@ -326,8 +327,10 @@ class ProMP:
         'two_stage'
         """
         basis = check_basis(basis)
-        ys = [check_array(y, f"demos[{i}]", ndim=2) for i, y in enumerate(check_sequence(
-            demos, "demos"))]
+        ys = [
+            check_array(y, f"demos[{i}]", ndim=2)
+            for i, y in enumerate(check_sequence(demos, "demos"))
+        ]
         n_dofs = ys[0].shape[1]
         for i, y in enumerate(ys):
             if y.shape[1] != n_dofs:
@@ -338,8 +341,10 @@ class ProMP:
             raise ValueError(f"`method` must be 'em' or 'two_stage', got {method!r}")
         n = len(ys)
         if phases is not None:
-            zs = [check_times(z, f"phases[{i}]") for i, z in enumerate(check_sequence(
-                phases, "phases"))]
+            zs = [
+                check_times(z, f"phases[{i}]")
+                for i, z in enumerate(check_sequence(phases, "phases"))
+            ]
             if len(zs) != n:
                 raise ValueError(f"`phases` must have {n} arrays (one per demo), got {len(zs)}")
             spans = None
@@ -390,13 +395,17 @@ class ProMP:
             group[i] = keys[key]
         stats = demo_statistics(grids, group, ys)
         if method == "em":
-            res = fit_em(stats, max_iter=check_int(max_iter, "max_iter", low=1),
-                         tol=check_scalar(tol, "tol", low=0.0),
-                         prior_strength=check_scalar(prior_strength, "prior_strength", low=0.0,
-                                                     low_inclusive=False),
-                         prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0,
-                                                  low_inclusive=False),
-                         ridge=check_scalar(ridge, "ridge", low=0.0), callback=callback)
+            res = fit_em(
+                stats,
+                max_iter=check_int(max_iter, "max_iter", low=1),
+                tol=check_scalar(tol, "tol", low=0.0),
+                prior_strength=check_scalar(
+                    prior_strength, "prior_strength", low=0.0, low_inclusive=False
+                ),
+                prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0, low_inclusive=False),
+                ridge=check_scalar(ridge, "ridge", low=0.0),
+                callback=callback,
+            )
         else:
             res = fit_two_stage(stats, ridge=check_scalar(ridge, "ridge", low=0.0))
         if period is not None:
@@ -413,9 +422,15 @@ class ProMP:
             "log_likelihood": float(res.log_likelihood[-1]) if res.log_likelihood.size else None,
             "log_likelihood_history": res.log_likelihood.tolist(),
         }
-        return cls(basis=basis, weight_mean=res.weight_mean, weight_cov=res.weight_cov,
-                   duration=duration, observation_noise=np.sqrt(res.noise_var),
-                   dof_names=None if dof_names is None else tuple(dof_names), fit_info=info)
+        return cls(
+            basis=basis,
+            weight_mean=res.weight_mean,
+            weight_cov=res.weight_cov,
+            duration=duration,
+            observation_noise=np.sqrt(res.noise_var),
+            dof_names=None if dof_names is None else tuple(dof_names),
+            fit_info=info,
+        )
 
     # ---------------------------------------------------------------------- features
     def _check_t(self, t: ArrayLike, name: str = "t") -> FloatArray:
@@ -522,8 +537,17 @@ class ProMP:
             dz = np.median(self._phase().dz(tt))
             # velocity noise of a finite difference at the basis' resolution
             noise = np.concatenate([var, var * (dz * self.n_basis) ** 2])
-        return TrajectoryDistribution(tt, mean, cov, cross, mean_dot, cov_dot, noise,
-                                      rate_cov=np.swapaxes(x, 1, 2), _validate=False)
+        return TrajectoryDistribution(
+            tt,
+            mean,
+            cov,
+            cross,
+            mean_dot,
+            cov_dot,
+            noise,
+            rate_cov=np.swapaxes(x, 1, 2),
+            _validate=False,
+        )
 
     def position_cov(self, t: ArrayLike) -> FloatArray:
         """Full cross-time position covariance ``(n_steps * n_dofs, n_steps * n_dofs)``.
@@ -705,8 +729,9 @@ class ProMP:
         >>> many.weight_mean.shape, many.weight_cov.shape
         ((3, 6), (6, 6))
         """
-        return self.condition_on([ViaPoint(t, position, velocity, position_std, velocity_std,
-                                           dofs)])
+        return self.condition_on(
+            [ViaPoint(t, position, velocity, position_std, velocity_std, dofs)]
+        )
 
     def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
         """Condition on several via-points in one joint solve.
@@ -738,8 +763,10 @@ class ProMP:
                 raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
             p0, p1 = self._features(self._check_t(vp.t, f"via_points[{i}].t"), 1)
             idx = self._dof_index(vp.dofs, f"via_points[{i}].dofs")
-            for kind, feat, target, std in (("position", p0[0], vp.position, vp.position_std),
-                                            ("velocity", p1[0], vp.velocity, vp.velocity_std)):
+            for kind, feat, target, std in (
+                ("position", p0[0], vp.position, vp.position_std),
+                ("velocity", p1[0], vp.velocity, vp.velocity_std),
+            ):
                 if target is None:
                     continue
                 tgt = np.asarray(target)
@@ -774,8 +801,9 @@ class ProMP:
             raise gaussian.ConditioningError(f"`via_points`: {exc}") from None
         post.mean.setflags(write=False)  # fresh arrays we own: the new value shares them
         post.cov.setflags(write=False)
-        return self._new(weight_mean=post.mean, weight_cov=post.cov,
-                         via_points=self.via_points + tuple(vps))
+        return self._new(
+            weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + tuple(vps)
+        )
 
     def _new(self, **changes: Any) -> ProMP:
         return replace(self, _validate=False, **changes)
@@ -843,9 +871,14 @@ class ProMP:
             "dof_names": None if self.dof_names is None else list(self.dof_names),
             "fit_info": self.fit_info,
             "via_points": [
-                {"t": v.t, "position": v.position, "velocity": v.velocity,
-                 "position_std": v.position_std, "velocity_std": v.velocity_std,
-                 "dofs": None if v.dofs is None else list(v.dofs)}
+                {
+                    "t": v.t,
+                    "position": v.position,
+                    "velocity": v.velocity,
+                    "position_std": v.position_std,
+                    "velocity_std": v.velocity_std,
+                    "dofs": None if v.dofs is None else list(v.dofs),
+                }
                 for v in self.via_points
             ],
         }
@@ -853,11 +886,16 @@ class ProMP:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ProMP:
         """Inverse of :meth:`to_dict`."""
-        return cls(basis=basis_from_dict(d["basis"]), weight_mean=d["weight_mean"],
-                   weight_cov=d["weight_cov"], phase=phase_from_dict(d["phase"]),
-                   observation_noise=d.get("observation_noise"), dof_names=d.get("dof_names"),
-                   fit_info=d.get("fit_info"),
-                   via_points=tuple(ViaPoint(**v) for v in d.get("via_points", [])))
+        return cls(
+            basis=basis_from_dict(d["basis"]),
+            weight_mean=d["weight_mean"],
+            weight_cov=d["weight_cov"],
+            phase=phase_from_dict(d["phase"]),
+            observation_noise=d.get("observation_noise"),
+            dof_names=d.get("dof_names"),
+            fit_info=d.get("fit_info"),
+            via_points=tuple(ViaPoint(**v) for v in d.get("via_points", [])),
+        )
 
     def save(self, path: str) -> None:
         """Write a versioned model file (JSON, no pickle); see :func:`promp.load`.
@@ -923,8 +961,16 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
     noise = None
     if all(p.observation_noise is not None for p in ps):
         with np.errstate(divide="ignore"):  # a zero noise: infinite precision, zero noise
-            prec = sum(a / p.observation_noise**2 for a, p in zip(alpha, ps, strict=True)  # type: ignore[operator, misc]
-                       if a > 0)
+            prec = sum(
+                a / p.observation_noise**2
+                for a, p in zip(alpha, ps, strict=True)  # type: ignore[operator, misc]
+                if a > 0
+            )
             noise = np.sqrt(1.0 / prec)
-    return ps[0]._new(weight_mean=g.mean, weight_cov=g.cov, observation_noise=noise,
-                   via_points=tuple(v for p in ps for v in p.via_points), fit_info=None)
+    return ps[0]._new(
+        weight_mean=g.mean,
+        weight_cov=g.cov,
+        observation_noise=noise,
+        via_points=tuple(v for p in ps for v in p.via_points),
+        fit_info=None,
+    )

@@ -83,9 +83,13 @@ class TrajectoryDistribution:
         mean = check_array(self.mean, "mean", ndim=(2, 3))
         if mean.shape[-2:] != (n, s):
             raise ValueError(f"`mean` must have shape (..., {n}, {s}), got {mean.shape}")
-        for name, shape in (("cross_cov", (n - 1, s, s)), ("mean_dot", mean.shape),
-                            ("cov_dot", (n, s, s)), ("observation_noise", (s,)),
-                            ("rate_cov", (n, s, s))):
+        for name, shape in (
+            ("cross_cov", (n - 1, s, s)),
+            ("mean_dot", mean.shape),
+            ("cov_dot", (n, s, s)),
+            ("observation_noise", (s,)),
+            ("rate_cov", (n, s, s)),
+        ):
             v = getattr(self, name)
             if v is not None:
                 v = check_array(v, name, allow_empty=True)
@@ -296,9 +300,11 @@ def blend(
         dprec = -prec @ cdots @ prec
         dlam = np.einsum("tp,ptij->tij", da, prec) + np.einsum("tp,ptij->tij", a, dprec)
         eta = np.einsum("tp,ptij,ptj->ti", a, prec, means)
-        deta = (np.einsum("tp,ptij,ptj->ti", da, prec, means)
-                + np.einsum("tp,ptij,ptj->ti", a, dprec, means)
-                + np.einsum("tp,ptij,ptj->ti", a, prec, mdots))
+        deta = (
+            np.einsum("tp,ptij,ptj->ti", da, prec, means)
+            + np.einsum("tp,ptij,ptj->ti", a, dprec, means)
+            + np.einsum("tp,ptij,ptj->ti", a, prec, mdots)
+        )
         cov_dot = symmetrize(-cov @ dlam @ cov)
         mean_dot = np.einsum("tij,tj->ti", cov_dot, eta) + np.einsum("tij,tj->ti", cov, deta)
 
@@ -335,8 +341,12 @@ def blend(
 
 
 def _consistent(
-    t: FloatArray, mean: FloatArray, cov: FloatArray, cross: FloatArray | None,
-    mean_dot: FloatArray, cov_dot: FloatArray,
+    t: FloatArray,
+    mean: FloatArray,
+    cov: FloatArray,
+    cross: FloatArray | None,
+    mean_dot: FloatArray,
+    cov_dot: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray]:
     """Velocity moments implied by the blended positions (see :func:`blend`)."""
     d = mean.shape[-1] // 2

@@ -71,15 +71,18 @@ def _closed_loop(dist: TrajectoryDistribution, control_noise: Any = None) -> dic
     std = np.sqrt(np.maximum(mom.cov[:, 0, 0], 0.0))
     want_m, want_s = dist.position_mean[:, 0], dist.position_std[:, 0]
     return {
-        "controller": ctl, "mean": mom.mean[:, 0], "std": std,
+        "controller": ctl,
+        "mean": mom.mean[:, 0],
+        "std": std,
         "mean_error_max": float(np.max(np.abs(mom.mean[:, 0] - want_m))),
         "mean_error_rel": float(np.mean(np.abs(mom.mean[:, 0] - want_m)) / np.mean(want_s)),
         "std_error": profile_error(std, want_s),
     }
 
 
-def _follow(t: np.ndarray, blended: np.ndarray, m1: np.ndarray, m2: np.ndarray,
-            width: float) -> dict[str, float]:
+def _follow(
+    t: np.ndarray, blended: np.ndarray, m1: np.ndarray, m2: np.ndarray, width: float
+) -> dict[str, float]:
     before = t <= T_SWITCH - 4 * width
     after = t >= T_SWITCH + 4 * width
     sep_b, sep_a = rmse(m1[before], m2[before]), rmse(m1[after], m2[after])
@@ -117,11 +120,14 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
 
     via_t, via_q = tasks.via_times, tasks.via_positions[:, 0]
     idx = np.rint(via_t / dt).astype(int)
-    first_via = np.isin(np.round(via_t, 9),
-                        np.round(require(tasks.first.via_times, "via_times"), 9))
-    demo_std = np.where(first_via,
-                        np.stack(tasks.first.positions)[:, idx, 0].std(axis=0, ddof=1),
-                        np.stack(tasks.second.positions)[:, idx, 0].std(axis=0, ddof=1))
+    first_via = np.isin(
+        np.round(via_t, 9), np.round(require(tasks.first.via_times, "via_times"), 9)
+    )
+    demo_std = np.where(
+        first_via,
+        np.stack(tasks.first.positions)[:, idx, 0].std(axis=0, ddof=1),
+        np.stack(tasks.second.positions)[:, idx, 0].std(axis=0, ddof=1),
+    )
     err = np.abs(dp.position_mean[idx, 0] - via_q)
     reached = err <= 2 * demo_std
 
@@ -134,15 +140,15 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     act = sigmoid_activations(t, T_SWITCH, WIDTH)
     blends = {k: blend([p1, p2], t, act, kinematics=k) for k in KINEMATICS}
     bl = blends["consistent"]
-    fol = _follow(t, bl.position_mean[:, 0], d1.position_mean[:, 0], d2.position_mean[:, 0],
-                  WIDTH)
+    fol = _follow(t, bl.position_mean[:, 0], d1.position_mean[:, 0], d2.position_mean[:, 0], WIDTH)
     per = blends["per_step"]
     # eq. 14-15 on the full state: velocity mean vs the derivative of the position mean
     inconsistency = np.abs(per.velocity_mean[:, 0] - per.mean_dot[:, 0])  # type: ignore[index]
     cov_inconsistency = np.abs(per.cov[:, 0, 1] - 0.5 * per.cov_dot[:, 0, 0])  # type: ignore[index]
     cl_blend = {k: _closed_loop(b) for k, b in blends.items()}
-    bsim = simulate(cl_blend["consistent"]["controller"], n_rollouts,
-                    rng=np.random.default_rng(seeds[2]))
+    bsim = simulate(
+        cl_blend["consistent"]["controller"], n_rollouts, rng=np.random.default_rng(seeds[2])
+    )
     q_blend = bsim.states[:, :, 0]
     switch = np.abs(t - T_SWITCH) <= 4 * WIDTH
 
@@ -150,8 +156,13 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     for w in WIDTHS:
         a_w = sigmoid_activations(t, T_SWITCH, w)
         b_w = {k: blend([p1, p2], t, a_w, kinematics=k) for k in KINEMATICS}
-        f_w = _follow(t, b_w["consistent"].position_mean[:, 0], d1.position_mean[:, 0],
-                      d2.position_mean[:, 0], w)
+        f_w = _follow(
+            t,
+            b_w["consistent"].position_mean[:, 0],
+            d1.position_mean[:, 0],
+            d2.position_mean[:, 0],
+            w,
+        )
         sweep.append((w, f_w, {k: _closed_loop(b) for k, b in b_w.items()}))
 
     metrics: dict[str, Any] = {}
@@ -165,95 +176,221 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     put("via_positions", via_q.tolist(), "the four via-point positions")
     put("product.via_error", err.tolist(), "|product mean - via-point| at each via-point")
     put("product.via_std", dp.position_std[idx, 0].tolist(), "product std at each via-point")
-    put("product.demo_std_at_via", demo_std.tolist(),
-        "std of the defining task's demonstrations at each via-point (the criterion's scale)")
-    put("product.via_reached", [bool(r) for r in reached],
-        "error <= 2 x the defining demonstrations' std, per via-point")
-    put("product.rollout_via_rms_error", roll_err.tolist(),
-        f"RMS over {n_rollouts} closed-loop rollouts of q - via at each via-point")
-    put("first.via_error", np.abs(d1.position_mean[idx, 0] - via_q).tolist(),
-        "|first primitive's mean - via-point| at each via-point (alone it misses two)")
-    put("second.via_error", np.abs(d2.position_mean[idx, 0] - via_q).tolist(),
-        "|second primitive's mean - via-point| at each via-point")
-    for key, cl, doc in (("product.closed_loop", cl_prod, "derived Σu"),
-                         ("product.closed_loop_plant_noise", cl_prod_plant,
-                          f"the tasks' Σu = {fmt(float(su[0, 0]))}"),
-                         *((f"blend_{k}.closed_loop", cl_blend[k], "derived Σu")
-                           for k in KINEMATICS)):
+    put(
+        "product.demo_std_at_via",
+        demo_std.tolist(),
+        "std of the defining task's demonstrations at each via-point (the criterion's scale)",
+    )
+    put(
+        "product.via_reached",
+        [bool(r) for r in reached],
+        "error <= 2 x the defining demonstrations' std, per via-point",
+    )
+    put(
+        "product.rollout_via_rms_error",
+        roll_err.tolist(),
+        f"RMS over {n_rollouts} closed-loop rollouts of q - via at each via-point",
+    )
+    put(
+        "first.via_error",
+        np.abs(d1.position_mean[idx, 0] - via_q).tolist(),
+        "|first primitive's mean - via-point| at each via-point (alone it misses two)",
+    )
+    put(
+        "second.via_error",
+        np.abs(d2.position_mean[idx, 0] - via_q).tolist(),
+        "|second primitive's mean - via-point| at each via-point",
+    )
+    for key, cl, doc in (
+        ("product.closed_loop", cl_prod, "derived Σu"),
+        (
+            "product.closed_loop_plant_noise",
+            cl_prod_plant,
+            f"the tasks' Σu = {fmt(float(su[0, 0]))}",
+        ),
+        *((f"blend_{k}.closed_loop", cl_blend[k], "derived Σu") for k in KINEMATICS),
+    ):
         what = key.split(".")[0]
-        put(f"{key}.mean_error_max", cl["mean_error_max"],
+        put(
+            f"{key}.mean_error_max",
+            cl["mean_error_max"],
             f"{what}, discrete controller with {doc}: max over t of |closed-loop mean - "
-            "desired mean| (exact moments)")
-        put(f"{key}.mean_error_rel", cl["mean_error_rel"],
-            f"{what}, {doc}: mean |closed-loop mean - desired| / mean desired std")
-        put(f"{key}.std_error", cl["std_error"],
-            f"{what}, {doc}: std-profile error of the closed loop vs the desired std")
+            "desired mean| (exact moments)",
+        )
+        put(
+            f"{key}.mean_error_rel",
+            cl["mean_error_rel"],
+            f"{what}, {doc}: mean |closed-loop mean - desired| / mean desired std",
+        )
+        put(
+            f"{key}.std_error",
+            cl["std_error"],
+            f"{what}, {doc}: std-profile error of the closed loop vs the desired std",
+        )
     for k in KINEMATICS:
         err_k = np.abs(cl_blend[k]["mean"] - blends[k].position_mean[:, 0])
-        put(f"blend_{k}.closed_loop.mean_error_max_in_switch", float(err_k[switch].max()),
-            f"blend ({k}): max |closed-loop mean - blended mean| within 4 widths of the switch")
-        put(f"blend_{k}.closed_loop.mean_error_max_outside", float(err_k[~switch].max()),
-            f"blend ({k}): max |closed-loop mean - blended mean| elsewhere")
+        put(
+            f"blend_{k}.closed_loop.mean_error_max_in_switch",
+            float(err_k[switch].max()),
+            f"blend ({k}): max |closed-loop mean - blended mean| within 4 widths of the switch",
+        )
+        put(
+            f"blend_{k}.closed_loop.mean_error_max_outside",
+            float(err_k[~switch].max()),
+            f"blend ({k}): max |closed-loop mean - blended mean| elsewhere",
+        )
     put("blend.width", WIDTH, "sigmoid time constant of the activations (s)")
     for k, v in fol.items():
-        put(f"blend.{k}", v, f"RMS distance of the blended mean to the {k.split('_')[-1]} "
-            f"primitive's mean {k.split('_')[0]} the switch, / the primitives' separation")
-    put("blend_per_step.mean_inconsistency_max", float(inconsistency.max()),
-        "eq. 14-15 on [q, qd]: max over t of |velocity mean - d/dt position mean| (analytic)")
-    put("blend_per_step.cov_inconsistency_max", float(cov_inconsistency.max()),
-        "eq. 14-15 on [q, qd]: max over t of |Cov(q, qd) - (d/dt Var(q)) / 2| (analytic)")
-    put("blend.velocity_max", float(np.max(np.abs(bl.velocity_mean[:, 0]))),
-        "max |blended velocity mean| (scale for the inconsistency)")
+        put(
+            f"blend.{k}",
+            v,
+            f"RMS distance of the blended mean to the {k.split('_')[-1]} "
+            f"primitive's mean {k.split('_')[0]} the switch, / the primitives' separation",
+        )
+    put(
+        "blend_per_step.mean_inconsistency_max",
+        float(inconsistency.max()),
+        "eq. 14-15 on [q, qd]: max over t of |velocity mean - d/dt position mean| (analytic)",
+    )
+    put(
+        "blend_per_step.cov_inconsistency_max",
+        float(cov_inconsistency.max()),
+        "eq. 14-15 on [q, qd]: max over t of |Cov(q, qd) - (d/dt Var(q)) / 2| (analytic)",
+    )
+    put(
+        "blend.velocity_max",
+        float(np.max(np.abs(bl.velocity_mean[:, 0]))),
+        "max |blended velocity mean| (scale for the inconsistency)",
+    )
     for w, f_w, c_w in sweep:
-        put(f"blend_sweep.w{w:g}.before_to_first", f_w["before_to_first"],
-            f"width {w:g} s: blend.before_to_first")
-        put(f"blend_sweep.w{w:g}.after_to_second", f_w["after_to_second"],
-            f"width {w:g} s: blend.after_to_second")
+        put(
+            f"blend_sweep.w{w:g}.before_to_first",
+            f_w["before_to_first"],
+            f"width {w:g} s: blend.before_to_first",
+        )
+        put(
+            f"blend_sweep.w{w:g}.after_to_second",
+            f_w["after_to_second"],
+            f"width {w:g} s: blend.after_to_second",
+        )
         for k in KINEMATICS:
-            put(f"blend_sweep.w{w:g}.{k}.closed_loop_std_error", c_w[k]["std_error"],
-                f"width {w:g} s: blend_{k}.closed_loop.std_error")
-            put(f"blend_sweep.w{w:g}.{k}.closed_loop_mean_error_max", c_w[k]["mean_error_max"],
-                f"width {w:g} s: blend_{k}.closed_loop.mean_error_max")
+            put(
+                f"blend_sweep.w{w:g}.{k}.closed_loop_std_error",
+                c_w[k]["std_error"],
+                f"width {w:g} s: blend_{k}.closed_loop.std_error",
+            )
+            put(
+                f"blend_sweep.w{w:g}.{k}.closed_loop_mean_error_max",
+                c_w[k]["mean_error_max"],
+                f"width {w:g} s: blend_{k}.closed_loop.mean_error_max",
+            )
 
-    vt = Table("Combination: the product at the four via-points",
-               ("t [s]", "via-point", "task", "product error", "product std",
-                "demo std (task)", "reached", "rollout RMS error", "first alone",
-                "second alone"),
-               tuple((fmt(float(via_t[i])), fmt(float(via_q[i])),
-                      "first" if first_via[i] else "second", fmt(err[i]),
-                      fmt(metrics["product.via_std"][i]), fmt(demo_std[i]), fmt(bool(reached[i])),
-                      fmt(roll_err[i]), fmt(metrics["first.via_error"][i]),
-                      fmt(metrics["second.via_error"][i])) for i in range(via_t.size)))
-    ct = Table("Closed-loop reproduction (exact moments, discrete design)",
-               ("distribution", "control noise", "max mean error", "mean error [desired std]",
-                "std-profile error"),
-               (("product", "derived", fmt(cl_prod["mean_error_max"]),
-                 fmt(cl_prod["mean_error_rel"]), fmt(cl_prod["std_error"])),
-                ("product", f"tasks' Σu = {fmt(float(su[0, 0]))}",
-                 fmt(cl_prod_plant["mean_error_max"]), fmt(cl_prod_plant["mean_error_rel"]),
-                 fmt(cl_prod_plant["std_error"])),
-                *((f"blend, kinematics={k} (width {WIDTH:g} s)", "derived",
-                   fmt(cl_blend[k]["mean_error_max"]), fmt(cl_blend[k]["mean_error_rel"]),
-                   fmt(cl_blend[k]["std_error"])) for k in KINEMATICS)))
-    st = Table("Blending: sweep over the activation width (distances relative to the "
-               "primitives' separation; closed loop: max mean error / std-profile error)",
-               ("width [s]", "before: to first", "before: to second", "after: to first",
-                "after: to second", "closed loop, per_step", "closed loop, consistent"),
-               tuple((fmt(w), fmt(f["before_to_first"]), fmt(f["before_to_second"]),
-                      fmt(f["after_to_first"]), fmt(f["after_to_second"]),
-                      *(f"{fmt(c[k]['mean_error_max'])} / {fmt(c[k]['std_error'])}"
-                        for k in KINEMATICS)) for w, f, c in sweep))
+    vt = Table(
+        "Combination: the product at the four via-points",
+        (
+            "t [s]",
+            "via-point",
+            "task",
+            "product error",
+            "product std",
+            "demo std (task)",
+            "reached",
+            "rollout RMS error",
+            "first alone",
+            "second alone",
+        ),
+        tuple(
+            (
+                fmt(float(via_t[i])),
+                fmt(float(via_q[i])),
+                "first" if first_via[i] else "second",
+                fmt(err[i]),
+                fmt(metrics["product.via_std"][i]),
+                fmt(demo_std[i]),
+                fmt(bool(reached[i])),
+                fmt(roll_err[i]),
+                fmt(metrics["first.via_error"][i]),
+                fmt(metrics["second.via_error"][i]),
+            )
+            for i in range(via_t.size)
+        ),
+    )
+    ct = Table(
+        "Closed-loop reproduction (exact moments, discrete design)",
+        (
+            "distribution",
+            "control noise",
+            "max mean error",
+            "mean error [desired std]",
+            "std-profile error",
+        ),
+        (
+            (
+                "product",
+                "derived",
+                fmt(cl_prod["mean_error_max"]),
+                fmt(cl_prod["mean_error_rel"]),
+                fmt(cl_prod["std_error"]),
+            ),
+            (
+                "product",
+                f"tasks' Σu = {fmt(float(su[0, 0]))}",
+                fmt(cl_prod_plant["mean_error_max"]),
+                fmt(cl_prod_plant["mean_error_rel"]),
+                fmt(cl_prod_plant["std_error"]),
+            ),
+            *(
+                (
+                    f"blend, kinematics={k} (width {WIDTH:g} s)",
+                    "derived",
+                    fmt(cl_blend[k]["mean_error_max"]),
+                    fmt(cl_blend[k]["mean_error_rel"]),
+                    fmt(cl_blend[k]["std_error"]),
+                )
+                for k in KINEMATICS
+            ),
+        ),
+    )
+    st = Table(
+        "Blending: sweep over the activation width (distances relative to the "
+        "primitives' separation; closed loop: max mean error / std-profile error)",
+        (
+            "width [s]",
+            "before: to first",
+            "before: to second",
+            "after: to first",
+            "after: to second",
+            "closed loop, per_step",
+            "closed loop, consistent",
+        ),
+        tuple(
+            (
+                fmt(w),
+                fmt(f["before_to_first"]),
+                fmt(f["before_to_second"]),
+                fmt(f["after_to_first"]),
+                fmt(f["after_to_second"]),
+                *(f"{fmt(c[k]['mean_error_max'])} / {fmt(c[k]['std_error'])}" for k in KINEMATICS),
+            )
+            for w, f, c in sweep
+        ),
+    )
     parameters = {
-        "n_demos_per_task": n_demos, "n_basis": n_basis, "dt": dt,
+        "n_demos_per_task": n_demos,
+        "n_basis": n_basis,
+        "dt": dt,
         "first_via_points": [[0.2, 0.6], [0.8, -0.4]],
         "second_via_points": [[0.4, 0.5], [0.6, 0.1]],
-        "tasks_control_noise": float(su[0, 0]), "start_std": 0.1,
-        "activation": f"sigmoid at t = {T_SWITCH} s, width {WIDTH} s", "n_rollouts": n_rollouts,
+        "tasks_control_noise": float(su[0, 0]),
+        "start_std": 0.1,
+        "activation": f"sigmoid at t = {T_SWITCH} s, width {WIDTH} s",
+        "n_rollouts": n_rollouts,
         "controller": "discrete design, control noise derived from each distribution",
     }
     claims = _claims(metrics, reached, err, demo_std)
-    fig = _figure(t, d1, d2, dp, blends, q_prod, q_blend, cl_prod, cl_blend, act,
-                  inconsistency, via_t, via_q)
+    fig = _figure(
+        t, d1, d2, dp, blends, q_prod, q_blend, cl_prod, cl_blend, act, inconsistency, via_t, via_q
+    )
     summary = (
         f"Two tasks of {n_demos} demonstrations each (control noise {fmt(float(su[0, 0]))}, "
         "start std 0.1); one ProMP per task, their product, and a blend switching at "
@@ -263,44 +400,56 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "the second row of the closed-loop table). The blend is shown and executed with "
         "promp's default kinematics='consistent'; the per-step eq. 14-15 blend is executed too."
     )
-    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (vt, ct, st), parameters,
-                            summary)
+    return ExperimentResult(
+        NAME, metrics, {NAME: fig}, claims, docs, (vt, ct, st), parameters, summary
+    )
 
 
-def _claims(m: dict[str, Any], reached: np.ndarray, err: np.ndarray,
-            demo_std: np.ndarray) -> list[Claim]:
-    missed = [f"t={fmt(m['via_times'][i])}: error {fmt(err[i])} > 2 x {fmt(demo_std[i])}"
-              for i in np.flatnonzero(~reached)]
-    follows = (m["blend.before_to_first"] <= FOLLOW_TOL and m["blend.after_to_second"]
-               <= FOLLOW_TOL)
+def _claims(
+    m: dict[str, Any], reached: np.ndarray, err: np.ndarray, demo_std: np.ndarray
+) -> list[Claim]:
+    missed = [
+        f"t={fmt(m['via_times'][i])}: error {fmt(err[i])} > 2 x {fmt(demo_std[i])}"
+        for i in np.flatnonzero(~reached)
+    ]
+    follows = m["blend.before_to_first"] <= FOLLOW_TOL and m["blend.after_to_second"] <= FOLLOW_TOL
     blend_note = f"criterion: both distances <= {FOLLOW_TOL} of the primitives' separation"
     if not follows:
         late = "before" if m["blend.before_to_first"] > FOLLOW_TOL else "after"
-        blend_note += (f". Not held ({late} the switch): eq. 14-15 weight each primitive by "
-                       "activation x precision, and the inactive primitive is much tighter "
-                       "near its own via-points (0.4 s for the second, 0.8 s for the first), "
-                       "so it dominates there even at an activation of a few percent")
+        blend_note += (
+            f". Not held ({late} the switch): eq. 14-15 weight each primitive by "
+            "activation x precision, and the inactive primitive is much tighter "
+            "near its own via-points (0.4 s for the second, 0.8 s for the first), "
+            "so it dominates there even at an activation of a few percent"
+        )
     cp = m["product.closed_loop.std_error"]
     claims = [
-        Claim("Fig 3b: in the combination both primitives are active, and all four via-points "
-              "are reached",
-              f"product errors {fmt(err.tolist())} vs 2 x demo std {fmt((2 * demo_std).tolist())}"
-              f"; rollout RMS errors {fmt(m['product.rollout_via_rms_error'])}",
-              bool(np.all(reached)),
-              "criterion: error <= 2 x the defining demonstrations' std at every via-point"
-              + ("" if np.all(reached) else ". Missed: " + "; ".join(missed))),
-        Claim("Fig 3c: in the beginning the first primitive is active; after the switch at "
-              "t = 0.5 s the second one is followed and the first is ignored",
-              f"before: distance to first {fmt(m['blend.before_to_first'])}, to second "
-              f"{fmt(m['blend.before_to_second'])}; after: to first "
-              f"{fmt(m['blend.after_to_first'])}, to second {fmt(m['blend.after_to_second'])}",
-              follows, blend_note),
-        Claim("Sec II-F / III: the feedback controller reproduces the combined distribution",
-              f"closed-loop std-profile error {fmt(cp)}, max mean error "
-              f"{fmt(m['product.closed_loop.mean_error_max'])}",
-              cp <= REPRODUCE_TOL and m["product.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
-              f"criterion: std-profile error and mean error (in desired std) <= {REPRODUCE_TOL}; "
-              "discrete design with derived noise"),
+        Claim(
+            "Fig 3b: in the combination both primitives are active, and all four via-points "
+            "are reached",
+            f"product errors {fmt(err.tolist())} vs 2 x demo std {fmt((2 * demo_std).tolist())}"
+            f"; rollout RMS errors {fmt(m['product.rollout_via_rms_error'])}",
+            bool(np.all(reached)),
+            "criterion: error <= 2 x the defining demonstrations' std at every via-point"
+            + ("" if np.all(reached) else ". Missed: " + "; ".join(missed)),
+        ),
+        Claim(
+            "Fig 3c: in the beginning the first primitive is active; after the switch at "
+            "t = 0.5 s the second one is followed and the first is ignored",
+            f"before: distance to first {fmt(m['blend.before_to_first'])}, to second "
+            f"{fmt(m['blend.before_to_second'])}; after: to first "
+            f"{fmt(m['blend.after_to_first'])}, to second {fmt(m['blend.after_to_second'])}",
+            follows,
+            blend_note,
+        ),
+        Claim(
+            "Sec II-F / III: the feedback controller reproduces the combined distribution",
+            f"closed-loop std-profile error {fmt(cp)}, max mean error "
+            f"{fmt(m['product.closed_loop.mean_error_max'])}",
+            cp <= REPRODUCE_TOL and m["product.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
+            f"criterion: std-profile error and mean error (in desired std) <= {REPRODUCE_TOL}; "
+            "discrete design with derived noise",
+        ),
     ]
     notes = {
         "per_step": "eq. 14-15 applied to [q, qd] as printed: the velocity moments are not "
@@ -314,23 +463,36 @@ def _claims(m: dict[str, Any], reached: np.ndarray, err: np.ndarray,
     }
     for k in KINEMATICS:
         cb = m[f"blend_{k}.closed_loop.std_error"]
-        claims.append(Claim(
-            f"Sec II-F / III: the feedback controller reproduces the blended distribution "
-            f"[kinematics={k}]",
-            f"closed-loop std-profile error {fmt(cb)}, max mean error "
-            f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max'])} (within the switch "
-            f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max_in_switch'])}, elsewhere "
-            f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max_outside'])})",
-            cb <= REPRODUCE_TOL and m[f"blend_{k}.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
-            f"criterion as above. {notes[k]}"))
+        claims.append(
+            Claim(
+                f"Sec II-F / III: the feedback controller reproduces the blended distribution "
+                f"[kinematics={k}]",
+                f"closed-loop std-profile error {fmt(cb)}, max mean error "
+                f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max'])} (within the switch "
+                f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max_in_switch'])}, elsewhere "
+                f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max_outside'])})",
+                cb <= REPRODUCE_TOL and m[f"blend_{k}.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
+                f"criterion as above. {notes[k]}",
+            )
+        )
     return claims
 
 
-def _figure(t: np.ndarray, d1: Any, d2: Any, dp: Any, blends: dict[str, Any],
-            q_prod: np.ndarray,
-            q_blend: np.ndarray, cl_prod: dict[str, Any], cl_blend: dict[str, Any],
-            act: np.ndarray, inconsistency: np.ndarray, via_t: np.ndarray,
-            via_q: np.ndarray) -> Any:
+def _figure(
+    t: np.ndarray,
+    d1: Any,
+    d2: Any,
+    dp: Any,
+    blends: dict[str, Any],
+    q_prod: np.ndarray,
+    q_blend: np.ndarray,
+    cl_prod: dict[str, Any],
+    cl_blend: dict[str, Any],
+    act: np.ndarray,
+    inconsistency: np.ndarray,
+    via_t: np.ndarray,
+    via_q: np.ndarray,
+) -> Any:
     fig, axes = new_figure(2, 2, figsize=(11, 7))
     a, b, c, d = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
     bl = blends["consistent"]
@@ -364,10 +526,22 @@ def _figure(t: np.ndarray, d1: Any, d2: Any, dp: Any, blends: dict[str, Any],
     d.plot(t, dp.position_std[:, 0], color="C2", lw=2, label="product: desired")
     d.plot(t, cl_prod["std"], color="k", ls="--", lw=1, label="product: closed loop")
     d.plot(t, bl.position_std[:, 0], color="C1", lw=2, label="blend: desired")
-    d.plot(t, cl_blend["consistent"]["std"], color="C4", ls="--", lw=1,
-           label="blend (consistent): closed loop")
-    d.plot(t, cl_blend["per_step"]["std"], color="C5", ls=":", lw=1.2,
-           label="blend (per step): closed loop")
+    d.plot(
+        t,
+        cl_blend["consistent"]["std"],
+        color="C4",
+        ls="--",
+        lw=1,
+        label="blend (consistent): closed loop",
+    )
+    d.plot(
+        t,
+        cl_blend["per_step"]["std"],
+        color="C5",
+        ls=":",
+        lw=1.2,
+        label="blend (per step): closed loop",
+    )
     d.set_yscale("log")
     d.set_xlabel("t [s]")
     d.set_ylabel("std of q")

@@ -186,8 +186,9 @@ def sigmoid_activations(t: ArrayLike, t_switch: float, width: float) -> FloatArr
     ts = check_scalar(t_switch, "t_switch")
     w = check_scalar(width, "width", low=0.0, low_inclusive=False)
     x = (tt - ts) / w
-    a2 = np.where(x >= 0, 1.0 / (1.0 + np.exp(-np.abs(x))),
-                  np.exp(-np.abs(x)) / (1.0 + np.exp(-np.abs(x))))
+    a2 = np.where(
+        x >= 0, 1.0 / (1.0 + np.exp(-np.abs(x))), np.exp(-np.abs(x)) / (1.0 + np.exp(-np.abs(x)))
+    )
     return np.stack([1.0 - a2, a2], axis=1)
 
 
@@ -315,9 +316,13 @@ def dmp_controller(dmp: DMP, t: ArrayLike, *, control_noise: ArrayLike = 0.0) ->
     n = tt.shape[0]
     y0 = np.concatenate([dmp.start, dmp.start_velocity])
     return FeedbackController(
-        t=tt, K=np.broadcast_to(gain, (n, d, 2 * d)).copy(), k=ff,
-        control_noise=np.broadcast_to(su, (n, d, d)).copy(), initial_mean=y0,
-        initial_cov=np.zeros((2 * d, 2 * d)), method="dmp",
+        t=tt,
+        K=np.broadcast_to(gain, (n, d, 2 * d)).copy(),
+        k=ff,
+        control_noise=np.broadcast_to(su, (n, d, d)).copy(),
+        initial_mean=y0,
+        initial_cov=np.zeros((2 * d, 2 * d)),
+        method="dmp",
     )
 
 
@@ -362,10 +367,24 @@ def new_figure(nrows: int, ncols: int, *, figsize: tuple[float, float]) -> tuple
     return fig, axes
 
 
-def band(ax: Any, t: ArrayLike, mean: ArrayLike, std: ArrayLike, color: str,
-         label: str | None = None, alpha: float = 0.25) -> None:
+def band(
+    ax: Any,
+    t: ArrayLike,
+    mean: ArrayLike,
+    std: ArrayLike,
+    color: str,
+    label: str | None = None,
+    alpha: float = 0.25,
+) -> None:
     """Mean line and a +/- 2 std band on ``ax``."""
     tt, m, s = (np.asarray(v, dtype=float) for v in (t, mean, std))
-    ax.fill_between(tt, m - 2 * s, m + 2 * s, color=color, alpha=alpha, lw=0,
-                    label=None if label is None else f"{label} ±2 std")
+    ax.fill_between(
+        tt,
+        m - 2 * s,
+        m + 2 * s,
+        color=color,
+        alpha=alpha,
+        lw=0,
+        label=None if label is None else f"{label} ±2 std",
+    )
     ax.plot(tt, m, color=color, lw=1.8, label=None if label is None else f"{label} mean")

@@ -80,16 +80,34 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="promp reproduce",
         description="Re-run the experiments of Paraschos et al. (Humanoids 2013) in simulation "
-        "and write figures, metrics.json and report.md.")
-    p.add_argument("--out", default="promp-reproduce", metavar="DIR",
-                   help="output directory (created if needed; default: %(default)s)")
-    p.add_argument("--quick", action="store_true",
-                   help="fewer rollouts and samples (about a minute; used by the tests)")
-    p.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="seed of every random stream (default: %(default)s)")
+        "and write figures, metrics.json and report.md.",
+    )
+    p.add_argument(
+        "--out",
+        default="promp-reproduce",
+        metavar="DIR",
+        help="output directory (created if needed; default: %(default)s)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer rollouts and samples (about a minute; used by the tests)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of every random stream (default: %(default)s)",
+    )
     names = [n for n, _ in EXPERIMENTS]
-    p.add_argument("--only", nargs="+", choices=names, metavar="NAME",
-                   help=f"run only these experiments ({', '.join(names)})")
+    p.add_argument(
+        "--only",
+        nargs="+",
+        choices=names,
+        metavar="NAME",
+        help=f"run only these experiments ({', '.join(names)})",
+    )
     return p
 
 
@@ -108,14 +126,24 @@ def _run_one(name: str, title: str, *, quick: bool, seed: int) -> Outcome:
             warnings.simplefilter("always")
             result = module.run(quick=quick, seed=seed)
     except ImportError as exc:  # an optional dependency (matplotlib, mujoco) is missing
-        return Outcome(name, title, "not available", time.perf_counter() - t0,
-                       reason=f"needs {exc.name or exc}")
+        return Outcome(
+            name,
+            title,
+            "not available",
+            time.perf_counter() - t0,
+            reason=f"needs {exc.name or exc}",
+        )
     except Exception as exc:  # reported, not hidden: the run continues with the others
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return Outcome(name, title, "failed", time.perf_counter() - t0, reason=tb)
     if not isinstance(result, ExperimentResult):
-        return Outcome(name, title, "failed", time.perf_counter() - t0,
-                       reason=f"run() returned {type(result).__name__}, not ExperimentResult")
+        return Outcome(
+            name,
+            title,
+            "failed",
+            time.perf_counter() - t0,
+            reason=f"run() returned {type(result).__name__}, not ExperimentResult",
+        )
     # library warnings (e.g. a control noise larger than a distribution allows) go into the
     # report, once each, instead of the terminal
     seen = list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
@@ -151,17 +179,30 @@ def metrics_document(outcomes: Sequence[Outcome], *, seed: int, quick: bool) -> 
 
     exps: dict[str, Any] = {}
     for o in outcomes:
-        entry: dict[str, Any] = {"status": o.status, "runtime_s": round(o.runtime_s, 3),
-                                 "reason": o.reason, "figures": o.files}
+        entry: dict[str, Any] = {
+            "status": o.status,
+            "runtime_s": round(o.runtime_s, 3),
+            "reason": o.reason,
+            "figures": o.files,
+        }
         if o.result is not None:
             r = o.result
-            entry.update(metrics=jsonable(r.metrics), metric_docs=dict(r.metric_docs),
-                         parameters=jsonable(r.parameters),
-                         claims=[jsonable(vars(c)) for c in r.claims])
+            entry.update(
+                metrics=jsonable(r.metrics),
+                metric_docs=dict(r.metric_docs),
+                parameters=jsonable(r.parameters),
+                claims=[jsonable(vars(c)) for c in r.claims],
+            )
         exps[o.name] = entry
-    return {"schema_version": SCHEMA_VERSION, "promp_version": __version__, "seed": seed,
-            "quick": quick, "python": platform.python_version(), "numpy": np.__version__,
-            "experiments": exps}
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "promp_version": __version__,
+        "seed": seed,
+        "quick": quick,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "experiments": exps,
+    }
 
 
 def _md_cell(x: Any) -> str:
@@ -169,8 +210,10 @@ def _md_cell(x: Any) -> str:
 
 
 def _md_table(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
-    lines = ["| " + " | ".join(_md_cell(c) for c in columns) + " |",
-             "|" + "|".join("---" for _ in columns) + "|"]
+    lines = [
+        "| " + " | ".join(_md_cell(c) for c in columns) + " |",
+        "|" + "|".join("---" for _ in columns) + "|",
+    ]
     lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
     return lines
 
@@ -179,8 +222,9 @@ def _held(c: Claim) -> str:
     return "**held**" if c.held else "**not held**"
 
 
-def report_markdown(outcomes: Sequence[Outcome], *, seed: int, quick: bool,
-                    argv: Sequence[str]) -> str:
+def report_markdown(
+    outcomes: Sequence[Outcome], *, seed: int, quick: bool, argv: Sequence[str]
+) -> str:
     """The content of ``report.md``."""
     from promp import __version__
 
@@ -213,9 +257,10 @@ def report_markdown(outcomes: Sequence[Outcome], *, seed: int, quick: bool,
     n_claims = sum(len(o.result.claims) for o in outcomes if o.result is not None)
     n_held = sum(c.held for o in outcomes if o.result is not None for c in o.result.claims)
     lines += ["", f"{n_held} of {n_claims} claims held.", ""]
-    lines += _md_table(("experiment", "status", "runtime [s]", "warnings"),
-                       [(o.title, o.status, fmt(o.runtime_s), str(len(o.warnings)))
-                        for o in outcomes])
+    lines += _md_table(
+        ("experiment", "status", "runtime [s]", "warnings"),
+        [(o.title, o.status, fmt(o.runtime_s), str(len(o.warnings))) for o in outcomes],
+    )
     for o in outcomes:
         lines += ["", f"## {o.title}", ""]
         if o.result is None:
@@ -232,15 +277,21 @@ def report_markdown(outcomes: Sequence[Outcome], *, seed: int, quick: bool,
         for tb in r.tables:
             lines += _table_md(tb)
         lines += ["### Claims", ""]
-        lines += _md_table(("claim of the seed", "measured", "result", "criterion and notes"),
-                           [(c.text, c.measured, _held(c), c.note) for c in r.claims])
+        lines += _md_table(
+            ("claim of the seed", "measured", "result", "criterion and notes"),
+            [(c.text, c.measured, _held(c), c.note) for c in r.claims],
+        )
         if r.parameters:
             lines += ["", "### Parameters that matter", ""]
             lines += [f"- `{k}`: {_md_cell(jsonable(v))}" for k, v in r.parameters.items()]
         lines += ["", f"### Keys of `metrics.json` → `experiments.{o.name}.metrics`", ""]
-        lines += _md_table(("key", "value", "meaning"),
-                           [(f"`{k}`", fmt(jsonable(v)), r.metric_docs.get(k, "(undocumented)"))
-                            for k, v in r.metrics.items()])
+        lines += _md_table(
+            ("key", "value", "meaning"),
+            [
+                (f"`{k}`", fmt(jsonable(v)), r.metric_docs.get(k, "(undocumented)"))
+                for k, v in r.metrics.items()
+            ],
+        )
     lines += ["", "## Layout of `metrics.json`", ""]
     lines += _md_table(("key", "meaning"), [(f"`{k}`", v) for k, v in TOP_LEVEL_DOCS.items()])
     lines.append("")
@@ -259,8 +310,9 @@ class _Progress:
         try:
             from tqdm import tqdm
 
-            self.bar: Any = tqdm(total=total, desc="promp reproduce", unit="experiment",
-                                 file=sys.stderr)
+            self.bar: Any = tqdm(
+                total=total, desc="promp reproduce", unit="experiment", file=sys.stderr
+            )
         except ImportError:
             self.bar = None
 
@@ -275,8 +327,12 @@ class _Progress:
         if self.bar is not None:
             self.bar.update(1)
         else:
-            print(f"[{self.done}/{self.total}] {outcome.name}: {outcome.status} "
-                  f"({outcome.runtime_s:.1f} s)", file=sys.stderr, flush=True)
+            print(
+                f"[{self.done}/{self.total}] {outcome.name}: {outcome.status} "
+                f"({outcome.runtime_s:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self.bar is not None:
@@ -319,8 +375,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         fh.write(report_markdown(outcomes, seed=args.seed, quick=args.quick, argv=args_list))
     for o in outcomes:
         if o.status != "ok":
-            print(f"promp reproduce: {o.name}: {o.status}" + (f" ({o.reason})" if o.reason
-                                                             else ""), file=sys.stderr)
+            print(
+                f"promp reproduce: {o.name}: {o.status}" + (f" ({o.reason})" if o.reason else ""),
+                file=sys.stderr,
+            )
     print(f"wrote {os.path.join(args.out, 'report.md')}")
     return 1 if any(o.status == "failed" for o in outcomes) else 0
 

@@ -157,17 +157,22 @@ def estimate_phase(
     >>> bool(np.max(np.abs(est.phases[0] - z)) < 1e-3)
     True
     """
-    ts = [check_array(t, f"times[{i}]", ndim=1) for i, t in enumerate(check_sequence(times,
-                                                                                     "times"))]
-    ys = [check_array(y, f"positions[{i}]", ndim=2)
-          for i, y in enumerate(check_sequence(positions, "positions"))]
+    ts = [
+        check_array(t, f"times[{i}]", ndim=1) for i, t in enumerate(check_sequence(times, "times"))
+    ]
+    ys = [
+        check_array(y, f"positions[{i}]", ndim=2)
+        for i, y in enumerate(check_sequence(positions, "positions"))
+    ]
     if len(ts) != len(ys):
-        raise ValueError(f"`times` and `positions` must have the same length, got {len(ts)} "
-                         f"and {len(ys)}")
+        raise ValueError(
+            f"`times` and `positions` must have the same length, got {len(ts)} and {len(ys)}"
+        )
     for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
         if t.shape[0] != y.shape[0]:
-            raise ValueError(f"`times[{i}]` has {t.shape[0]} entries, `positions[{i}]` "
-                             f"{y.shape[0]} rows")
+            raise ValueError(
+                f"`times[{i}]` has {t.shape[0]} entries, `positions[{i}]` {y.shape[0]} rows"
+            )
     per = check_scalar(period, "period", low=0.0, low_inclusive=False)
     nh = check_int(n_harmonics, "n_harmonics", low=1)
     n, d = len(ys), ys[0].shape[1]
@@ -179,10 +184,10 @@ def estimate_phase(
     cosm = np.cos(2 * np.pi * np.outer(t_all / per, h)) - 1.0
 
     def unpack(p: FloatArray) -> tuple[FloatArray, ...]:
-        a, b = p[:nh], p[nh:2 * nh]
-        phi = p[2 * nh:2 * nh + n]
-        c = p[2 * nh + n:2 * nh + n + n * d].reshape(n, d)
-        s = p[2 * nh + n + n * d:].reshape(n, d)
+        a, b = p[:nh], p[nh : 2 * nh]
+        phi = p[2 * nh : 2 * nh + n]
+        c = p[2 * nh + n : 2 * nh + n + n * d].reshape(n, d)
+        s = p[2 * nh + n + n * d :].reshape(n, d)
         return a, b, phi, c, s
 
     def warp(p: FloatArray) -> FloatArray:
@@ -197,29 +202,49 @@ def estimate_phase(
     sol = least_squares(residual, p0)
     a, b, phi, _, _ = unpack(sol.x)
     grid = np.linspace(0.0, per, 1001)
-    speed = (1.0 + 2 * np.pi * (np.cos(2 * np.pi * np.outer(grid / per, h)) @ (h * a)
-                                - np.sin(2 * np.pi * np.outer(grid / per, h)) @ (h * b))) / per
+    speed = (
+        1.0
+        + 2
+        * np.pi
+        * (
+            np.cos(2 * np.pi * np.outer(grid / per, h)) @ (h * a)
+            - np.sin(2 * np.pi * np.outer(grid / per, h)) @ (h * b)
+        )
+    ) / per
     if np.any(speed <= 0):
         raise ValueError(
             f"the estimated phase speed is not positive everywhere (min {speed.min():.3g}); "
             "use fewer `n_harmonics` or a closer `template`"
         )
-    shared = grid / per + np.sin(2 * np.pi * np.outer(grid / per, h)) @ a \
+    shared = (
+        grid / per
+        + np.sin(2 * np.pi * np.outer(grid / per, h)) @ a
         + (np.cos(2 * np.pi * np.outer(grid / per, h)) - 1.0) @ b
+    )
     phase = SpeedProfilePhase.from_phase(grid, shared, n_knots=n_knots)
     z = warp(sol.x)
     phases = tuple(z[who == i] for i in range(n))
     # tau_i with z_shared(tau_i) = phi_i, on one period around 0
     tg = np.linspace(-0.5 * per, 0.5 * per, 2001)
-    zg = tg / per + np.sin(2 * np.pi * np.outer(tg / per, h)) @ a \
+    zg = (
+        tg / per
+        + np.sin(2 * np.pi * np.outer(tg / per, h)) @ a
         + (np.cos(2 * np.pi * np.outer(tg / per, h)) - 1.0) @ b
+    )
     tau = np.interp(phi, zg, tg)
-    return PhaseEstimate(phase, phases, phi.copy(), tau, np.concatenate([a, b]),
-                         float(np.sqrt(np.mean(sol.fun**2))))
+    return PhaseEstimate(
+        phase, phases, phi.copy(), tau, np.concatenate([a, b]), float(np.sqrt(np.mean(sol.fun**2)))
+    )
 
 
-def sample_with_timing(model: ProMP, t: ArrayLike, time_offsets: FloatArray, n_samples: int,
-                       *, rng: np.random.Generator) -> FloatArray:
+def sample_with_timing(
+    model: ProMP,
+    t: ArrayLike,
+    time_offsets: FloatArray,
+    n_samples: int,
+    *,
+    rng: np.random.Generator,
+) -> FloatArray:
     """Samples ``(n_samples, n_steps, n_dofs)`` with weight *and* timing variability.
 
     Each sample draws ``w ~ N(mu_w, Sigma_w)`` and a time shift ``tau ~ N(mean, var)`` of the
@@ -253,9 +278,14 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     n_demos, n_periods, period, dt, n_basis = 10, 3, 1.0, 0.01, 20
     n_samples = 300 if quick else 3000
     seeds = np.random.SeedSequence([seed, 3]).spawn(4)
-    demos = rhythmic_demos(n_demos, n_periods=n_periods, period=period, dt=dt,
-                           coefficients=NOMINAL_COEFFICIENTS,
-                           rng=np.random.default_rng(seeds[0]))
+    demos = rhythmic_demos(
+        n_demos,
+        n_periods=n_periods,
+        period=period,
+        dt=dt,
+        coefficients=NOMINAL_COEFFICIENTS,
+        rng=np.random.default_rng(seeds[0]),
+    )
     t = demos.times[0]
     y = np.stack(demos.positions)  # (n_demos, n_steps, 1)
     demo_mean, demo_std = y[:, :, 0].mean(axis=0), y[:, :, 0].std(axis=0, ddof=1)
@@ -274,13 +304,21 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     true_tau = np.interp(true_offsets, true_phase.z(tg), tg)
     models = {
         "linear": (ProMP.fit(list(y), basis, dt=dt, period=period), None),
-        "estimated": (ProMP.fit(list(y), basis, phases=list(est.phases)).with_phase(est.phase),
-                      est.time_offsets),
-        "true_phase": (ProMP.fit(list(y), basis, phases=list(gen_phase)).with_phase(
-            true_phase), true_tau),
+        "estimated": (
+            ProMP.fit(list(y), basis, phases=list(est.phases)).with_phase(est.phase),
+            est.time_offsets,
+        ),
+        "true_phase": (
+            ProMP.fit(list(y), basis, phases=list(gen_phase)).with_phase(true_phase),
+            true_tau,
+        ),
     }
-    labels = {"linear": "ProMP, linear phase", "estimated": "ProMP, estimated phase + timing",
-              "true_phase": "ProMP, generator's phase + timing", "dmp": "DMP (deterministic)"}
+    labels = {
+        "linear": "ProMP, linear phase",
+        "estimated": "ProMP, estimated phase + timing",
+        "true_phase": "ProMP, generator's phase + timing",
+        "dmp": "DMP (deterministic)",
+    }
     metrics: dict[str, Any] = {}
     docs: dict[str, str] = {}
 
@@ -297,70 +335,127 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
             q = sample_with_timing(model, t, offsets, n_samples, rng=gen)[:, :, 0]
         samples[key] = q
         s = q.std(axis=0, ddof=1)
-        put(f"{key}.std_ratio", float(s.mean() / demo_std.mean()),
-            f"{labels[key]}: time-averaged std across {n_samples} samples / demos' (across "
-            "demos)")
-        put(f"{key}.std_error_vs_demos", profile_error(s, demo_std),
-            f"{labels[key]}: mean |std - demos' std| / mean demos' std (per step)")
-        put(f"{key}.mean_rmse", float(rmse(q.mean(axis=0), demo_mean)),
-            f"{labels[key]}: RMSE of the sample mean vs the demos' mean")
+        put(
+            f"{key}.std_ratio",
+            float(s.mean() / demo_std.mean()),
+            f"{labels[key]}: time-averaged std across {n_samples} samples / demos' (across demos)",
+        )
+        put(
+            f"{key}.std_error_vs_demos",
+            profile_error(s, demo_std),
+            f"{labels[key]}: mean |std - demos' std| / mean demos' std (per step)",
+        )
+        put(
+            f"{key}.mean_rmse",
+            float(rmse(q.mean(axis=0), demo_mean)),
+            f"{labels[key]}: RMSE of the sample mean vs the demos' mean",
+        )
         # periodicity of a single sample: each sample repeats itself every period
         n_per = int(round(period / dt))
-        put(f"{key}.sample_period_mismatch", float(np.max(np.abs(q[:, n_per:] - q[:, :-n_per]))),
-            f"{labels[key]}: max |q(t + T) - q(t)| within samples (0: every sample periodic)")
+        put(
+            f"{key}.sample_period_mismatch",
+            float(np.max(np.abs(q[:, n_per:] - q[:, :-n_per]))),
+            f"{labels[key]}: max |q(t + T) - q(t)| within samples (0: every sample periodic)",
+        )
     mean_dist = models["estimated"][0].trajectory(t)
     n_per = int(round(period / dt))
-    put("estimated.distribution_period_mismatch",
-        float(np.max(np.abs(mean_dist.position_mean[n_per:, 0]
-                            - mean_dist.position_mean[:-n_per, 0]))),
-        "max |mean(t + T) - mean(t)| of the estimated-phase ProMP (a periodic distribution)")
+    put(
+        "estimated.distribution_period_mismatch",
+        float(
+            np.max(np.abs(mean_dist.position_mean[n_per:, 0] - mean_dist.position_mean[:-n_per, 0]))
+        ),
+        "max |mean(t + T) - mean(t)| of the estimated-phase ProMP (a periodic distribution)",
+    )
 
     dmp = DMP.fit(t, demo_mean[:, None])
     dsim = simulate_dmp(dmp, t, 20, control_noise=0.0, rng=np.random.default_rng(seeds[2]))
     qd = dsim.states[:, :, 0]
-    put("dmp.std_ratio", float(qd.std(axis=0).mean() / demo_std.mean()),
-        "DMP: time-averaged std across 20 noise-free executions / demos'")
-    put("dmp.mean_rmse", float(rmse(qd[0], demo_mean)), "DMP: RMSE of its execution vs the "
-        "demos' mean")
+    put(
+        "dmp.std_ratio",
+        float(qd.std(axis=0).mean() / demo_std.mean()),
+        "DMP: time-averaged std across 20 noise-free executions / demos'",
+    )
+    put(
+        "dmp.mean_rmse",
+        float(rmse(qd[0], demo_mean)),
+        "DMP: RMSE of its execution vs the demos' mean",
+    )
     put("demos.mean_std", float(demo_std.mean()), "demos: time-averaged std across demos")
-    put("phase.speed_error", profile_error(est_speed, true_speed),
-        "mean |estimated - true dz/dt| / mean true dz/dt over one period")
-    put("phase.speed_min_max_true", [float(true_speed.min()), float(true_speed.max())],
-        "generator's phase speed range (periods/s)")
-    put("phase.speed_min_max_estimated", [float(est_speed.min()), float(est_speed.max())],
-        "estimated phase speed range (periods/s)")
-    put("phase.offset_rmse", float(rmse(est.offsets - est.offsets.mean(),
-                                        true_offsets - true_offsets.mean())),
-        "RMSE of the estimated phase offsets vs the generator's (both centred), in periods")
-    put("phase.offset_std_true", float(true_offsets.std(ddof=1)),
-        "std of the generator's phase offsets, periods (scale for phase.offset_rmse)")
+    put(
+        "phase.speed_error",
+        profile_error(est_speed, true_speed),
+        "mean |estimated - true dz/dt| / mean true dz/dt over one period",
+    )
+    put(
+        "phase.speed_min_max_true",
+        [float(true_speed.min()), float(true_speed.max())],
+        "generator's phase speed range (periods/s)",
+    )
+    put(
+        "phase.speed_min_max_estimated",
+        [float(est_speed.min()), float(est_speed.max())],
+        "estimated phase speed range (periods/s)",
+    )
+    put(
+        "phase.offset_rmse",
+        float(rmse(est.offsets - est.offsets.mean(), true_offsets - true_offsets.mean())),
+        "RMSE of the estimated phase offsets vs the generator's (both centred), in periods",
+    )
+    put(
+        "phase.offset_std_true",
+        float(true_offsets.std(ddof=1)),
+        "std of the generator's phase offsets, periods (scale for phase.offset_rmse)",
+    )
     put("phase.fit_residual_rms", est.residual_rms, "RMS residual of the template fit")
 
     claims = _claims(metrics)
-    rows = tuple((labels[k], fmt(metrics[f"{k}.std_ratio"]),
-                  fmt(metrics.get(f"{k}.std_error_vs_demos")), fmt(metrics[f"{k}.mean_rmse"]))
-                 for k in (*models, "dmp"))
-    table = Table("Rhythmic movement: variability of the reproduction",
-                  ("source", "std ratio (model / demos)", "std-profile error",
-                   "mean RMSE vs demos"), rows)
-    ptable = Table("Phase estimation (template fit)",
-                   ("quantity", "estimated", "generator"),
-                   (("speed range [periods/s]", fmt(metrics["phase.speed_min_max_estimated"]),
-                     fmt(metrics["phase.speed_min_max_true"])),
-                    ("speed profile error", fmt(metrics["phase.speed_error"]), "0"),
-                    ("offset RMSE [periods]", fmt(metrics["phase.offset_rmse"]),
-                     f"offset std {fmt(metrics['phase.offset_std_true'])}")))
+    rows = tuple(
+        (
+            labels[k],
+            fmt(metrics[f"{k}.std_ratio"]),
+            fmt(metrics.get(f"{k}.std_error_vs_demos")),
+            fmt(metrics[f"{k}.mean_rmse"]),
+        )
+        for k in (*models, "dmp")
+    )
+    table = Table(
+        "Rhythmic movement: variability of the reproduction",
+        ("source", "std ratio (model / demos)", "std-profile error", "mean RMSE vs demos"),
+        rows,
+    )
+    ptable = Table(
+        "Phase estimation (template fit)",
+        ("quantity", "estimated", "generator"),
+        (
+            (
+                "speed range [periods/s]",
+                fmt(metrics["phase.speed_min_max_estimated"]),
+                fmt(metrics["phase.speed_min_max_true"]),
+            ),
+            ("speed profile error", fmt(metrics["phase.speed_error"]), "0"),
+            (
+                "offset RMSE [periods]",
+                fmt(metrics["phase.offset_rmse"]),
+                f"offset std {fmt(metrics['phase.offset_std_true'])}",
+            ),
+        ),
+    )
     parameters = {
-        "n_demos": n_demos, "n_periods": n_periods, "period_s": period, "dt": dt,
-        "basis": f"VonMisesBasis({n_basis})", "n_samples": n_samples,
+        "n_demos": n_demos,
+        "n_periods": n_periods,
+        "period_s": period,
+        "dt": dt,
+        "basis": f"VonMisesBasis({n_basis})",
+        "n_samples": n_samples,
         "generator": "rhythmic_demos defaults: amplitude_std 0.1, coefficient_std 0.05, "
         "phase_std 0.02, speed_modulation 0.3, speed_peak 0.25",
         "phase_estimation": "template = generator's nominal shape; warp with 3 harmonics; "
         "SpeedProfilePhase.from_phase with 20 knots",
         "dmp": "discrete DMP on the 3-period mean demonstration, no noise",
     }
-    fig = _figure(t, y, est, samples["estimated"], demo_mean, demo_std, qd, true_speed,
-                  est_speed, one, period)
+    fig = _figure(
+        t, y, est, samples["estimated"], demo_mean, demo_std, qd, true_speed, est_speed, one, period
+    )
     summary = (
         f"{n_demos} demonstrations of {n_periods} periods; the phase speed varies between "
         f"{fmt(metrics['phase.speed_min_max_true'])} periods/s. The speed profile is estimated "
@@ -374,40 +469,56 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "shift per sample from the estimated offsets. promp has no rhythmic DMP; a discrete "
         "DMP on the 3-period mean stands in (the point, a deterministic policy, is the same)."
     )
-    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (table, ptable),
-                            parameters, summary)
+    return ExperimentResult(
+        NAME, metrics, {NAME: fig}, claims, docs, (table, ptable), parameters, summary
+    )
 
 
 def _claims(m: dict[str, Any]) -> list[Claim]:
     lo, hi = STD_RATIO_RANGE
     r = m["estimated.std_ratio"]
     return [
-        Claim("Fig 3a: while the trajectory distribution is periodic, the single trajectories "
-              "show the demonstrated variability [estimated phase]",
-              f"std ratio ProMP/demos {fmt(r)} (linear phase {fmt(m['linear.std_ratio'])}, "
-              f"generator's phase {fmt(m['true_phase.std_ratio'])}); distribution period "
-              f"mismatch {fmt(m['estimated.distribution_period_mismatch'])}",
-              lo <= r <= hi and m["estimated.distribution_period_mismatch"] < 1e-6,
-              f"criterion: std ratio in [{lo}, {hi}] and the mean repeats every period"),
-        Claim("Sec IV-B: the DMP approach would repeat always exactly the same movement",
-              f"std across 20 DMP executions / demos' std = {fmt(m['dmp.std_ratio'])}",
-              m["dmp.std_ratio"] < 1e-9,
-              "criterion: < 1e-9 (noise-free executions; a discrete DMP stands in for a "
-              "rhythmic one)"),
-        Claim("Fig 3a (bottom): the speed profile of the phase variable is adapted (learned)",
-              f"speed profile error {fmt(m['phase.speed_error'])}, estimated range "
-              f"{fmt(m['phase.speed_min_max_estimated'])} vs true "
-              f"{fmt(m['phase.speed_min_max_true'])}",
-              m["phase.speed_error"] < 0.1,
-              "criterion: profile error < 0.1; needs the nominal shape as a template (not "
-              "identifiable otherwise)"),
+        Claim(
+            "Fig 3a: while the trajectory distribution is periodic, the single trajectories "
+            "show the demonstrated variability [estimated phase]",
+            f"std ratio ProMP/demos {fmt(r)} (linear phase {fmt(m['linear.std_ratio'])}, "
+            f"generator's phase {fmt(m['true_phase.std_ratio'])}); distribution period "
+            f"mismatch {fmt(m['estimated.distribution_period_mismatch'])}",
+            lo <= r <= hi and m["estimated.distribution_period_mismatch"] < 1e-6,
+            f"criterion: std ratio in [{lo}, {hi}] and the mean repeats every period",
+        ),
+        Claim(
+            "Sec IV-B: the DMP approach would repeat always exactly the same movement",
+            f"std across 20 DMP executions / demos' std = {fmt(m['dmp.std_ratio'])}",
+            m["dmp.std_ratio"] < 1e-9,
+            "criterion: < 1e-9 (noise-free executions; a discrete DMP stands in for a "
+            "rhythmic one)",
+        ),
+        Claim(
+            "Fig 3a (bottom): the speed profile of the phase variable is adapted (learned)",
+            f"speed profile error {fmt(m['phase.speed_error'])}, estimated range "
+            f"{fmt(m['phase.speed_min_max_estimated'])} vs true "
+            f"{fmt(m['phase.speed_min_max_true'])}",
+            m["phase.speed_error"] < 0.1,
+            "criterion: profile error < 0.1; needs the nominal shape as a template (not "
+            "identifiable otherwise)",
+        ),
     ]
 
 
-def _figure(t: np.ndarray, y: np.ndarray, est: PhaseEstimate, q: np.ndarray,
-            demo_mean: np.ndarray, demo_std: np.ndarray, qd: np.ndarray,
-            true_speed: np.ndarray, est_speed: np.ndarray, one: np.ndarray,
-            period: float) -> Any:
+def _figure(
+    t: np.ndarray,
+    y: np.ndarray,
+    est: PhaseEstimate,
+    q: np.ndarray,
+    demo_mean: np.ndarray,
+    demo_std: np.ndarray,
+    qd: np.ndarray,
+    true_speed: np.ndarray,
+    est_speed: np.ndarray,
+    one: np.ndarray,
+    period: float,
+) -> Any:
     fig, axes = new_figure(4, 1, figsize=(9, 11))
     a, b, c, d = axes[:, 0]
     for yi, z in zip(y[:, :, 0], est.phases, strict=True):

@@ -154,8 +154,14 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     return _run(Settings(), quick=quick, seed=seed)
 
 
-def _run(s: Settings, *, quick: bool, seed: int,
-         combos: tuple[int, ...] | None = None, n_trials: int | None = None) -> ExperimentResult:
+def _run(
+    s: Settings,
+    *,
+    quick: bool,
+    seed: int,
+    combos: tuple[int, ...] | None = None,
+    n_trials: int | None = None,
+) -> ExperimentResult:
     seeds = np.random.SeedSequence([seed, 5]).spawn(3)
     player = AnalyticalPlayer()
     t, q, qd = _demonstrations(player, s, np.random.default_rng(seeds[0]))
@@ -163,8 +169,12 @@ def _run(s: Settings, *, quick: bool, seed: int,
     k_hit = round(player.swing_time / s.dt)
     flat = q.reshape(q.shape[0], -1)
     i_dmp = int(np.argmin(np.linalg.norm(flat - flat.mean(axis=0), axis=1)))
-    dmp = DMP.fit(t[: k_hit + 1], q[i_dmp, : k_hit + 1], velocities=qd[i_dmp, : k_hit + 1],
-                  n_basis=s.dmp_n_basis)
+    dmp = DMP.fit(
+        t[: k_hit + 1],
+        q[i_dmp, : k_hit + 1],
+        velocities=qd[i_dmp, : k_hit + 1],
+        n_basis=s.dmp_n_basis,
+    )
 
     if combos is None:
         combos = QUICK_COMBINATIONS if quick else tuple(range(len(COMBINATIONS)))
@@ -176,21 +186,23 @@ def _run(s: Settings, *, quick: bool, seed: int,
         gen = np.random.default_rng(sub)
         res: dict[str, list[_Trials]] = {m: [] for m in METHODS}
         for c in combos:
-            out = _trials(player, promp_model, dmp, c, n_trials, sc, gen,
-                          reference=prefix == "exec_only.")
+            out = _trials(
+                player, promp_model, dmp, c, n_trials, sc, gen, reference=prefix == "exec_only."
+            )
             for m in METHODS:
                 res[m].append(out[m])
         results[prefix] = res
 
-    metrics: dict[str, Any] = {"combinations": [_combo_label(c) for c in combos],
-                               "n_trials": n_trials}
+    metrics: dict[str, Any] = {
+        "combinations": [_combo_label(c) for c in combos],
+        "n_trials": n_trials,
+    }
     docs: dict[str, str] = {
         "combinations": "serve (S1-S5) / target (T1-T3) of each combination",
         "n_trials": "trials per combination",
     }
     for prefix, res in results.items():
-        what = ("" if not prefix else "without ball-state estimation noise (execution noise "
-                "only): ")
+        what = "" if not prefix else "without ball-state estimation noise (execution noise only): "
         mm, dd = _metrics(res)
         metrics.update({prefix + k: v for k, v in mm.items()})
         docs.update({prefix + k: what + v for k, v in dd.items()})
@@ -199,40 +211,81 @@ def _run(s: Settings, *, quick: bool, seed: int,
     rows = []
     for j, c in enumerate(combos):
         p, d = results[""]["promp"][j], results[""]["dmp"][j]
-        rows.append((_combo_label(c), f"{np.mean(p.error):.3f} ± {np.std(p.error):.3f}",
-                     f"{np.mean(d.error):.3f} ± {np.std(d.error):.3f}", fmt(np.mean(p.success)),
-                     fmt(np.mean(d.success)), fmt(np.mean(p.hit)), fmt(np.mean(d.hit))))
-    table = Table(f"Landing error (m, mean ± std over {n_trials} trials) and success rate "
-                  f"(< {SUCCESS_RADIUS} m on the opponent's half) per combination",
-                  ("serve/target", "ProMP error", "DMP error", "ProMP success", "DMP success",
-                   "ProMP hit rate", "DMP hit rate"), tuple(rows))
+        rows.append(
+            (
+                _combo_label(c),
+                f"{np.mean(p.error):.3f} ± {np.std(p.error):.3f}",
+                f"{np.mean(d.error):.3f} ± {np.std(d.error):.3f}",
+                fmt(np.mean(p.success)),
+                fmt(np.mean(d.success)),
+                fmt(np.mean(p.hit)),
+                fmt(np.mean(d.hit)),
+            )
+        )
+    table = Table(
+        f"Landing error (m, mean ± std over {n_trials} trials) and success rate "
+        f"(< {SUCCESS_RADIUS} m on the opponent's half) per combination",
+        (
+            "serve/target",
+            "ProMP error",
+            "DMP error",
+            "ProMP success",
+            "DMP success",
+            "ProMP hit rate",
+            "DMP hit rate",
+        ),
+        tuple(rows),
+    )
     rows2 = []
     for prefix, label in (("", "with estimation noise"), ("exec_only.", "execution noise only")):
         for m in METHODS:
-            rows2.append((label, LABELS[m], fmt(metrics[f"{prefix}{m}.overall_error_mean"]),
-                          fmt(metrics[f"{prefix}{m}.overall_error_median"]),
-                          fmt(metrics[f"{prefix}{m}.overall_success_rate"]),
-                          fmt(metrics[f"{prefix}{m}.overall_racket_error_at_hit"]),
-                          fmt(metrics[f"{prefix}{m}.overall_qd_error_at_hit"]),
-                          fmt(metrics[f"{prefix}{m}.overall_shape_rmse"]),
-                          fmt(metrics[f"{prefix}{m}.overall_peak_acceleration"])))
-    table2 = Table("All trials: landing error (m), success rate, accuracy at the hitting time "
-                   "(racket centre, m; joint velocity, rad/s), shape RMSE to the player's stroke "
-                   "(rad) and peak commanded acceleration (rad/s^2)",
-                   ("condition", "method", "mean error", "median error", "success",
-                    "racket err at hit", "qd err at hit", "shape RMSE", "peak |qdd|"),
-                   tuple(rows2))
+            rows2.append(
+                (
+                    label,
+                    LABELS[m],
+                    fmt(metrics[f"{prefix}{m}.overall_error_mean"]),
+                    fmt(metrics[f"{prefix}{m}.overall_error_median"]),
+                    fmt(metrics[f"{prefix}{m}.overall_success_rate"]),
+                    fmt(metrics[f"{prefix}{m}.overall_racket_error_at_hit"]),
+                    fmt(metrics[f"{prefix}{m}.overall_qd_error_at_hit"]),
+                    fmt(metrics[f"{prefix}{m}.overall_shape_rmse"]),
+                    fmt(metrics[f"{prefix}{m}.overall_peak_acceleration"]),
+                )
+            )
+    table2 = Table(
+        "All trials: landing error (m), success rate, accuracy at the hitting time "
+        "(racket centre, m; joint velocity, rad/s), shape RMSE to the player's stroke "
+        "(rad) and peak commanded acceleration (rad/s^2)",
+        (
+            "condition",
+            "method",
+            "mean error",
+            "median error",
+            "success",
+            "racket err at hit",
+            "qd err at hit",
+            "shape RMSE",
+            "peak |qdd|",
+        ),
+        tuple(rows2),
+    )
     parameters: dict[str, Any] = {
-        **asdict(s), "n_trials": n_trials, "combinations": [_combo_label(c) for c in combos],
-        "serves": [list(map(list, sv)) for sv in SERVES], "targets": [list(g) for g in TARGETS],
-        "success_radius": SUCCESS_RADIUS, "n_demos": int(q.shape[0]),
-        "dmp_demo_index": i_dmp, "hitting_y": player.hitting_y,
-        "flight_time": player.flight_time, "swing_time": player.swing_time,
+        **asdict(s),
+        "n_trials": n_trials,
+        "combinations": [_combo_label(c) for c in combos],
+        "serves": [list(map(list, sv)) for sv in SERVES],
+        "targets": [list(g) for g in TARGETS],
+        "success_radius": SUCCESS_RADIUS,
+        "n_demos": int(q.shape[0]),
+        "dmp_demo_index": i_dmp,
+        "hitting_y": player.hitting_y,
+        "flight_time": player.flight_time,
+        "swing_time": player.swing_time,
         "return_time": player.return_time,
         "ball": "c_d = 0.14 1/m, table e = 0.9 (vertical), k = 0.85 (horizontal), racket e = 0.8",
         "controller": "ProMP: discrete design with the control noise the conditioned "
-                      "distribution implies (control_noise=None), regularised by the EM "
-                      "observation noise; DMP: alpha_z = 25, beta_z = 6.25, moving goal",
+        "distribution implies (control_noise=None), regularised by the EM "
+        "observation noise; DMP: alpha_z = 25, beta_z = 6.25, moving goal",
     }
     summary = (
         f"{q.shape[0]} demonstrations by the analytical player ({s.n_demos_per_combination} per "
@@ -244,8 +297,9 @@ def _run(s: Settings, *, quick: bool, seed: int,
         "in every trial, so they differ only in how accurately they reach it and along which "
         "path."
     )
-    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (table, table2),
-                            parameters, summary)
+    return ExperimentResult(
+        NAME, metrics, {NAME: fig}, claims, docs, (table, table2), parameters, summary
+    )
 
 
 def _combo_label(c: int) -> str:
@@ -253,8 +307,9 @@ def _combo_label(c: int) -> str:
     return f"S{s + 1}/T{g + 1}"
 
 
-def _demonstrations(player: AnalyticalPlayer, s: Settings,
-                    gen: np.random.Generator) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _demonstrations(
+    player: AnalyticalPlayer, s: Settings, gen: np.random.Generator
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """All combinations' strokes: ``t (n_steps,)``, ``q, qd (n_demos, n_steps, 7)``."""
     n = s.n_demos_per_combination
     serve_p = np.array([SERVES[si][0] for si, _ in COMBINATIONS], dtype=float)
@@ -270,8 +325,9 @@ def _demonstrations(player: AnalyticalPlayer, s: Settings,
     return player.strokes(plan, dt=s.dt)
 
 
-def _landing_error(flight: BallFlight, target: FloatArray, z_plane: float,
-                   hitting_y: float) -> FloatArray:
+def _landing_error(
+    flight: BallFlight, target: FloatArray, z_plane: float, hitting_y: float
+) -> FloatArray:
     """Distance from the target to the first table-plane crossing after the hitting plane."""
     err = np.linalg.norm(flight.landing - target, axis=1)
     miss = ~np.isfinite(err)
@@ -285,9 +341,17 @@ def _landing_error(flight: BallFlight, target: FloatArray, z_plane: float,
     return err
 
 
-def _trials(player: AnalyticalPlayer, promp_model: ProMP, dmp: DMP, combo: int, n: int,
-            s: Settings, gen: np.random.Generator, *, reference: bool = False
-            ) -> dict[str, _Trials]:
+def _trials(
+    player: AnalyticalPlayer,
+    promp_model: ProMP,
+    dmp: DMP,
+    combo: int,
+    n: int,
+    s: Settings,
+    gen: np.random.Generator,
+    *,
+    reference: bool = False,
+) -> dict[str, _Trials]:
     """``n`` paired trials of one combination. With ``reference``, each method is also run
     without control noise (same lag) to measure the noise-induced racket velocity deviation
     around the planned hitting time."""
@@ -314,8 +378,11 @@ def _trials(player: AnalyticalPlayer, promp_model: ProMP, dmp: DMP, combo: int, 
         if not plan.valid[i]:
             # The estimate predicts no legal hit (or IK fails): the arm stays at rest, a miss.
             for m in METHODS:
-                runs[m].append(player.arm.run(lambda k, y: np.zeros(nd), q0=player.q_rest,
-                                              n_steps=n_arm, dt=s.dt))
+                runs[m].append(
+                    player.arm.run(
+                        lambda k, y: np.zeros(nd), q0=player.q_rest, n_steps=n_arm, dt=s.dt
+                    )
+                )
             continue
         cond = promp_model.condition(player.swing_time, position=plan.q[i], velocity=plan.qd[i])
         # Designed with the noise the conditioned distribution implies (control_noise=None):
@@ -335,16 +402,28 @@ def _trials(player: AnalyticalPlayer, promp_model: ProMP, dmp: DMP, combo: int, 
             "dmp": lambda k, y, d=adapted: d.acceleration(k * s.dt, y[:nd], y[nd:]),
         }
         for m in METHODS:
-            run_ = player.arm.run(policies[m], q0=player.q_rest, n_steps=n_arm, dt=s.dt,
-                                  control_noise=sigma_u, measurement_delay=s.measurement_delay,
-                                  rng=int(noise_seeds[i]))
+            run_ = player.arm.run(
+                policies[m],
+                q0=player.q_rest,
+                n_steps=n_arm,
+                dt=s.dt,
+                control_noise=sigma_u,
+                measurement_delay=s.measurement_delay,
+                rng=int(noise_seeds[i]),
+            )
             runs[m].append(run_)
             peak[m][i] = float(np.max(np.abs(run_.accelerations[:k_hit])))
             if reference:
-                ref = player.arm.run(policies[m], q0=player.q_rest, n_steps=n_arm, dt=s.dt,
-                                     measurement_delay=s.measurement_delay)
-                dev[m][i] = np.linalg.norm(run_.racket.velocity[ks] - ref.racket.velocity[ks],
-                                           axis=1)
+                ref = player.arm.run(
+                    policies[m],
+                    q0=player.q_rest,
+                    n_steps=n_arm,
+                    dt=s.dt,
+                    measurement_delay=s.measurement_delay,
+                )
+                dev[m][i] = np.linalg.norm(
+                    run_.racket.velocity[ks] - ref.racket.velocity[ks], axis=1
+                )
     t_start = np.where(plan.valid, plan.t_hit - player.swing_time, np.nan)  # NaN: no racket
     bad = ~plan.valid
     n_ball = round(s.ball_time / player.model.dt)
@@ -352,14 +431,16 @@ def _trials(player: AnalyticalPlayer, promp_model: ProMP, dmp: DMP, combo: int, 
     out = {}
     for m in METHODS:
         racket = racket_on_ball_grid(runs[m], t_start, n_ball, dt=player.model.dt)
-        flight = simulate_ball(p_true, v_true, n_ball, model=player.model, table=player.table,
-                               racket=racket)
+        flight = simulate_ball(
+            p_true, v_true, n_ball, model=player.model, table=player.table, racket=racket
+        )
         err = _landing_error(flight, target, z_plane, player.hitting_y)
         landed = np.isfinite(flight.landing[:, 0])
         on_half = landed & player.table.on_opponent_half(np.nan_to_num(flight.landing))
         states = np.stack([r.states for r in runs[m]])  # (n, n_arm + 1, 14)
         at_hit = states[:, k_hit]
         racket_hit = np.stack([r.racket.position[k_hit] for r in runs[m]])
+
         def valid_only(x: FloatArray) -> FloatArray:
             return np.where(bad, np.nan, x)
 
@@ -370,13 +451,16 @@ def _trials(player: AnalyticalPlayer, promp_model: ProMP, dmp: DMP, combo: int, 
             q_error=valid_only(np.mean(np.abs(at_hit[:, :nd] - plan.q), axis=1)),
             qd_error=valid_only(np.mean(np.abs(at_hit[:, nd:] - plan.qd), axis=1)),
             racket_error=valid_only(np.linalg.norm(racket_hit - plan.racket_position, axis=1)),
-            shape_rmse=valid_only(np.sqrt(np.mean((states[:, : k_hit + 1, :nd]
-                                                   - q_ref[:, : k_hit + 1]) ** 2, axis=(1, 2)))),
+            shape_rmse=valid_only(
+                np.sqrt(
+                    np.mean((states[:, : k_hit + 1, :nd] - q_ref[:, : k_hit + 1]) ** 2, axis=(1, 2))
+                )
+            ),
             peak_acceleration=valid_only(peak[m]),
             invalid_plans=int(np.sum(bad)),
-            contact_offset=np.where(flight.hit_step >= 0,
-                                    (flight.hit_step * player.model.dt - plan.t_hit) * 1e3,
-                                    np.nan),
+            contact_offset=np.where(
+                flight.hit_step >= 0, (flight.hit_step * player.model.dt - plan.t_hit) * 1e3, np.nan
+            ),
             velocity_deviation=valid_only(dev[m].T).T if reference else None,
             design_warnings=n_warned if m == "promp" else 0,
         )
@@ -390,27 +474,50 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
         "error_mean": ("error", np.mean, "mean landing error per combination (m)"),
         "error_std": ("error", np.std, "std of the landing error per combination (m)"),
         "error_median": ("error", np.median, "median landing error per combination (m)"),
-        "success_rate": ("success", np.mean,
-                         f"fraction landing on the opponent's half within {SUCCESS_RADIUS} m"),
+        "success_rate": (
+            "success",
+            np.mean,
+            f"fraction landing on the opponent's half within {SUCCESS_RADIUS} m",
+        ),
         "hit_rate": ("hit", np.mean, "fraction of trials in which the racket touched the ball"),
-        "q_error_at_hit": ("q_error", _nanmean, "mean over trials and joints of |q(t*) - q*| "
-                           "at the stroke's hitting time (rad)"),
-        "qd_error_at_hit": ("qd_error", _nanmean, "mean over trials and joints of |qd(t*) - "
-                            "qd*| (rad/s)"),
-        "racket_error_at_hit": ("racket_error", _nanmean, "mean distance of the racket centre "
-                                "from the planned one at the hitting time (m)"),
-        "shape_rmse": ("shape_rmse", _nanmean, "RMSE over the swing (rest -> hit) between the "
-                       "executed joint trajectory and the analytical player's stroke for the "
-                       "same hitting state, mean over trials (rad)"),
-        "peak_acceleration": ("peak_acceleration", _nanmean, "max over the swing and joints of "
-                              "the commanded |qdd|, mean over trials (rad/s^2)"),
+        "q_error_at_hit": (
+            "q_error",
+            _nanmean,
+            "mean over trials and joints of |q(t*) - q*| at the stroke's hitting time (rad)",
+        ),
+        "qd_error_at_hit": (
+            "qd_error",
+            _nanmean,
+            "mean over trials and joints of |qd(t*) - qd*| (rad/s)",
+        ),
+        "racket_error_at_hit": (
+            "racket_error",
+            _nanmean,
+            "mean distance of the racket centre from the planned one at the hitting time (m)",
+        ),
+        "shape_rmse": (
+            "shape_rmse",
+            _nanmean,
+            "RMSE over the swing (rest -> hit) between the "
+            "executed joint trajectory and the analytical player's stroke for the "
+            "same hitting state, mean over trials (rad)",
+        ),
+        "peak_acceleration": (
+            "peak_acceleration",
+            _nanmean,
+            "max over the swing and joints of the commanded |qdd|, mean over trials (rad/s^2)",
+        ),
     }
     overall: dict[str, tuple[str, Callable[[Any], Any]]] = {
-               "error_mean": ("error", np.mean), "error_median": ("error", np.median),
-               "success_rate": ("success", np.mean), "hit_rate": ("hit", np.mean),
-               "racket_error_at_hit": ("racket_error", _nanmean),
-               "qd_error_at_hit": ("qd_error", _nanmean), "shape_rmse": ("shape_rmse", _nanmean),
-               "peak_acceleration": ("peak_acceleration", _nanmean)}
+        "error_mean": ("error", np.mean),
+        "error_median": ("error", np.median),
+        "success_rate": ("success", np.mean),
+        "hit_rate": ("hit", np.mean),
+        "racket_error_at_hit": ("racket_error", _nanmean),
+        "qd_error_at_hit": ("qd_error", _nanmean),
+        "shape_rmse": ("shape_rmse", _nanmean),
+        "peak_acceleration": ("peak_acceleration", _nanmean),
+    }
     for m in METHODS:
         for key, (field_, fn, doc) in per.items():
             metrics[f"{m}.{key}"] = [float(fn(getattr(r, field_))) for r in results[m]]
@@ -418,14 +525,18 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
         for key, (field_, fn) in overall.items():
             allv = np.concatenate([getattr(r, field_) for r in results[m]])
             metrics[f"{m}.overall_{key}"] = float(fn(allv))
-            docs[f"{m}.overall_{key}"] = (f"{LABELS[m]}: {key.replace('_', ' ')} over all "
-                                          "trials of all combinations (units as above)")
+            docs[f"{m}.overall_{key}"] = (
+                f"{LABELS[m]}: {key.replace('_', ' ')} over all "
+                "trials of all combinations (units as above)"
+            )
     for m in METHODS:
         off = [np.abs(r.contact_offset) for r in results[m]]
         metrics[f"{m}.contact_offset_ms"] = [_nanmean(o) for o in off]
-        docs[f"{m}.contact_offset_ms"] = (f"{LABELS[m]}: mean |actual - planned contact time| "
-                                          "over the trials with a contact, per combination "
-                                          "(ms; NaN: no contact)")
+        docs[f"{m}.contact_offset_ms"] = (
+            f"{LABELS[m]}: mean |actual - planned contact time| "
+            "over the trials with a contact, per combination "
+            "(ms; NaN: no contact)"
+        )
         metrics[f"{m}.overall_contact_offset_ms"] = _nanmean(np.concatenate(off))
         docs[f"{m}.overall_contact_offset_ms"] = f"{LABELS[m]}: the same over all trials (ms)"
         if results[m][0].velocity_deviation is not None:
@@ -433,33 +544,42 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
             metrics[f"{m}.racket_velocity_deviation"] = [_nanmean(c) for c in devs.T]
             docs[f"{m}.racket_velocity_deviation"] = (
                 f"{LABELS[m]}: mean over trials of |racket velocity with control noise - "
-                "without| at the planned hitting time + offsets_ms (m/s)")
+                "without| at the planned hitting time + offsets_ms (m/s)"
+            )
             metrics["offsets_ms"] = list(OFFSETS_MS)
             docs["offsets_ms"] = "time offsets from the planned hitting time (ms)"
-    metrics["promp.controller_design_warnings"] = int(sum(r.design_warnings
-                                                          for r in results["promp"]))
+    metrics["promp.controller_design_warnings"] = int(
+        sum(r.design_warnings for r in results["promp"])
+    )
     metrics["invalid_plans"] = int(sum(r.invalid_plans for r in results["promp"]))
-    docs["invalid_plans"] = ("trials in which the estimated ball state gave no valid hitting plan "
-                             "(no bounce on the robot's half predicted, or IK failed): the arm "
-                             "does not swing, a miss for both methods")
+    docs["invalid_plans"] = (
+        "trials in which the estimated ball state gave no valid hitting plan "
+        "(no bounce on the robot's half predicted, or IK failed): the arm "
+        "does not swing, a miss for both methods"
+    )
     docs["promp.controller_design_warnings"] = (
         "number of trials whose ProMP controller design warned that the implied control noise "
         "exceeds what the conditioned covariance allows at some step (rounding near the "
-        "conditioned instant, where the covariance is nearly singular)")
+        "conditioned instant, where the covariance is nearly singular)"
+    )
     pe = np.concatenate([r.error for r in results["promp"]])
     de = np.concatenate([r.error for r in results["dmp"]])
     diff = de - pe
     metrics["paired_error_difference_mean"] = float(np.mean(diff))
-    metrics["paired_error_difference_sem"] = float(np.std(diff, ddof=1) / np.sqrt(diff.size)
-                                                   if diff.size > 1 else np.nan)
+    metrics["paired_error_difference_sem"] = float(
+        np.std(diff, ddof=1) / np.sqrt(diff.size) if diff.size > 1 else np.nan
+    )
     metrics["paired_wilcoxon_p"] = _wilcoxon(diff)
     metrics["promp_better_fraction"] = float(np.mean(diff > 0))
-    docs["paired_error_difference_mean"] = ("mean over all trials of DMP error - ProMP error "
-                                            "(same estimate and noise in each pair; > 0 favours "
-                                            "the ProMP) (m)")
+    docs["paired_error_difference_mean"] = (
+        "mean over all trials of DMP error - ProMP error "
+        "(same estimate and noise in each pair; > 0 favours "
+        "the ProMP) (m)"
+    )
     docs["paired_error_difference_sem"] = "its standard error (m)"
-    docs["paired_wilcoxon_p"] = ("two-sided Wilcoxon signed-rank p-value of the paired "
-                                 "differences (NaN if all are zero)")
+    docs["paired_wilcoxon_p"] = (
+        "two-sided Wilcoxon signed-rank p-value of the paired differences (NaN if all are zero)"
+    )
     docs["promp_better_fraction"] = "fraction of paired trials where the ProMP landed closer"
     return metrics, docs
 
@@ -493,59 +613,70 @@ def _claims(m: dict[str, Any], n_combos: int) -> list[Claim]:
 
     diff, sem, p_val, significant = paired("")
     ediff, esem, ep_val, esig = paired("exec_only.")
-    hit_acc = (f"racket centre error at the planned hitting time "
-               f"{fmt(m['promp.overall_racket_error_at_hit'])} (ProMP) vs "
-               f"{fmt(m['dmp.overall_racket_error_at_hit'])} m (DMP)")
+    hit_acc = (
+        f"racket centre error at the planned hitting time "
+        f"{fmt(m['promp.overall_racket_error_at_hit'])} (ProMP) vs "
+        f"{fmt(m['dmp.overall_racket_error_at_hit'])} m (DMP)"
+    )
     pv = m.get("exec_only.promp.racket_velocity_deviation")
     dv = m.get("exec_only.dmp.racket_velocity_deviation")
     offs = m.get("exec_only.offsets_ms", list(OFFSETS_MS))
     why = ""
     if pv is not None and dv is not None:
-        why = (" The estimate moves the actual contact by "
-               f"{fmt(m['promp.overall_contact_offset_ms'])} ms on average from the planned "
-               "instant t*, where the conditioned ProMP's "
-               "controller is most accurate: its noise-induced racket velocity deviation is "
-               f"{fmt(pv, 2)} m/s at t* + {fmt(offs)} ms, the DMP's {fmt(dv, 2)} m/s.")
+        why = (
+            " The estimate moves the actual contact by "
+            f"{fmt(m['promp.overall_contact_offset_ms'])} ms on average from the planned "
+            "instant t*, where the conditioned ProMP's "
+            "controller is most accurate: its noise-induced racket velocity deviation is "
+            f"{fmt(pv, 2)} m/s at t* + {fmt(offs)} ms, the DMP's {fmt(dv, 2)} m/s."
+        )
     return [
-        Claim("Fig 6: the performance of ProMPs is superior in all the experiments, leading "
-              "generally to smaller errors with an increased success rate",
-              f"ProMP mean error smaller in {n_err}/{n_combos} combinations, success rate >= "
-              f"DMP's in {n_succ}/{n_combos}; overall error {fmt(m['promp.overall_error_mean'])}"
-              f" vs {fmt(m['dmp.overall_error_mean'])} m, success "
-              f"{fmt(m['promp.overall_success_rate'])} vs {fmt(m['dmp.overall_success_rate'])}",
-              n_err == n_combos and n_succ == n_combos and significant,
-              "criterion: smaller mean error in every combination, success rate never lower, "
-              "and the paired difference significant (Wilcoxon p < 0.05). Both methods get the "
-              "same hitting state from the analytical player, and the landing error is "
-              f"dominated by the ball-state estimate; {hit_acc}." + why),
-        Claim("Sec IV-A: the DMP approach has inferior performance when executed in a noisy "
-              "environment",
-              f"paired DMP - ProMP landing error {fmt(diff)} ± {fmt(sem)} m (mean ± sem, "
-              f"Wilcoxon p = {fmt(p_val)}) with estimation noise; {fmt(ediff)} ± {fmt(esem)} m "
-              f"(p = {fmt(ep_val)}) with execution noise only",
-              significant,
-              "criterion: DMP error larger on the paired trials with estimation and execution "
-              "noise, Wilcoxon p < 0.05. With execution noise only the difference is "
-              + ("significant in the ProMP's favour" if esig else "not significant")
-              + f" ({fmt(m['exec_only.promp.overall_error_mean'])} vs "
-              f"{fmt(m['exec_only.dmp.overall_error_mean'])} m), far below the 0.4 m "
-              "success radius."),
-        Claim("Sec IV-A: the generalization capabilities of the DMP destroy the shape of the "
-              "demonstrated trajectory",
-              f"RMSE of the executed swing to the analytical player's stroke for the same "
-              f"hitting state: ProMP {fmt(m['promp.overall_shape_rmse'])} rad, DMP "
-              f"{fmt(m['dmp.overall_shape_rmse'])} rad; peak commanded |qdd| "
-              f"{fmt(m['promp.overall_peak_acceleration'])} vs "
-              f"{fmt(m['dmp.overall_peak_acceleration'])} rad/s^2",
-              m["dmp.overall_shape_rmse"] > 2 * m["promp.overall_shape_rmse"],
-              "criterion: DMP shape RMSE > 2x the ProMP's. The changed shape does not by itself "
-              "change the landing error here: only the hitting state reaches the ball, and the "
-              "simulated arm has no torque or acceleration limits."),
+        Claim(
+            "Fig 6: the performance of ProMPs is superior in all the experiments, leading "
+            "generally to smaller errors with an increased success rate",
+            f"ProMP mean error smaller in {n_err}/{n_combos} combinations, success rate >= "
+            f"DMP's in {n_succ}/{n_combos}; overall error {fmt(m['promp.overall_error_mean'])}"
+            f" vs {fmt(m['dmp.overall_error_mean'])} m, success "
+            f"{fmt(m['promp.overall_success_rate'])} vs {fmt(m['dmp.overall_success_rate'])}",
+            n_err == n_combos and n_succ == n_combos and significant,
+            "criterion: smaller mean error in every combination, success rate never lower, "
+            "and the paired difference significant (Wilcoxon p < 0.05). Both methods get the "
+            "same hitting state from the analytical player, and the landing error is "
+            f"dominated by the ball-state estimate; {hit_acc}." + why,
+        ),
+        Claim(
+            "Sec IV-A: the DMP approach has inferior performance when executed in a noisy "
+            "environment",
+            f"paired DMP - ProMP landing error {fmt(diff)} ± {fmt(sem)} m (mean ± sem, "
+            f"Wilcoxon p = {fmt(p_val)}) with estimation noise; {fmt(ediff)} ± {fmt(esem)} m "
+            f"(p = {fmt(ep_val)}) with execution noise only",
+            significant,
+            "criterion: DMP error larger on the paired trials with estimation and execution "
+            "noise, Wilcoxon p < 0.05. With execution noise only the difference is "
+            + ("significant in the ProMP's favour" if esig else "not significant")
+            + f" ({fmt(m['exec_only.promp.overall_error_mean'])} vs "
+            f"{fmt(m['exec_only.dmp.overall_error_mean'])} m), far below the 0.4 m "
+            "success radius.",
+        ),
+        Claim(
+            "Sec IV-A: the generalization capabilities of the DMP destroy the shape of the "
+            "demonstrated trajectory",
+            f"RMSE of the executed swing to the analytical player's stroke for the same "
+            f"hitting state: ProMP {fmt(m['promp.overall_shape_rmse'])} rad, DMP "
+            f"{fmt(m['dmp.overall_shape_rmse'])} rad; peak commanded |qdd| "
+            f"{fmt(m['promp.overall_peak_acceleration'])} vs "
+            f"{fmt(m['dmp.overall_peak_acceleration'])} rad/s^2",
+            m["dmp.overall_shape_rmse"] > 2 * m["promp.overall_shape_rmse"],
+            "criterion: DMP shape RMSE > 2x the ProMP's. The changed shape does not by itself "
+            "change the landing error here: only the hitting state reaches the ball, and the "
+            "simulated arm has no torque or acceleration limits.",
+        ),
     ]
 
 
-def _figure(results: dict[str, list[_Trials]], exec_only: dict[str, list[_Trials]],
-            combos: tuple[int, ...]) -> Any:
+def _figure(
+    results: dict[str, list[_Trials]], exec_only: dict[str, list[_Trials]], combos: tuple[int, ...]
+) -> Any:
     fig, axes = new_figure(3, 1, figsize=(12, 9))
     top, middle, bottom = axes[0, 0], axes[1, 0], axes[2, 0]
     x = np.arange(len(combos))
@@ -557,23 +688,40 @@ def _figure(results: dict[str, list[_Trials]], exec_only: dict[str, list[_Trials
             mean = np.array([np.mean(r.error) for r in res[m]])
             std = np.array([np.std(r.error) for r in res[m]])
             # errors are >= 0: the lower bar is cut at zero (misses make the std large)
-            ax.bar(x + off, mean, w, yerr=np.stack([np.minimum(std, mean), std]), capsize=2,
-                   color=colors[m], label=LABELS[m])
-            ax.plot(x + off, [np.median(r.error) for r in res[m]], "o", color="k", ms=3,
-                    label="median" if m == METHODS[-1] else None)
-        middle.bar(x + off, [np.mean(r.success) for r in results[m]], w, color=colors[m],
-                   label=LABELS[m])
+            ax.bar(
+                x + off,
+                mean,
+                w,
+                yerr=np.stack([np.minimum(std, mean), std]),
+                capsize=2,
+                color=colors[m],
+                label=LABELS[m],
+            )
+            ax.plot(
+                x + off,
+                [np.median(r.error) for r in res[m]],
+                "o",
+                color="k",
+                ms=3,
+                label="median" if m == METHODS[-1] else None,
+            )
+        middle.bar(
+            x + off, [np.mean(r.success) for r in results[m]], w, color=colors[m], label=LABELS[m]
+        )
     top.axhline(SUCCESS_RADIUS, color="k", ls="--", lw=0.8, label=f"{SUCCESS_RADIUS} m")
     top.set_ylabel("landing error [m]")
-    top.set_title("(a) Landing error with ball-state estimation noise (bars: mean ± std, "
-                  "dots: median; a miss counts about 3 m)")
+    top.set_title(
+        "(a) Landing error with ball-state estimation noise (bars: mean ± std, "
+        "dots: median; a miss counts about 3 m)"
+    )
     top.legend(fontsize=8)
     middle.set_ylabel("success rate")
     middle.set_ylim(0, 1.05)
     middle.set_title(f"(b) Success: landing on the opponent's half within {SUCCESS_RADIUS} m")
     bottom.set_ylabel("landing error [m]")
-    bottom.set_title("(c) Diagnostic: landing error without estimation noise (execution noise "
-                     "and lag only)")
+    bottom.set_title(
+        "(c) Diagnostic: landing error without estimation noise (execution noise and lag only)"
+    )
     for ax in (top, middle, bottom):
         ax.set_xticks(x)
         ax.set_xticklabels([_combo_label(c) for c in combos], fontsize=8)

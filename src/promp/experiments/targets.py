@@ -60,8 +60,9 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     train = np.array(TRAIN_TARGETS)
     test = np.array(TEST_TARGETS)
     inside = (test >= train.min()) & (test <= train.max())
-    demos = target_demos(train, n_per_target=n_per_target, dt=dt,
-                         rng=np.random.default_rng(seeds[0]))
+    demos = target_demos(
+        train, n_per_target=n_per_target, dt=dt, rng=np.random.default_rng(seeds[0])
+    )
     ref = target_demos(test, n_per_target=n_ref, dt=dt, rng=np.random.default_rng(seeds[1]))
     t = demos.times[0]
     su = np.asarray(demos.control_noise)
@@ -72,10 +73,17 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     i_via = int(np.rint(0.5 / dt))
 
     model = ProMP.fit(list(y), GaussianBasis(n_basis), dt=dt)
-    cond = model.condition(float(t[-1]), position=test[:, None], position_std=pos_std,
-                           velocity=np.zeros((test.size, 1)), velocity_std=vel_std)
-    dmps = {"dmp": DMP.fit(t, y.mean(axis=0)),
-            "dmp_goal_scaling": DMP.fit(t, y.mean(axis=0), goal_scaling=True)}
+    cond = model.condition(
+        float(t[-1]),
+        position=test[:, None],
+        position_std=pos_std,
+        velocity=np.zeros((test.size, 1)),
+        velocity_std=vel_std,
+    )
+    dmps = {
+        "dmp": DMP.fit(t, y.mean(axis=0)),
+        "dmp_goal_scaling": DMP.fit(t, y.mean(axis=0), goal_scaling=True),
+    }
 
     gen = np.random.default_rng(seeds[2])
     means: dict[str, np.ndarray] = {k: np.empty((test.size, t.size)) for k in ("promp", *dmps)}
@@ -83,12 +91,12 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     final_err: dict[str, np.ndarray] = {k: np.empty(test.size) for k in means}
     final_speed: dict[str, np.ndarray] = {k: np.empty(test.size) for k in means}
     for j, g in enumerate(test):  # one controller per target
-        ctl = FeedbackController.from_trajectory(cond.unbatched(j).trajectory(t),
-                                                 control_noise=su)
+        ctl = FeedbackController.from_trajectory(cond.unbatched(j).trajectory(t), control_noise=su)
         runs = {"promp": simulate(ctl, n_rollouts, rng=gen).states}
         for k, dmp in dmps.items():
-            runs[k] = simulate_dmp(dmp.with_goal([g]), t, n_rollouts, control_noise=su,
-                                   rng=gen).states
+            runs[k] = simulate_dmp(
+                dmp.with_goal([g]), t, n_rollouts, control_noise=su, rng=gen
+            ).states
         for k, s in runs.items():
             means[k][j] = s[:, :, 0].mean(axis=0)
             stds[k][j] = s[:, :, 0].std(axis=0, ddof=1)
@@ -100,15 +108,25 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     shape["nearest_demo"] = rmse(train_mean[nearest], ref_mean, axis=1)
     via_err = {k: np.abs(m[:, i_via] - ref_mean[:, i_via]) for k, m in means.items()}
     via_err["nearest_demo"] = np.abs(train_mean[nearest, i_via] - ref_mean[:, i_via])
-    ref_spread = np.sqrt(np.mean(np.stack(ref.positions)[:, :, 0].reshape(test.size, n_ref, -1)
-                                 .var(axis=1, ddof=1), axis=1))
+    ref_spread = np.sqrt(
+        np.mean(
+            np.stack(ref.positions)[:, :, 0].reshape(test.size, n_ref, -1).var(axis=1, ddof=1),
+            axis=1,
+        )
+    )
 
-    labels = {"promp": "ProMP conditioned on the target", "dmp": "DMP, new goal",
-              "dmp_goal_scaling": "DMP, new goal, (g - y0) scaling",
-              "nearest_demo": "nearest training target's mean demo (no adaptation)"}
-    metrics: dict[str, Any] = {"test_targets": test.tolist(), "in_range": inside.tolist(),
-                               "reference.within_target_std": ref_spread.tolist(),
-                               "reference.ptp": ref_ptp.tolist()}
+    labels = {
+        "promp": "ProMP conditioned on the target",
+        "dmp": "DMP, new goal",
+        "dmp_goal_scaling": "DMP, new goal, (g - y0) scaling",
+        "nearest_demo": "nearest training target's mean demo (no adaptation)",
+    }
+    metrics: dict[str, Any] = {
+        "test_targets": test.tolist(),
+        "in_range": inside.tolist(),
+        "reference.within_target_std": ref_spread.tolist(),
+        "reference.ptp": ref_ptp.tolist(),
+    }
     docs: dict[str, str] = {
         "test_targets": "held-out targets (none is a training target)",
         "in_range": "whether each test target lies inside the training range",
@@ -118,12 +136,15 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     }
     for k in shape:
         metrics[f"{k}.shape_rmse"] = shape[k].tolist()
-        docs[f"{k}.shape_rmse"] = (f"{labels[k]}: RMSE over t between the mean execution and "
-                                   "the reference demonstrations' mean, per test target")
+        docs[f"{k}.shape_rmse"] = (
+            f"{labels[k]}: RMSE over t between the mean execution and "
+            "the reference demonstrations' mean, per test target"
+        )
         rel = shape[k] / ref_ptp
         metrics[f"{k}.shape_rmse_rel_in_range"] = float(np.mean(rel[inside]))
-        docs[f"{k}.shape_rmse_rel_in_range"] = (f"{labels[k]}: shape RMSE / reference "
-                                                "peak-to-peak, mean over in-range targets")
+        docs[f"{k}.shape_rmse_rel_in_range"] = (
+            f"{labels[k]}: shape RMSE / reference peak-to-peak, mean over in-range targets"
+        )
         metrics[f"{k}.via_error"] = via_err[k].tolist()
         docs[f"{k}.via_error"] = f"{labels[k]}: |mean q(0.5 s) - reference mean q(0.5 s)|"
     for k in final_err:
@@ -136,28 +157,53 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
 
     rows = []
     for j, g in enumerate(test):
-        rows.append((fmt(float(g)) + ("" if inside[j] else " (outside)"),
-                     fmt(final_err["promp"][j]), fmt(final_err["dmp"][j]),
-                     fmt(shape["promp"][j]), fmt(shape["dmp"][j]),
-                     fmt(shape["dmp_goal_scaling"][j]), fmt(shape["nearest_demo"][j]),
-                     fmt(via_err["promp"][j]), fmt(via_err["dmp"][j]), fmt(ref_spread[j])))
-    table = Table("Held-out targets: target error |q(T) - g| and shape RMSE to the reference "
-                  "demonstrations",
-                  ("target", "ProMP target err", "DMP target err", "ProMP shape",
-                   "DMP shape", "DMP (g-y0) shape", "nearest demo shape", "ProMP via err",
-                   "DMP via err", "reference spread"), tuple(rows))
+        rows.append(
+            (
+                fmt(float(g)) + ("" if inside[j] else " (outside)"),
+                fmt(final_err["promp"][j]),
+                fmt(final_err["dmp"][j]),
+                fmt(shape["promp"][j]),
+                fmt(shape["dmp"][j]),
+                fmt(shape["dmp_goal_scaling"][j]),
+                fmt(shape["nearest_demo"][j]),
+                fmt(via_err["promp"][j]),
+                fmt(via_err["dmp"][j]),
+                fmt(ref_spread[j]),
+            )
+        )
+    table = Table(
+        "Held-out targets: target error |q(T) - g| and shape RMSE to the reference demonstrations",
+        (
+            "target",
+            "ProMP target err",
+            "DMP target err",
+            "ProMP shape",
+            "DMP shape",
+            "DMP (g-y0) shape",
+            "nearest demo shape",
+            "ProMP via err",
+            "DMP via err",
+            "reference spread",
+        ),
+        tuple(rows),
+    )
     parameters = {
-        "train_targets": train.tolist(), "test_targets": test.tolist(),
-        "n_per_target": n_per_target, "n_reference_per_target": n_ref, "n_basis": n_basis,
-        "dt": dt, "control_noise_Sigma_u": float(su[0, 0]), "n_rollouts": n_rollouts,
+        "train_targets": train.tolist(),
+        "test_targets": test.tolist(),
+        "n_per_target": n_per_target,
+        "n_reference_per_target": n_ref,
+        "n_basis": n_basis,
+        "dt": dt,
+        "control_noise_Sigma_u": float(su[0, 0]),
+        "n_rollouts": n_rollouts,
         "condition": f"q(T) = target (std {pos_std}), qd(T) = 0 (std {vel_std})",
-        "controller": "discrete design, demos' Σu", "dmp": "trained on the mean of all "
+        "controller": "discrete design, demos' Σu",
+        "dmp": "trained on the mean of all "
         "demonstrations (goal = mean target), n_basis=30; with_goal(target)",
         "generator": "target_demos: via-point at 0.5 s at height 1.0 + 0.5 * target",
     }
     claims = _claims(metrics, inside)
-    fig = _figure(t, y, require(demos.targets, "targets")[:, 0], test, means, stds, ref_mean,
-                  shape)
+    fig = _figure(t, y, require(demos.targets, "targets")[:, 0], test, means, stds, ref_mean, shape)
     summary = (
         f"One ProMP learned from {y.shape[0]} demonstrations to targets {fmt(train.tolist())}; "
         f"tested on {fmt(test.tolist())} (the first and last outside the training range). "
@@ -175,8 +221,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "adaptation at all). The DMP is learned on the mean of all demonstrations (its goal "
         "is the mean training target 1.0)."
     )
-    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (table,), parameters,
-                            summary)
+    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (table,), parameters, summary)
 
 
 def _claims(m: dict[str, Any], inside: np.ndarray) -> list[Claim]:
@@ -185,30 +230,50 @@ def _claims(m: dict[str, Any], inside: np.ndarray) -> list[Claim]:
     out = np.flatnonzero(~inside)
     extra = ""
     if out.size:
-        extra = (f"; outside the training range: ProMP shape "
-                 f"{fmt([m['promp.shape_rmse'][i] for i in out])}, DMP "
-                 f"{fmt([m['dmp.shape_rmse'][i] for i in out])}")
+        extra = (
+            f"; outside the training range: ProMP shape "
+            f"{fmt([m['promp.shape_rmse'][i] for i in out])}, DMP "
+            f"{fmt([m['dmp.shape_rmse'][i] for i in out])}"
+        )
     return [
-        Claim("Fig 4b: the ProMPs can reach the target states",
-              f"mean |q(T) - target| = {fmt(p_err)} (in-range targets)", p_err < REACH_TOL,
-              f"criterion: < {REACH_TOL}"),
-        Claim("Fig 4b: ... while keeping the demonstrated shape of the trajectory",
-              f"shape RMSE / peak-to-peak = {fmt(p_shape)} (in-range){extra}",
-              p_shape < SHAPE_TOL, f"criterion: < {SHAPE_TOL}"),
-        Claim("Fig 4c: the DMPs can reach the target states",
-              f"mean |q(T) - target| = {fmt(d_err)} (in-range)", d_err < REACH_TOL,
-              f"criterion: < {REACH_TOL}"),
-        Claim("Fig 4c / Sec IV-A: with the DMPs the similarity with the demonstrations is lost",
-              f"shape RMSE / peak-to-peak = {fmt(d_shape)} (in-range; with (g - y0) scaling "
-              f"{fmt(m['dmp_goal_scaling.shape_rmse_rel_in_range'])}), ProMP {fmt(p_shape)}",
-              d_shape >= SHAPE_TOL and d_shape > 2 * p_shape,
-              f"criterion: DMP shape error >= {SHAPE_TOL} and > 2x the ProMP's"),
+        Claim(
+            "Fig 4b: the ProMPs can reach the target states",
+            f"mean |q(T) - target| = {fmt(p_err)} (in-range targets)",
+            p_err < REACH_TOL,
+            f"criterion: < {REACH_TOL}",
+        ),
+        Claim(
+            "Fig 4b: ... while keeping the demonstrated shape of the trajectory",
+            f"shape RMSE / peak-to-peak = {fmt(p_shape)} (in-range){extra}",
+            p_shape < SHAPE_TOL,
+            f"criterion: < {SHAPE_TOL}",
+        ),
+        Claim(
+            "Fig 4c: the DMPs can reach the target states",
+            f"mean |q(T) - target| = {fmt(d_err)} (in-range)",
+            d_err < REACH_TOL,
+            f"criterion: < {REACH_TOL}",
+        ),
+        Claim(
+            "Fig 4c / Sec IV-A: with the DMPs the similarity with the demonstrations is lost",
+            f"shape RMSE / peak-to-peak = {fmt(d_shape)} (in-range; with (g - y0) scaling "
+            f"{fmt(m['dmp_goal_scaling.shape_rmse_rel_in_range'])}), ProMP {fmt(p_shape)}",
+            d_shape >= SHAPE_TOL and d_shape > 2 * p_shape,
+            f"criterion: DMP shape error >= {SHAPE_TOL} and > 2x the ProMP's",
+        ),
     ]
 
 
-def _figure(t: np.ndarray, y: np.ndarray, demo_targets: np.ndarray, test: np.ndarray,
-            means: dict[str, np.ndarray], stds: dict[str, np.ndarray], ref_mean: np.ndarray,
-            shape: dict[str, np.ndarray]) -> Any:
+def _figure(
+    t: np.ndarray,
+    y: np.ndarray,
+    demo_targets: np.ndarray,
+    test: np.ndarray,
+    means: dict[str, np.ndarray],
+    stds: dict[str, np.ndarray],
+    ref_mean: np.ndarray,
+    shape: dict[str, np.ndarray],
+) -> Any:
     fig, axes = new_figure(2, 2, figsize=(11, 7))
     a, b, c, d = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
     lo, hi = min(demo_targets.min(), test.min()), max(demo_targets.max(), test.max())
@@ -221,14 +286,22 @@ def _figure(t: np.ndarray, y: np.ndarray, demo_targets: np.ndarray, test: np.nda
     for yi, g in zip(y[:, :, 0], demo_targets, strict=True):
         a.plot(t, yi, color=color(g), lw=0.8)
     a.set_title("(a) demonstrations (optimal control), colour = target")
-    for ax, key, title in ((b, "promp", "(b) ProMP conditioned on held-out targets"),
-                           (c, "dmp", "(c) DMP with the held-out target as goal")):
+    for ax, key, title in (
+        (b, "promp", "(b) ProMP conditioned on held-out targets"),
+        (c, "dmp", "(c) DMP with the held-out target as goal"),
+    ):
         for j, g in enumerate(test):
             m, s = means[key][j], stds[key][j]
             ax.fill_between(t, m - 2 * s, m + 2 * s, color=color(g), alpha=0.25, lw=0)
             ax.plot(t, m, color=color(g), lw=1.8)
-            ax.plot(t, ref_mean[j], color="k", ls="--", lw=0.9,
-                    label="reference demonstrations" if j == 0 else None)
+            ax.plot(
+                t,
+                ref_mean[j],
+                color="k",
+                ls="--",
+                lw=0.9,
+                label="reference demonstrations" if j == 0 else None,
+            )
             ax.plot(t[-1], g, "kx", ms=8, mew=2)
         ax.set_title(title)
         ax.legend(fontsize=7, loc="lower right")
@@ -236,9 +309,14 @@ def _figure(t: np.ndarray, y: np.ndarray, demo_targets: np.ndarray, test: np.nda
         ax.set_xlabel("t [s]")
         ax.set_ylabel("q")
     width = 0.07
-    for i, (k, lab) in enumerate((("promp", "ProMP"), ("dmp", "DMP"),
-                                  ("dmp_goal_scaling", "DMP (g-y0) scaling"),
-                                  ("nearest_demo", "nearest demo"))):
+    for i, (k, lab) in enumerate(
+        (
+            ("promp", "ProMP"),
+            ("dmp", "DMP"),
+            ("dmp_goal_scaling", "DMP (g-y0) scaling"),
+            ("nearest_demo", "nearest demo"),
+        )
+    ):
         d.bar(test + (i - 1.5) * width, shape[k], width=width, label=lab)
     d.set_xticks(test)
     d.set_xlabel("held-out target")

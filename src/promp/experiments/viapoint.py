@@ -96,8 +96,12 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     su = np.asarray(demos.control_noise)
     y_demo = np.stack(demos.positions)[:, :, 0]
     task_t = np.concatenate([require(demos.via_times, "via_times"), [t[-1]]])
-    task_q = np.concatenate([require(demos.via_positions, "via_positions")[0, :, 0],
-                             require(demos.targets, "targets")[0]])
+    task_q = np.concatenate(
+        [
+            require(demos.via_positions, "via_positions")[0, :, 0],
+            require(demos.targets, "targets")[0],
+        ]
+    )
     idx = np.rint(task_t / dt).astype(int)
     away = away_mask(t[:-1], task_t, window)  # control steps away from every task point
     late = t >= 0.1
@@ -115,34 +119,56 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         docs[key] = doc
 
     def profile_metrics(src: str, mean: np.ndarray, std: np.ndarray) -> None:
-        put(f"{src}.mean_error_vs_demos", float(np.mean(np.abs(mean - demo_mean)) / demo_std_scale),
-            "mean over t of |mean - demos' mean|, in units of the demos' time-averaged std")
-        put(f"{src}.std_error_vs_demos", profile_error(std, demo_std),
-            "mean over t of |std - demos' std| / mean over t of demos' std")
-        put(f"{src}.std_max_over_min", float(std[late].max() / std[late].min()),
-            "largest over smallest position std for t >= 0.1 s (variance adaptation)")
+        put(
+            f"{src}.mean_error_vs_demos",
+            float(np.mean(np.abs(mean - demo_mean)) / demo_std_scale),
+            "mean over t of |mean - demos' mean|, in units of the demos' time-averaged std",
+        )
+        put(
+            f"{src}.std_error_vs_demos",
+            profile_error(std, demo_std),
+            "mean over t of |std - demos' std| / mean over t of demos' std",
+        )
+        put(
+            f"{src}.std_max_over_min",
+            float(std[late].max() / std[late].min()),
+            "largest over smallest position std for t >= 0.1 s (variance adaptation)",
+        )
 
     demo_u = np.stack(require(demos.controls, "controls"))[:, :, 0]
     for k, v in _stats_at(y_demo, idx, task_q).items():
         put(f"demos.{k}", v, f"demonstrations: {k} at the task points (via-points and goal)")
-    put("demos.effort_away", float(np.mean(demo_u[:, away] ** 2)),
-        f"mean commanded u^2 over steps > {window} s from every task point")
+    put(
+        "demos.effort_away",
+        float(np.mean(demo_u[:, away] ** 2)),
+        f"mean commanded u^2 over steps > {window} s from every task point",
+    )
     put("demos.effort_total", float(np.mean(demo_u**2)), "mean commanded u^2 over all steps")
-    put("demos.feedback_effort_away", float(np.mean(demo_u[:, away].var(axis=0, ddof=1))),
+    put(
+        "demos.feedback_effort_away",
+        float(np.mean(demo_u[:, away].var(axis=0, ddof=1))),
         "variance across demos of the commanded u, averaged over steps away from task points "
-        "(the part of the control spent on correcting the noise)")
-    put("demos.std_max_over_min", float(demo_std[late].max() / demo_std[late].min()),
-        "largest over smallest position std for t >= 0.1 s")
-    put("model.via_std", dist.position_std[idx, 0].tolist(),
-        "learned ProMP distribution: position std at the task points")
+        "(the part of the control spent on correcting the noise)",
+    )
+    put(
+        "demos.std_max_over_min",
+        float(demo_std[late].max() / demo_std[late].min()),
+        "largest over smallest position std for t >= 0.1 s",
+    )
+    put(
+        "model.via_std",
+        dist.position_std[idx, 0].tolist(),
+        "learned ProMP distribution: position std at the task points",
+    )
     profile_metrics("model", dist.position_mean[:, 0], dist.position_std[:, 0])
 
     rollouts: dict[str, np.ndarray] = {}
     exact_std: dict[str, np.ndarray] = {}
     derived_noise = 0.0
     for i, (src, (method, plant_noise, label)) in enumerate(VARIANTS.items()):
-        ctl = FeedbackController.from_trajectory(dist, method=method,
-                                                 control_noise=su if plant_noise else None)
+        ctl = FeedbackController.from_trajectory(
+            dist, method=method, control_noise=su if plant_noise else None
+        )
         if not plant_noise:
             derived_noise = float(np.median(ctl.control_noise[:-1, 0, 0]))
         sim = simulate(ctl, n_rollouts, rng=np.random.default_rng(seeds[1 + i]))
@@ -154,21 +180,32 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         u = commanded_controls(ctl, sim.states)[:, :, 0]
         for k, v in _stats_at(q, idx, task_q).items():
             put(f"{src}.{k}", v, f"{label}: {k} at the task points ({n_rollouts} rollouts)")
-        put(f"{src}.exact_via_std", std_exact[idx].tolist(),
-            f"{label}: exact closed-loop position std at the task points")
-        put(f"{src}.effort_away", float(np.mean(u[:, away] ** 2)),
-            f"{label}: mean commanded u^2 over steps > {window} s from every task point")
+        put(
+            f"{src}.exact_via_std",
+            std_exact[idx].tolist(),
+            f"{label}: exact closed-loop position std at the task points",
+        )
+        put(
+            f"{src}.effort_away",
+            float(np.mean(u[:, away] ** 2)),
+            f"{label}: mean commanded u^2 over steps > {window} s from every task point",
+        )
         put(f"{src}.effort_total", float(np.mean(u**2)), f"{label}: mean commanded u^2")
-        put(f"{src}.feedback_effort_away", float(np.mean(u[:, away].var(axis=0, ddof=1))),
+        put(
+            f"{src}.feedback_effort_away",
+            float(np.mean(u[:, away].var(axis=0, ddof=1))),
             f"{label}: variance across rollouts of the commanded u, averaged over steps away "
-            "from task points")
-        put(f"{src}.std_error_vs_model", profile_error(std_exact, dist.position_std[:, 0]),
-            f"{label}: exact closed-loop std profile vs the learned distribution's")
+            "from task points",
+        )
+        put(
+            f"{src}.std_error_vs_model",
+            profile_error(std_exact, dist.position_std[:, 0]),
+            f"{label}: exact closed-loop std profile vs the learned distribution's",
+        )
         profile_metrics(src, mom.mean[:, 0], std_exact)
 
     dmp = DMP.fit(t, demo_mean[:, None])
-    dsim = simulate_dmp(dmp, t, n_rollouts, control_noise=su,
-                        rng=np.random.default_rng(seeds[4]))
+    dsim = simulate_dmp(dmp, t, n_rollouts, control_noise=su, rng=np.random.default_rng(seeds[4]))
     qd = dsim.states[:, :, 0]
     dmom = closed_loop_moments(dmp_controller(dmp, t, control_noise=su))
     dstd = np.sqrt(np.maximum(dmom.cov[:, 0, 0], 0.0))
@@ -176,18 +213,29 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         put(f"dmp.{k}", v, f"DMP on the mean, demos' Σu: {k} at the task points")
     put("dmp.exact_via_std", dstd[idx].tolist(), "DMP: exact closed-loop std at the task points")
     du = dsim.controls[:, :, 0]
-    put("dmp.effort_away", float(np.mean(du[:, away] ** 2)),
-        f"DMP: mean commanded u^2 over steps > {window} s from every task point")
+    put(
+        "dmp.effort_away",
+        float(np.mean(du[:, away] ** 2)),
+        f"DMP: mean commanded u^2 over steps > {window} s from every task point",
+    )
     put("dmp.effort_total", float(np.mean(du**2)), "DMP: mean commanded u^2")
-    put("dmp.feedback_effort_away", float(np.mean(du[:, away].var(axis=0, ddof=1))),
+    put(
+        "dmp.feedback_effort_away",
+        float(np.mean(du[:, away].var(axis=0, ddof=1))),
         "DMP: variance across rollouts of the commanded u, averaged over steps away from task "
-        "points")
+        "points",
+    )
     profile_metrics("dmp", dmom.mean[:, 0], dstd)
-    put("dmp.mean_rmse_rel", float(np.sqrt(np.mean((dmom.mean[:, 0] - demo_mean) ** 2))
-                                   / np.ptp(demo_mean)),
-        "DMP: RMSE of its mean vs the demos' mean, relative to the mean's peak-to-peak")
-    put("derived_control_noise", derived_noise,
-        "median Σu that the discrete design derives from the learned distribution")
+    put(
+        "dmp.mean_rmse_rel",
+        float(np.sqrt(np.mean((dmom.mean[:, 0] - demo_mean) ** 2)) / np.ptp(demo_mean)),
+        "DMP: RMSE of its mean vs the demos' mean, relative to the mean's peak-to-peak",
+    )
+    put(
+        "derived_control_noise",
+        derived_noise,
+        "median Σu that the discrete design derives from the learned distribution",
+    )
     put("task_times", task_t.tolist(), "times of the task points (via-points, then the goal)")
 
     # sensitivity: exact closed-loop numbers (no Monte Carlo) for other settings
@@ -205,78 +253,134 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         model_err = profile_error(d_b.position_std[:, 0], demo_std)
         own = FeedbackController.from_trajectory(d_b)
         own_noise = float(np.median(own.control_noise[:-1, 0, 0]))
-        put(f"basis_sweep.n{nb}.model_std_error", model_err,
-            f"n_basis={nb}: learned distribution's std-profile error vs the demos")
-        put(f"basis_sweep.n{nb}.derived_control_noise", own_noise,
-            f"n_basis={nb}: median Σu derived by the discrete design")
+        put(
+            f"basis_sweep.n{nb}.model_std_error",
+            model_err,
+            f"n_basis={nb}: learned distribution's std-profile error vs the demos",
+        )
+        put(
+            f"basis_sweep.n{nb}.derived_control_noise",
+            own_noise,
+            f"n_basis={nb}: median Σu derived by the discrete design",
+        )
         row: list[Any] = [nb, fmt(model_err), fmt(own_noise)]
         for src, (method, plant_noise, label) in VARIANTS.items():
-            c_b = FeedbackController.from_trajectory(d_b, method=method,
-                                                     control_noise=su if plant_noise else None)
+            c_b = FeedbackController.from_trajectory(
+                d_b, method=method, control_noise=su if plant_noise else None
+            )
             err_b = exact_row(c_b)[2]
-            put(f"basis_sweep.n{nb}.{src}.std_error_vs_demos", err_b,
-                f"n_basis={nb}, {label}: exact closed-loop std-profile error vs the demos")
+            put(
+                f"basis_sweep.n{nb}.{src}.std_error_vs_demos",
+                err_b,
+                f"n_basis={nb}, {label}: exact closed-loop std-profile error vs the demos",
+            )
             row.append(fmt(err_b))
         basis_rows.append(tuple(row))
     gain_rows = []
     for src in ("promp_discrete", "promp_continuous"):
         method = VARIANTS[src][0]
-        via, effort, se = exact_row(FeedbackController.from_trajectory(
-            dist, method=method, control_noise=su))
+        via, effort, se = exact_row(
+            FeedbackController.from_trajectory(dist, method=method, control_noise=su)
+        )
         gain_rows.append((VARIANTS[src][2], fmt(via), fmt(effort, 4), fmt(se)))
-        put(f"{src}.via_rms_error_exact", via, f"{VARIANTS[src][2]}: exact RMS error at the "
-            "task points")
-        put(f"{src}.effort_away_exact", effort, f"{VARIANTS[src][2]}: exact E[u^2] away from "
-            "the task points")
+        put(
+            f"{src}.via_rms_error_exact",
+            via,
+            f"{VARIANTS[src][2]}: exact RMS error at the task points",
+        )
+        put(
+            f"{src}.effort_away_exact",
+            effort,
+            f"{VARIANTS[src][2]}: exact E[u^2] away from the task points",
+        )
     for az in ALPHA_Z_SWEEP:
         dmp_a = DMP.fit(t, demo_mean[:, None], alpha_z=az)
         via, effort, se = exact_row(dmp_controller(dmp_a, t, control_noise=su))
-        gain_rows.append((f"DMP, alpha_z = {az:g} (K_p = {dmp_a.stiffness:g}, K_d = "
-                          f"{dmp_a.damping:g})", fmt(via), fmt(effort, 4), fmt(se)))
-        put(f"dmp_sweep.alpha_z{az:g}.via_rms_error_exact", via,
-            f"DMP with alpha_z={az:g}: exact RMS error at the task points")
-        put(f"dmp_sweep.alpha_z{az:g}.effort_away_exact", effort,
-            f"DMP with alpha_z={az:g}: exact E[u^2] away from the task points")
+        gain_rows.append(
+            (
+                f"DMP, alpha_z = {az:g} (K_p = {dmp_a.stiffness:g}, K_d = {dmp_a.damping:g})",
+                fmt(via),
+                fmt(effort, 4),
+                fmt(se),
+            )
+        )
+        put(
+            f"dmp_sweep.alpha_z{az:g}.via_rms_error_exact",
+            via,
+            f"DMP with alpha_z={az:g}: exact RMS error at the task points",
+        )
+        put(
+            f"dmp_sweep.alpha_z{az:g}.effort_away_exact",
+            effort,
+            f"DMP with alpha_z={az:g}: exact E[u^2] away from the task points",
+        )
     basis_table = Table(
         "Sensitivity to the number of basis functions (exact closed-loop std-profile error "
         "vs the demonstrations)",
         ("n_basis", "learned model", "derived Σu (median)", *(v[2] for v in VARIANTS.values())),
-        tuple(basis_rows))
+        tuple(basis_rows),
+    )
     gain_table = Table(
         "Sensitivity to the DMP's gains (exact moments, demos' Σu): a stiffer DMP is more "
         "accurate at the via-points and spends more control",
         ("controller", "RMS error at task points", "E[u^2] away", "std-profile error"),
-        tuple(gain_rows))
+        tuple(gain_rows),
+    )
 
     parameters = {
-        "n_demos": n_demos, "n_basis": n_basis, "basis": "GaussianBasis (centres in [0, 1])",
-        "dt": dt, "control_noise_Sigma_u": float(su[0, 0]), "n_rollouts": n_rollouts,
-        "learner": "EM (default prior)", "dmp": "n_basis=30, alpha_z=25, beta_z=6.25, "
-        "final velocity of the mean", "effort_window_s": window,
+        "n_demos": n_demos,
+        "n_basis": n_basis,
+        "basis": "GaussianBasis (centres in [0, 1])",
+        "dt": dt,
+        "control_noise_Sigma_u": float(su[0, 0]),
+        "n_rollouts": n_rollouts,
+        "learner": "EM (default prior)",
+        "dmp": "n_basis=30, alpha_z=25, beta_z=6.25, final velocity of the mean",
+        "effort_window_s": window,
         "via_points": [[float(a), float(b)] for a, b in zip(task_t, task_q, strict=True)],
     }
 
     srcs = ["demos", "model", *VARIANTS, "dmp"]
-    labels = {"demos": "demonstrations", "model": "learned ProMP (distribution)",
-              **{k: v[2] for k, v in VARIANTS.items()}, "dmp": "DMP on the mean, demos' Σu"}
+    labels = {
+        "demos": "demonstrations",
+        "model": "learned ProMP (distribution)",
+        **{k: v[2] for k, v in VARIANTS.items()},
+        "dmp": "DMP on the mean, demos' Σu",
+    }
     rows = []
     for s in srcs:
         via_std = metrics.get(f"{s}.exact_via_std", metrics.get(f"{s}.via_std"))
-        rows.append((labels[s], fmt(metrics.get(f"{s}.via_rms_error")), fmt(via_std),
-                     fmt(metrics.get(f"{s}.std_error_vs_demos")),
-                     fmt(metrics.get(f"{s}.mean_error_vs_demos")),
-                     fmt(metrics.get(f"{s}.effort_away"), 4),
-                     fmt(metrics.get(f"{s}.feedback_effort_away"), 4),
-                     fmt(metrics.get(f"{s}.effort_total"), 4)))
+        rows.append(
+            (
+                labels[s],
+                fmt(metrics.get(f"{s}.via_rms_error")),
+                fmt(via_std),
+                fmt(metrics.get(f"{s}.std_error_vs_demos")),
+                fmt(metrics.get(f"{s}.mean_error_vs_demos")),
+                fmt(metrics.get(f"{s}.effort_away"), 4),
+                fmt(metrics.get(f"{s}.feedback_effort_away"), 4),
+                fmt(metrics.get(f"{s}.effort_total"), 4),
+            )
+        )
     table = Table(
         f"Via-point task: task points at t = {fmt(task_t.tolist())} s",
-        ("source", "RMS error at task points", "std at task points", "std-profile error",
-         "mean error [demo std]", "effort away", "feedback effort away", "effort total"),
-        tuple(rows))
+        (
+            "source",
+            "RMS error at task points",
+            "std at task points",
+            "std-profile error",
+            "mean error [demo std]",
+            "effort away",
+            "feedback effort away",
+            "effort total",
+        ),
+        tuple(rows),
+    )
 
     claims = _claims(metrics)
-    fig = _figure(t, y_demo, demo_mean, demo_std, rollouts, exact_std, dist, qd, dstd,
-                  task_t, task_q)
+    fig = _figure(
+        t, y_demo, demo_mean, demo_std, rollouts, exact_std, dist, qd, dstd, task_t, task_q
+    )
     summary = (
         f"{n_demos} LQR demonstrations (Σu = {fmt(float(su[0, 0]))}) through the via-points "
         f"{fmt(task_q[:-1].tolist())} at t = {fmt(task_t[:-1].tolist())} s and the goal "
@@ -294,84 +398,134 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "mean error = mean over t of |mean - demos' mean| in units of the demos' "
         "time-averaged std. The sensitivity tables use exact moments (no sampling)."
     )
-    return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs,
-                            (table, basis_table, gain_table), parameters, summary)
+    return ExperimentResult(
+        NAME,
+        metrics,
+        {NAME: fig},
+        claims,
+        docs,
+        (table, basis_table, gain_table),
+        parameters,
+        summary,
+    )
 
 
 def _claims(m: dict[str, Any]) -> list[Claim]:
     def sweep(what: str) -> str:
-        return ", ".join(f"{fmt(m[f'dmp_sweep.alpha_z{az:g}.{what}'], 4)} at alpha_z = {az:g}"
-                         for az in ALPHA_Z_SWEEP)
+        return ", ".join(
+            f"{fmt(m[f'dmp_sweep.alpha_z{az:g}.{what}'], 4)} at alpha_z = {az:g}"
+            for az in ALPHA_Z_SWEEP
+        )
 
-    claims = [Claim(
-        "Fig 2b: the demonstrations show a lot of variability due to the noise in the system "
-        "(and it shrinks at the via-points)",
-        f"demo std at task points {fmt(m['demos.via_std'])}, largest/smallest std (t >= 0.1 s) "
-        f"{fmt(m['demos.std_max_over_min'])}",
-        m["demos.std_max_over_min"] > 3.0,
-        "criterion: largest/smallest std > 3 (a property of the generator, checked so the rest "
-        "is meaningful)")]
+    claims = [
+        Claim(
+            "Fig 2b: the demonstrations show a lot of variability due to the noise in the system "
+            "(and it shrinks at the via-points)",
+            f"demo std at task points {fmt(m['demos.via_std'])}, largest/smallest std (t >= 0.1 s) "
+            f"{fmt(m['demos.std_max_over_min'])}",
+            m["demos.std_max_over_min"] > 3.0,
+            "criterion: largest/smallest std > 3 (a property of the generator, checked so the rest "
+            "is meaningful)",
+        )
+    ]
     for src, (_, plant_noise, label) in VARIANTS.items():
         se, me = m[f"{src}.std_error_vs_demos"], m[f"{src}.mean_error_vs_demos"]
         held = se <= REPRODUCE_TOL and me <= REPRODUCE_TOL
-        reason = "" if held else (
-            " Not held: the discrete gains do not depend on the noise, and the plant's Σu is "
-            "larger than the one the design derives, so the closed loop is wider than the "
-            "demonstrations." if src == "promp_discrete" else " Not held.")
-        claims.append(Claim(
-            f"Fig 2a: the ProMP can exactly reproduce the demonstrated trajectory distribution "
-            f"[{label}]",
-            f"std-profile error {fmt(se)} (learned model alone {fmt(m['model.std_error_vs_demos'])}"
-            f"), mean error {fmt(me)} demo std, std at task points "
-            f"{fmt(m[f'{src}.exact_via_std'])} vs demos {fmt(m['demos.via_std'])}",
-            held,
-            f"criterion: std-profile error and mean error both <= {REPRODUCE_TOL} (a 20-sample "
-            f"std has ~16% sampling error).{reason}"
-            + ("" if plant_noise else " Uses the controller's own Σu, not the plant's.")))
+        reason = (
+            ""
+            if held
+            else (
+                " Not held: the discrete gains do not depend on the noise, and the plant's Σu is "
+                "larger than the one the design derives, so the closed loop is wider than the "
+                "demonstrations."
+                if src == "promp_discrete"
+                else " Not held."
+            )
+        )
+        claims.append(
+            Claim(
+                f"Fig 2a: the ProMP can exactly reproduce the demonstrated trajectory distribution "
+                f"[{label}]",
+                f"std-profile error {fmt(se)} (learned model alone "
+                f"{fmt(m['model.std_error_vs_demos'])}), mean error {fmt(me)} demo std, "
+                f"std at task points "
+                f"{fmt(m[f'{src}.exact_via_std'])} vs demos {fmt(m['demos.via_std'])}",
+                held,
+                f"criterion: std-profile error and mean error both <= {REPRODUCE_TOL} (a 20-sample "
+                f"std has ~16% sampling error).{reason}"
+                + ("" if plant_noise else " Uses the controller's own Σu, not the plant's."),
+            )
+        )
     dmp_follow = m["dmp.mean_rmse_rel"]
-    claims.append(Claim(
-        "Fig 2c: the DMP can follow the mean of the demonstrations",
-        f"RMSE of the DMP's mean vs the demos' mean = {fmt(dmp_follow)} of its peak-to-peak",
-        dmp_follow <= FOLLOW_MEAN_TOL, f"criterion: <= {FOLLOW_MEAN_TOL}"))
-    claims.append(Claim(
-        "Fig 2c: the DMP can not adapt its variance",
-        f"largest/smallest std: DMP {fmt(m['dmp.std_max_over_min'])}, demos "
-        f"{fmt(m['demos.std_max_over_min'])}",
-        m["dmp.std_max_over_min"] < 2.0 < m["demos.std_max_over_min"],
-        "criterion: DMP ratio < 2 while the demos' ratio > 2"))
+    claims.append(
+        Claim(
+            "Fig 2c: the DMP can follow the mean of the demonstrations",
+            f"RMSE of the DMP's mean vs the demos' mean = {fmt(dmp_follow)} of its peak-to-peak",
+            dmp_follow <= FOLLOW_MEAN_TOL,
+            f"criterion: <= {FOLLOW_MEAN_TOL}",
+        )
+    )
+    claims.append(
+        Claim(
+            "Fig 2c: the DMP can not adapt its variance",
+            f"largest/smallest std: DMP {fmt(m['dmp.std_max_over_min'])}, demos "
+            f"{fmt(m['demos.std_max_over_min'])}",
+            m["dmp.std_max_over_min"] < 2.0 < m["demos.std_max_over_min"],
+            "criterion: DMP ratio < 2 while the demos' ratio > 2",
+        )
+    )
     for src in ("promp_discrete", "promp_continuous"):
         label = VARIANTS[src][2]
-        claims.append(Claim(
-            f"Fig 2c: the accuracy at the via-points is worse for the DMP than for the ProMP "
-            f"[{label}]",
-            f"RMS error at task points: DMP {fmt(m['dmp.via_rms_error'])}, ProMP "
-            f"{fmt(m[f'{src}.via_rms_error'])}",
-            m["dmp.via_rms_error"] > m[f"{src}.via_rms_error"],
-            "criterion: DMP error > ProMP error, same plant and Σu. Depends on the DMP's "
-            "gains (default alpha_z = 25): exact errors " + sweep("via_rms_error_exact")))
-        claims.append(Claim(
-            f"Fig 2c: the DMP's control actions are higher in non-relevant areas [{label}]",
-            f"mean commanded u^2 away from task points: DMP {fmt(m['dmp.effort_away'], 4)}, "
-            f"ProMP {fmt(m[f'{src}.effort_away'], 4)} (demos {fmt(m['demos.effort_away'], 4)})",
-            m["dmp.effort_away"] > m[f"{src}.effort_away"],
-            "criterion: DMP effort > ProMP effort, same plant and Σu. Effort = mean commanded "
-            "u^2, which is dominated by the accelerations of the movement itself. DMP efforts "
-            "for other gains (exact): " + sweep("effort_away_exact")))
-        claims.append(Claim(
-            f"Fig 2c: the DMP's control actions are higher in non-relevant areas, counting only "
-            f"the feedback part (variance of u across rollouts) [{label}]",
-            f"Var(u) away from task points: DMP {fmt(m['dmp.feedback_effort_away'], 4)}, ProMP "
-            f"{fmt(m[f'{src}.feedback_effort_away'], 4)} (demos "
-            f"{fmt(m['demos.feedback_effort_away'], 4)})",
-            m["dmp.feedback_effort_away"] > m[f"{src}.feedback_effort_away"],
-            "criterion: DMP > ProMP, same plant and Σu. A second reading of the claim, reported "
-            "beside the first rather than instead of it"))
+        claims.append(
+            Claim(
+                f"Fig 2c: the accuracy at the via-points is worse for the DMP than for the ProMP "
+                f"[{label}]",
+                f"RMS error at task points: DMP {fmt(m['dmp.via_rms_error'])}, ProMP "
+                f"{fmt(m[f'{src}.via_rms_error'])}",
+                m["dmp.via_rms_error"] > m[f"{src}.via_rms_error"],
+                "criterion: DMP error > ProMP error, same plant and Σu. Depends on the DMP's "
+                "gains (default alpha_z = 25): exact errors " + sweep("via_rms_error_exact"),
+            )
+        )
+        claims.append(
+            Claim(
+                f"Fig 2c: the DMP's control actions are higher in non-relevant areas [{label}]",
+                f"mean commanded u^2 away from task points: DMP {fmt(m['dmp.effort_away'], 4)}, "
+                f"ProMP {fmt(m[f'{src}.effort_away'], 4)} (demos {fmt(m['demos.effort_away'], 4)})",
+                m["dmp.effort_away"] > m[f"{src}.effort_away"],
+                "criterion: DMP effort > ProMP effort, same plant and Σu. Effort = mean commanded "
+                "u^2, which is dominated by the accelerations of the movement itself. DMP efforts "
+                "for other gains (exact): " + sweep("effort_away_exact"),
+            )
+        )
+        claims.append(
+            Claim(
+                "Fig 2c: the DMP's control actions are higher in non-relevant areas, counting "
+                f"only the feedback part (variance of u across rollouts) [{label}]",
+                f"Var(u) away from task points: DMP {fmt(m['dmp.feedback_effort_away'], 4)}, ProMP "
+                f"{fmt(m[f'{src}.feedback_effort_away'], 4)} (demos "
+                f"{fmt(m['demos.feedback_effort_away'], 4)})",
+                m["dmp.feedback_effort_away"] > m[f"{src}.feedback_effort_away"],
+                "criterion: DMP > ProMP, same plant and Σu. A second reading of the claim, "
+                "reported beside the first rather than instead of it",
+            )
+        )
     return claims
 
 
-def _figure(t: np.ndarray, y_demo: np.ndarray, demo_mean: np.ndarray, demo_std: np.ndarray,
-            rollouts: dict[str, np.ndarray], exact_std: dict[str, np.ndarray], dist: Any,
-            qd: np.ndarray, dstd: np.ndarray, task_t: np.ndarray, task_q: np.ndarray) -> Any:
+def _figure(
+    t: np.ndarray,
+    y_demo: np.ndarray,
+    demo_mean: np.ndarray,
+    demo_std: np.ndarray,
+    rollouts: dict[str, np.ndarray],
+    exact_std: dict[str, np.ndarray],
+    dist: Any,
+    qd: np.ndarray,
+    dstd: np.ndarray,
+    task_t: np.ndarray,
+    task_q: np.ndarray,
+) -> Any:
     fig, axes = new_figure(2, 2, figsize=(11, 7))
     n_show = 20
     a, b, c, d = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
@@ -397,8 +551,11 @@ def _figure(t: np.ndarray, y_demo: np.ndarray, demo_mean: np.ndarray, demo_std: 
         ax.legend(fontsize=7, loc="lower left")
     d.plot(t, demo_std, color="C3", lw=2, label="demonstrations")
     d.plot(t, dist.position_std[:, 0], color="k", ls=":", label="learned ProMP")
-    styles = {"promp_discrete": ("C0", "-"), "promp_continuous": ("C4", "--"),
-              "promp_own_noise": ("C1", "-.")}
+    styles = {
+        "promp_discrete": ("C0", "-"),
+        "promp_continuous": ("C4", "--"),
+        "promp_own_noise": ("C1", "-."),
+    }
     for src, s in exact_std.items():
         d.plot(t, s, color=styles[src][0], ls=styles[src][1], label=VARIANTS[src][2])
     d.plot(t, dstd, color="C2", label="DMP")

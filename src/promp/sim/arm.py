@@ -627,9 +627,7 @@ class ArmSimulator:
             pushes = list(push)
             for i, p in enumerate(pushes):
                 if not isinstance(p, Push):
-                    raise TypeError(
-                        f"`push[{i}]` must be a promp.sim.Push, got {type(p).__name__}"
-                    )
+                    raise TypeError(f"`push[{i}]` must be a promp.sim.Push, got {type(p).__name__}")
         else:
             raise TypeError(
                 f"`push` must be a promp.sim.Push, a sequence of them or None, "
@@ -638,7 +636,6 @@ class ArmSimulator:
         for i, p in enumerate(pushes):
             if p.qfrc.shape != (self._n_dofs,):
                 raise ValueError(
-                    f"`push` qfrc must have shape ({self._n_dofs},), got {p.qfrc.shape} "
-                    f"(push {i})"
+                    f"`push` qfrc must have shape ({self._n_dofs},), got {p.qfrc.shape} (push {i})"
                 )
         return pushes

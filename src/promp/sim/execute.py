@@ -216,8 +216,14 @@ def arm_demonstrations(
     ell = check_scalar(correlation_time, "correlation_time", low=0.0, low_inclusive=False)
     end = check_scalar(endpoint_std, "endpoint_std", low=0.0)
     d = ARM_START.shape[0]
-    rho = check_scalar(joint_correlation, "joint_correlation", low=-1.0 / (d - 1), high=1.0,
-                       low_inclusive=False, high_inclusive=False)
+    rho = check_scalar(
+        joint_correlation,
+        "joint_correlation",
+        low=-1.0 / (d - 1),
+        high=1.0,
+        low_inclusive=False,
+        high_inclusive=False,
+    )
     gen = check_rng(rng)
     mix = np.linalg.cholesky((1.0 - rho) * np.eye(d) + rho * np.ones((d, d)))
 
@@ -237,8 +243,9 @@ def arm_demonstrations(
     qd = span * dblend[None, :, None] + _ARM_DETOUR * ddetour[:, None]
     q = q + dev * e
     qd = qd + dev * de
-    return Demonstrations(times=tuple(t for _ in range(n)), positions=tuple(q),
-                          velocities=tuple(qd))
+    return Demonstrations(
+        times=tuple(t for _ in range(n)), positions=tuple(q), velocities=tuple(qd)
+    )
 
 
 def _check_simulator(simulator: ArmSimulator | None, n_dofs: int, dt: float) -> ArmSimulator:
@@ -286,8 +293,15 @@ def _run_all(
     dt = float(t[1] - t[0])
     jr = sim.joint_range
     runs = [
-        sim.run(policy, q0=y[:d], qd0=y[d:], n_steps=n_steps, dt=dt, push=push,
-                acceleration_profile="zoh")
+        sim.run(
+            policy,
+            q0=y[:d],
+            qd0=y[d:],
+            n_steps=n_steps,
+            dt=dt,
+            push=push,
+            acceleration_profile="zoh",
+        )
         for policy, y in zip(policies, y0, strict=True)
     ]  # MuJoCo is sequential: one run per rollout
     states = np.stack([r.states for r in runs])
@@ -384,8 +398,10 @@ def execute_on_arm(
     gen = check_rng(rng)
     # The draws of promp.simulate, in its order: initial states, then (n-1, nr, d) noise.
     if y0_given is None:
-        y0 = controller.initial_mean + gen.standard_normal((nr, s)) @ _psd_root(
-            controller.initial_cov).T
+        y0 = (
+            controller.initial_mean
+            + gen.standard_normal((nr, s)) @ _psd_root(controller.initial_cov).T
+        )
     else:
         y0 = np.broadcast_to(y0_given, (nr, s))
     fac = _psd_root(controller.control_noise[:-1] / dt)  # (n-1, d, d)
@@ -452,9 +468,7 @@ def replay_mean_feedforward(
     True
     """
     if not isinstance(dist, TrajectoryDistribution):
-        raise TypeError(
-            f"`dist` must be a promp.TrajectoryDistribution, got {type(dist).__name__}"
-        )
+        raise TypeError(f"`dist` must be a promp.TrajectoryDistribution, got {type(dist).__name__}")
     if dist.batch_shape:
         raise ValueError("`dist` is batched; replay one member (e.g. a ProMP.unbatched(i))")
     t = dist.t
@@ -504,17 +518,14 @@ def position_deviation(dist: TrajectoryDistribution, states: ArrayLike) -> Float
     array([2., 2., 2.])
     """
     if not isinstance(dist, TrajectoryDistribution):
-        raise TypeError(
-            f"`dist` must be a promp.TrajectoryDistribution, got {type(dist).__name__}"
-        )
+        raise TypeError(f"`dist` must be a promp.TrajectoryDistribution, got {type(dist).__name__}")
     if dist.batch_shape:
         raise ValueError("`dist` is batched; pass one member")
     n, d = dist.n_steps, dist.n_dofs
     y = check_array(states, "states", ndim=(2, 3))
     if y.shape[-2:] != (n, 2 * d):
         raise ValueError(
-            f"`states` must have shape ({n}, {2 * d}) or (n_rollouts, {n}, {2 * d}), "
-            f"got {y.shape}"
+            f"`states` must have shape ({n}, {2 * d}) or (n_rollouts, {n}, {2 * d}), got {y.shape}"
         )
     std = dist.position_std
     if np.any(std <= 0):

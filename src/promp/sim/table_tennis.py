@@ -104,8 +104,6 @@ __all__ = [
 ]
 
 
-
-
 def _ro_any(a: NDArray[Any]) -> NDArray[Any]:
     a = np.array(a, copy=True)
     a.setflags(write=False)
@@ -187,11 +185,13 @@ class BallModel:
         for name in ("radius", "drag", "gravity", "racket_half_thickness"):
             object.__setattr__(self, name, check_scalar(getattr(self, name), name, low=0.0))
         for name in ("table_restitution", "table_friction", "racket_restitution"):
-            object.__setattr__(self, name, check_scalar(getattr(self, name), name, low=0.0,
-                                                        high=1.0))
+            object.__setattr__(
+                self, name, check_scalar(getattr(self, name), name, low=0.0, high=1.0)
+            )
         for name in ("racket_radius", "dt"):
-            object.__setattr__(self, name, check_scalar(getattr(self, name), name, low=0.0,
-                                                        low_inclusive=False))
+            object.__setattr__(
+                self, name, check_scalar(getattr(self, name), name, low=0.0, low_inclusive=False)
+            )
 
     def acceleration(self, velocity: FloatArray) -> FloatArray:
         """``g - c_d |v| v`` for velocities ``(..., 3)``."""
@@ -201,8 +201,9 @@ class BallModel:
         return out
 
 
-def _step(model: BallModel, p: FloatArray, v: FloatArray, h: float) -> tuple[FloatArray,
-                                                                             FloatArray]:
+def _step(
+    model: BallModel, p: FloatArray, v: FloatArray, h: float
+) -> tuple[FloatArray, FloatArray]:
     """One explicit-midpoint step of length ``h`` (exact without drag)."""
     vm = v + 0.5 * h * model.acceleration(v)
     return p + h * vm, v + h * model.acceleration(vm)
@@ -234,8 +235,9 @@ def impact(
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Cross product of two 3-vectors (numpy's is slow for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _impact(v: FloatArray, vr: FloatArray, n: FloatArray, e: float) -> FloatArray:
@@ -348,8 +350,7 @@ def simulate_ball(
             raise TypeError(f"`racket` must be a RacketTrajectory, got {type(racket).__name__}")
         if racket.position.shape != (nb, n + 1, 3):
             raise ValueError(
-                f"`racket` arrays must have shape ({nb}, {n + 1}, 3), got "
-                f"{racket.position.shape}"
+                f"`racket` arrays must have shape ({nb}, {n + 1}, 3), got {racket.position.shape}"
             )
     h = model.dt
     r = model.radius
@@ -428,8 +429,9 @@ def simulate_ball(
                 d = np.sum(rel * nrm[i], axis=1)
                 inplane = rel - d[:, None] * nrm[i]
                 rho = np.sqrt(np.sum(inplane * inplane, axis=1))
-                vc = (racket.velocity[i, k + 1]
-                      + np.cross(racket.angular_velocity[i, k + 1], inplane))
+                vc = racket.velocity[i, k + 1] + np.cross(
+                    racket.angular_velocity[i, k + 1], inplane
+                )
                 approach = np.sum((v_new[i] - vc) * nrm[i], axis=1) * np.sign(d) < 0.0
                 touch = (np.abs(d) <= reach) & (rho <= model.racket_radius) & approach
                 if np.any(touch):
@@ -512,13 +514,19 @@ def predict_hit(
     up = (vz[:, 1:] > 0) & (vz[:, :-1] < 0) & (z[:, 1:] < table.height + 2 * model.radius)
     upto = np.arange(n)[None, :] < idx[:, None]
     n_bounce = np.sum(up & upto, axis=1)
-    valid = (reached & ~flight.net & (n_bounce == 1) & (flight.first_bounce[:, 1] < 0.0)
-             & table.on_table(np.nan_to_num(flight.first_bounce)))
+    valid = (
+        reached
+        & ~flight.net
+        & (n_bounce == 1)
+        & (flight.first_bounce[:, 1] < 0.0)
+        & table.on_table(np.nan_to_num(flight.first_bounce))
+    )
     p[~valid] = np.nan
     v[~valid] = np.nan
     t = np.where(valid, step * model.dt, np.nan)
-    return HitPrediction(step=_ro_any(step), t=_ro(t), position=_ro(p), velocity=_ro(v),
-                         valid=_ro_any(valid))
+    return HitPrediction(
+        step=_ro_any(step), t=_ro(t), position=_ro(p), velocity=_ro(v), valid=_ro_any(valid)
+    )
 
 
 def _free_flight(model: BallModel, p: FloatArray, v: FloatArray, n: int) -> FloatArray:
@@ -580,9 +588,15 @@ def solve_return(
     return v
 
 
-def _newton_return(model: BallModel, table: Table, p0: FloatArray, tgt: FloatArray,
-                   flight_time: float, tol: float, max_iter: int
-                   ) -> tuple[FloatArray, NDArray[np.bool_]]:
+def _newton_return(
+    model: BallModel,
+    table: Table,
+    p0: FloatArray,
+    tgt: FloatArray,
+    flight_time: float,
+    tol: float,
+    max_iter: int,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Newton iterations of :func:`solve_return`; returns the velocities and a converged mask."""
     n = max(round(flight_time / model.dt), 1)
     goal = np.concatenate([tgt, np.full((tgt.shape[0], 1), table.height + model.radius)], axis=1)
@@ -594,8 +608,9 @@ def _newton_return(model: BallModel, table: Table, p0: FloatArray, tgt: FloatArr
     ok = np.zeros(nb, dtype=bool)
     for _ in range(max_iter):
         vs = np.concatenate([v[None], v[None] + eps * np.eye(3)[:, None, :]], axis=0)
-        ends = _free_flight(model, np.broadcast_to(p0, (4, nb, 3)).reshape(-1, 3),
-                            vs.reshape(-1, 3), n).reshape(4, nb, 3)
+        ends = _free_flight(
+            model, np.broadcast_to(p0, (4, nb, 3)).reshape(-1, 3), vs.reshape(-1, 3), n
+        ).reshape(4, nb, 3)
         res = ends[0] - goal
         ok = np.max(np.abs(res), axis=1) < tol
         if np.all(ok) or not np.all(np.isfinite(res)):
@@ -634,7 +649,8 @@ def racket_for_return(
         raise ValueError("`outgoing_velocity` equals `ball_velocity`: no impact changes it")
     n = dv / size
     s = (np.sum(vo * n, axis=1, keepdims=True) + e * np.sum(vi * n, axis=1, keepdims=True)) / (
-        1.0 + e)
+        1.0 + e
+    )
     return n, s * n
 
 
@@ -718,8 +734,12 @@ def racket_on_ball_grid(
         p0, p1 = rk.position[j], rk.position[j + 1]
         v0, v1 = rk.velocity[j], rk.velocity[j + 1]
         hh = h[:, None]
-        out[0, i, inside] = ((2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * hh * v0
-                             + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * hh * v1)
+        out[0, i, inside] = (
+            (2 * s**3 - 3 * s**2 + 1) * p0
+            + (s**3 - 2 * s**2 + s) * hh * v0
+            + (-2 * s**3 + 3 * s**2) * p1
+            + (s**3 - s**2) * hh * v1
+        )
         nrm = (1 - s) * rk.normal[j] + s * rk.normal[j + 1]
         out[1, i, inside] = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
         out[2, i, inside] = (1 - s) * v0 + s * v1
@@ -796,8 +816,10 @@ class RacketArm:
 
     def _pose(self) -> tuple[FloatArray, FloatArray]:
         d = self._data
-        return (np.array(d.site_xpos[self._site]),
-                np.array(d.site_xmat[self._site]).reshape(3, 3)[:, 2])
+        return (
+            np.array(d.site_xpos[self._site]),
+            np.array(d.site_xmat[self._site]).reshape(3, 3)[:, 2],
+        )
 
     def racket_pose(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Racket centre and normal, ``(n, 3)`` each, for joint angles ``(7,)`` or ``(n, 7)``."""
@@ -884,9 +906,12 @@ class RacketArm:
             acceleration_profile="zoh",
             rng=rng,
         )
-        return ArmRunResult(t=run.t, states=run.states,
-                            accelerations=run.accelerations_desired,
-                            racket=self.racket_states(run.states))
+        return ArmRunResult(
+            t=run.t,
+            states=run.states,
+            accelerations=run.accelerations_desired,
+            racket=self.racket_states(run.states),
+        )
 
     def inverse_kinematics(
         self,
@@ -926,8 +951,9 @@ class RacketArm:
             raise ValueError("`normal` must be non-zero")
         n_t = n_t / size
         q = check_array(q_init, "q_init", shape=(self._n,))
-        q_nom = q.copy() if q_nominal is None else check_array(q_nominal, "q_nominal",
-                                                              shape=(self._n,))
+        q_nom = (
+            q.copy() if q_nominal is None else check_array(q_nominal, "q_nominal", shape=(self._n,))
+        )
         lam = check_scalar(damping, "damping", low=0.0)
         k0 = check_scalar(nullspace_gain, "nullspace_gain", low=0.0)
         lo, hi = self._range[:, 0], self._range[:, 1]
@@ -957,8 +983,12 @@ class RacketArm:
             else:
                 dq = jac.T @ np.linalg.solve(jjt + 1e-3 * lam2, e)
             q = np.clip(q + dq, lo, hi)
-        return IKResult(q=_ro(q), position_error=ep, normal_error=float(np.arcsin(min(en, 1.0))),
-                        converged=bool(ep < max(tol, 1e-5) and en < max(tol, 1e-5)))
+        return IKResult(
+            q=_ro(q),
+            position_error=ep,
+            normal_error=float(np.arcsin(min(en, 1.0))),
+            converged=bool(ep < max(tol, 1e-5) and en < max(tol, 1e-5)),
+        )
 
     def joint_velocity(
         self, q: ArrayLike, velocity: ArrayLike, angular_velocity: ArrayLike | None = None
@@ -977,8 +1007,11 @@ class RacketArm:
         """
         qq = check_array(q, "q", shape=(self._n,))
         v = check_array(velocity, "velocity", shape=(3,))
-        w = np.zeros(3) if angular_velocity is None else check_array(
-            angular_velocity, "angular_velocity", shape=(3,))
+        w = (
+            np.zeros(3)
+            if angular_velocity is None
+            else check_array(angular_velocity, "angular_velocity", shape=(3,))
+        )
         self._kin(qq)
         jp, jr = self._jac()
         return np.linalg.lstsq(np.vstack([jp, jr]), np.concatenate([v, w]), rcond=None)[0]
@@ -1007,10 +1040,14 @@ def quintic(
     >>> print(q.round(4).tolist(), qd.round(4).tolist())
     [[0.0], [0.3438], [1.0]] [[0.0], [2.875], [2.0]]
     """
-    a0, v0 = np.asarray(check_array(q0, "q0"))[..., None, :], np.asarray(
-        check_array(qd0, "qd0"))[..., None, :]
-    a1, v1 = np.asarray(check_array(q1, "q1"))[..., None, :], np.asarray(
-        check_array(qd1, "qd1"))[..., None, :]
+    a0, v0 = (
+        np.asarray(check_array(q0, "q0"))[..., None, :],
+        np.asarray(check_array(qd0, "qd0"))[..., None, :],
+    )
+    a1, v1 = (
+        np.asarray(check_array(q1, "q1"))[..., None, :],
+        np.asarray(check_array(qd1, "qd1"))[..., None, :],
+    )
     big_t = check_scalar(duration, "duration", low=0.0, low_inclusive=False)
     s = (np.atleast_1d(check_array(t, "t", ndim=(0, 1))) / big_t)[:, None]
     # Hermite basis of degree 5 on s in [0, 1] with zero second derivatives at both ends
@@ -1106,11 +1143,9 @@ class AnalyticalPlayer:
         self.model = BallModel() if model is None else model
         self.table = Table() if table is None else table
         self.hitting_y = check_scalar(hitting_y, "hitting_y")
-        self.flight_time = check_scalar(flight_time, "flight_time", low=0.0,
-                                        low_inclusive=False)
+        self.flight_time = check_scalar(flight_time, "flight_time", low=0.0, low_inclusive=False)
         self.swing_time = check_scalar(swing_time, "swing_time", low=0.0, low_inclusive=False)
-        self.return_time = check_scalar(return_time, "return_time", low=0.0,
-                                        low_inclusive=False)
+        self.return_time = check_scalar(return_time, "return_time", low=0.0, low_inclusive=False)
         n = self.arm.n_dofs
         self.q_nominal = _ro(check_array(q_nominal, "q_nominal", shape=(n,)))
         self.q_rest = _ro(check_array(q_rest, "q_rest", shape=(n,)))
@@ -1120,8 +1155,9 @@ class AnalyticalPlayer:
         """The stroke's duration ``swing_time + return_time`` (s)."""
         return self.swing_time + self.return_time
 
-    def plan(self, ball_position: ArrayLike, ball_velocity: ArrayLike,
-             target: ArrayLike) -> HittingPlan:
+    def plan(
+        self, ball_position: ArrayLike, ball_velocity: ArrayLike, target: ArrayLike
+    ) -> HittingPlan:
         """Hitting solutions for balls ``(3,)``/``(n, 3)`` and targets ``(2,)``/``(n, 2)``.
 
         A ball that is not predicted to reach the hitting plane after one bounce on the
@@ -1129,8 +1165,13 @@ class AnalyticalPlayer:
         kinematics does not reach, is marked invalid (``valid`` False; the states that could
         not be computed are NaN, or the nominal posture at rest).
         """
-        hp = predict_hit(ball_position, ball_velocity, hitting_y=self.hitting_y,
-                         model=self.model, table=self.table)
+        hp = predict_hit(
+            ball_position,
+            ball_velocity,
+            hitting_y=self.hitting_y,
+            model=self.model,
+            table=self.table,
+        )
         nb = hp.valid.shape[0]
         tgt = np.broadcast_to(_vectors(target, "target", 2), (nb, 2))
         ok = hp.valid.copy()
@@ -1143,26 +1184,43 @@ class AnalyticalPlayer:
         qd = np.zeros((nb, nd))
         i = np.flatnonzero(ok)
         if i.size:
-            v_out[i], res_ok = _newton_return(self.model, self.table, hp.position[i], tgt[i],
-                                              self.flight_time, 1e-6, 20)
+            v_out[i], res_ok = _newton_return(
+                self.model, self.table, hp.position[i], tgt[i], self.flight_time, 1e-6, 20
+            )
             ok[i] = res_ok
             i = i[res_ok]
         if i.size:
-            normal[i], v_r[i] = racket_for_return(hp.velocity[i], v_out[i],
-                                                  self.model.racket_restitution)
+            normal[i], v_r[i] = racket_for_return(
+                hp.velocity[i], v_out[i], self.model.racket_restitution
+            )
             # the ball's centre touches the face (r + half-thickness along the normal) at t_hit
-            c[i] = hp.position[i] - ((self.model.radius + self.model.racket_half_thickness)
-                                     * normal[i])
+            c[i] = hp.position[i] - (
+                (self.model.radius + self.model.racket_half_thickness) * normal[i]
+            )
         for j in i:  # IK is iterative and MuJoCo sequential
-            res = self.arm.inverse_kinematics(c[j], normal[j], q_init=self.q_nominal,
-                                              max_iter=500, damping=0.02, nullspace_gain=0.05)
+            res = self.arm.inverse_kinematics(
+                c[j],
+                normal[j],
+                q_init=self.q_nominal,
+                max_iter=500,
+                damping=0.02,
+                nullspace_gain=0.05,
+            )
             ok[j] = res.converged
             q[j] = res.q
             qd[j] = self._joint_velocity(res.q, v_r[j])
-        return HittingPlan(t_hit=hp.t, ball_position=hp.position, ball_velocity=hp.velocity,
-                           outgoing_velocity=_ro(v_out), racket_position=_ro(c),
-                           racket_normal=_ro(normal), racket_velocity=_ro(v_r), q=_ro(q),
-                           qd=_ro(qd), valid=_ro_any(ok))
+        return HittingPlan(
+            t_hit=hp.t,
+            ball_position=hp.position,
+            ball_velocity=hp.velocity,
+            outgoing_velocity=_ro(v_out),
+            racket_position=_ro(c),
+            racket_normal=_ro(normal),
+            racket_velocity=_ro(v_r),
+            q=_ro(q),
+            qd=_ro(qd),
+            valid=_ro_any(ok),
+        )
 
     def _joint_velocity(self, q: FloatArray, v: FloatArray) -> FloatArray:
         # Least-norm qd with the racket velocity v and a normal that does not turn (spin about
@@ -1175,8 +1233,7 @@ class AnalyticalPlayer:
         jac = np.vstack([jp, proj @ jr])
         return np.linalg.lstsq(jac, np.concatenate([v, np.zeros(3)]), rcond=None)[0]
 
-    def strokes(self, plan: HittingPlan, *, dt: float) -> tuple[FloatArray, FloatArray,
-                                                                FloatArray]:
+    def strokes(self, plan: HittingPlan, *, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Joint-space strokes rest -> hitting state -> rest: ``t (n_steps,)``, ``q`` and ``qd``
         ``(n_balls, n_steps, 7)``; the hit is at ``t = swing_time`` (a grid point)."""
         h = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
@@ -1187,9 +1244,11 @@ class AnalyticalPlayer:
         zero = np.zeros_like(plan.q)
         t1 = h * np.arange(n1 + 1)
         t2 = h * np.arange(1, n2 + 1)
-        qa, qda = quintic(np.broadcast_to(self.q_rest, plan.q.shape), zero, plan.q, plan.qd,
-                          self.swing_time, t1)
-        qb, qdb = quintic(plan.q, plan.qd, np.broadcast_to(self.q_rest, plan.q.shape), zero,
-                          self.return_time, t2)
+        qa, qda = quintic(
+            np.broadcast_to(self.q_rest, plan.q.shape), zero, plan.q, plan.qd, self.swing_time, t1
+        )
+        qb, qdb = quintic(
+            plan.q, plan.qd, np.broadcast_to(self.q_rest, plan.q.shape), zero, self.return_time, t2
+        )
         t = h * np.arange(n1 + n2 + 1)
         return t, np.concatenate([qa, qb], axis=1), np.concatenate([qda, qdb], axis=1)
