@@ -1,5 +1,6 @@
 """promp: Probabilistic Movement Primitives (Paraschos, Neumann, Peters, Humanoids 2013)."""
 
+from ._validation import PlausibilityWarning
 from .basis import GaussianBasis, VonMisesBasis
 from .control import (
     ClosedLoopMoments,
@@ -32,6 +33,7 @@ __all__ = [
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",
+    "PlausibilityWarning",
     "ProMP",
     "SpeedProfilePhase",
     "TrajectoryDistribution",

@@ -17,6 +17,15 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 
 
+class PlausibilityWarning(UserWarning):
+    """An input that is valid but probably not what was meant.
+
+    Raised, for example, for a via-point many prior standard deviations from the primitive's
+    mean, or a demonstration with fewer time steps than degrees of freedom (probably
+    transposed). The computation goes on; the warning says what looked wrong.
+    """
+
+
 def frozen_copy(a: ArrayLike) -> FloatArray:
     """A read-only float64 copy: how values store the arrays they are given."""
     out = np.array(a, dtype=np.float64, copy=True)
