@@ -9,6 +9,7 @@ from .control import (
     closed_loop_moments,
     simulate,
 )
+from .demonstrations import Demonstrations
 from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
@@ -22,6 +23,7 @@ __version__ = "0.1.0"
 __all__ = [
     "DMP",
     "DMPSimulation",
+    "Demonstrations",
     "ClosedLoopMoments",
     "FeedbackController",
     "Rollouts",

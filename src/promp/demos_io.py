@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from ._validation import check_scalar
 from ._validation import frozen_copy as _ro
+from .demonstrations import Demonstrations
 
 FloatArray = NDArray[np.float64]
 
@@ -44,33 +45,6 @@ MAX_CSV_BYTES = 1 << 30
 
 class DemoFileError(ValueError):
     """A demonstration file that cannot be read, or files that do not fit together."""
-
-
-@dataclass(frozen=True)
-class Demonstrations:
-    """Demonstrations read from files (see :func:`read_demos`).
-
-    Attributes
-    ----------
-    demos : tuple of (n_steps_i, n_dofs) read-only float64 arrays, one per file.
-    times : tuple of (n_steps_i,) strictly increasing times per demo, or None when the files
-        carry no times and no ``dt`` was given.
-    dof_names : names of the DoFs (CSV header, NPZ ``dof_names``), or None for plain arrays.
-    paths : the files, in order.
-    """
-
-    demos: tuple[FloatArray, ...]
-    times: tuple[FloatArray, ...] | None
-    dof_names: tuple[str, ...] | None
-    paths: tuple[str, ...]
-
-    @property
-    def n_demos(self) -> int:
-        return len(self.demos)
-
-    @property
-    def n_dofs(self) -> int:
-        return int(self.demos[0].shape[1])
 
 
 @dataclass(frozen=True)

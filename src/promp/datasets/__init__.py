@@ -1,8 +1,9 @@
 """Demonstration data: the LASA handwriting dataset and synthetic generators for the experiments."""
 
+from promp.demonstrations import Demonstrations
+
 from .lasa import LasaShape, lasa_names, load_lasa
 from .synthetic import (
-    Demonstrations,
     ViaPointTasks,
     rhythmic_demos,
     target_demos,

@@ -64,6 +64,7 @@ from promp._validation import (
     check_sequence,
     check_std,
 )
+from promp.demonstrations import Demonstrations
 
 __all__ = [
     "Demonstrations",
@@ -81,154 +82,10 @@ IntArray = NDArray[np.int64]
 _GRID_RTOL = 1e-9
 
 
-def _as_sequence(x: Any, name: str, item_ndim: int) -> list[Any]:
-    """A non-empty sequence of arrays, or an array with one more dimension (one row a demo)."""
-    if isinstance(x, np.ndarray):
-        if x.ndim != item_ndim + 1:
-            raise ValueError(
-                f"`{name}` as an array must be {item_ndim + 1}-dimensional (one row per "
-                f"demonstration), got shape {x.shape}"
-            )
-        return list(x)
-    return check_sequence(x, name)
-
-
 def _frozen(x: ArrayLike) -> FloatArray:
     arr = np.array(x, dtype=np.float64, copy=True)
     arr.flags.writeable = False
     return arr
-
-
-def _frozen_tuple(xs: Sequence[ArrayLike]) -> tuple[FloatArray, ...]:
-    return tuple(_frozen(x) for x in xs)
-
-
-@dataclass(frozen=True, eq=False)
-class Demonstrations:
-    """A set of demonstrations, possibly of different durations, and what made them.
-
-    Attributes
-    ----------
-    times : tuple of ndarray, each (n_steps_i,)
-        Each demonstration's times in seconds, strictly increasing.
-    positions : tuple of ndarray, each (n_steps_i, n_dofs)
-        Joint positions.
-    velocities : tuple of ndarray, each (n_steps_i, n_dofs)
-        Joint velocities.
-    controls : tuple of ndarray, each (n_steps_i - 1, n_dofs), or None
-        The commanded accelerations (without the control noise); row ``k`` is held on
-        ``[t_k, t_{k+1})``. ``sum(u**2) * dt`` is the control effort.
-    control_noise : ndarray (n_dofs, n_dofs) or None
-        ``Sigma_u``: the control noise was ``eps ~ N(0, Sigma_u / dt)`` on the acceleration.
-    via_times : ndarray (n_via,) or None
-        Via-point times (on the time grid).
-    via_positions : ndarray (n_demos, n_via, n_dofs) or None
-        Each demonstration's via-point positions.
-    targets : ndarray (n_demos, n_dofs) or None
-        Each demonstration's final target position.
-    phase : tuple of ndarray, each (n_steps_i,), or None
-        Rhythmic movements: the phase ``z(t)`` in periods; positions are 1-periodic in ``z``.
-    phase_velocity : tuple of ndarray, each (n_steps_i,), or None
-        ``dz/dt`` in periods per second.
-
-    All arrays are read-only float64 copies.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> t = np.linspace(0.0, 1.0, 5)
-    >>> demos = Demonstrations((t,), (np.sin(t)[:, None],), (np.cos(t)[:, None],))
-    >>> demos.n_demos, demos.n_dofs, demos.n_steps
-    (1, 1, (5,))
-    """
-
-    times: tuple[FloatArray, ...]
-    positions: tuple[FloatArray, ...]
-    velocities: tuple[FloatArray, ...]
-    controls: tuple[FloatArray, ...] | None = None
-    control_noise: FloatArray | None = None
-    via_times: FloatArray | None = None
-    via_positions: FloatArray | None = None
-    targets: FloatArray | None = None
-    phase: tuple[FloatArray, ...] | None = None
-    phase_velocity: tuple[FloatArray, ...] | None = None
-
-    def __post_init__(self) -> None:
-        times = [check_array(t, "times", ndim=1) for t in _as_sequence(self.times, "times", 1)]
-        n = len(times)
-        for t in times:
-            if t.size > 1 and not np.all(np.diff(t) > 0):
-                raise ValueError("`times` must be strictly increasing in every demonstration")
-        positions = _as_sequence(self.positions, "positions", 2)
-        velocities = _as_sequence(self.velocities, "velocities", 2)
-        if len(positions) != n or len(velocities) != n:
-            raise ValueError(
-                f"`times`, `positions` and `velocities` must hold the same number of "
-                f"demonstrations, got {n}, {len(positions)} and {len(velocities)}"
-            )
-        pos = [check_array(p, "positions", ndim=2) for p in positions]
-        d = pos[0].shape[1]
-        pos = [
-            check_array(p, "positions", shape=(t.size, d)) for p, t in zip(pos, times, strict=True)
-        ]
-        vel = [
-            check_array(v, "velocities", shape=(t.size, d))
-            for v, t in zip(velocities, times, strict=True)
-        ]
-        object.__setattr__(self, "times", _frozen_tuple(times))
-        object.__setattr__(self, "positions", _frozen_tuple(pos))
-        object.__setattr__(self, "velocities", _frozen_tuple(vel))
-        if self.controls is not None:
-            ctrl = _as_sequence(self.controls, "controls", 2)
-            if len(ctrl) != n:
-                raise ValueError(f"`controls` must hold {n} demonstrations, got {len(ctrl)}")
-            ctrl = [
-                check_array(c, "controls", shape=(t.size - 1, d), allow_empty=True)
-                for c, t in zip(ctrl, times, strict=True)
-            ]
-            object.__setattr__(self, "controls", _frozen_tuple(ctrl))
-        if self.control_noise is not None:
-            cov = check_covariance(self.control_noise, "control_noise", d)
-            object.__setattr__(self, "control_noise", _frozen(cov))
-        via_times, via_positions = self.via_times, self.via_positions
-        if (via_times is None) != (via_positions is None):
-            raise ValueError("`via_times` and `via_positions` must be given together")
-        if via_times is not None and via_positions is not None:
-            vt = check_array(via_times, "via_times", ndim=1, allow_empty=True)
-            vp = check_array(
-                via_positions, "via_positions", shape=(n, vt.size, d), allow_empty=True
-            )
-            object.__setattr__(self, "via_times", _frozen(vt))
-            object.__setattr__(self, "via_positions", _frozen(vp))
-        if self.targets is not None:
-            tg = check_array(self.targets, "targets", shape=(n, d))
-            object.__setattr__(self, "targets", _frozen(tg))
-        for name in ("phase", "phase_velocity"):
-            value = getattr(self, name)
-            if value is not None:
-                arrays = _as_sequence(value, name, 1)
-                if len(arrays) != n:
-                    raise ValueError(f"`{name}` must hold {n} demonstrations, got {len(arrays)}")
-                arrays = [
-                    check_array(z, name, shape=(t.size,))
-                    for z, t in zip(arrays, times, strict=True)
-                ]
-                object.__setattr__(self, name, _frozen_tuple(arrays))
-
-    @property
-    def n_demos(self) -> int:
-        """Number of demonstrations."""
-        return len(self.positions)
-
-    @property
-    def n_dofs(self) -> int:
-        """Number of degrees of freedom."""
-        return int(self.positions[0].shape[1])
-
-    @property
-    def n_steps(self) -> tuple[int, ...]:
-        """Number of time steps of each demonstration."""
-        return tuple(int(t.size) for t in self.times)
 
 
 @dataclass(frozen=True, eq=False)

@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from promp._validation import check_array, check_int, check_rng, check_scalar
 from promp._validation import frozen_copy as _ro
 from promp.control import FeedbackController, uniform_dt
-from promp.datasets.synthetic import Demonstrations
+from promp.demonstrations import Demonstrations
 from promp.gaussian import symmetrize
 from promp.sim.arm import ArmSimulator, Policy, Push
 from promp.trajectory import TrajectoryDistribution
@@ -185,7 +185,7 @@ def arm_demonstrations(
 
     Returns
     -------
-    promp.datasets.Demonstrations
+    promp.Demonstrations
         ``times``, ``positions`` and ``velocities`` of the ``n_demos`` strokes.
 
     Raises
