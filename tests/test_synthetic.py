@@ -455,6 +455,7 @@ def test_demonstrations_optional_parts() -> None:
     demos = Demonstrations((q, q[:3]))
     assert demos.n_demos == 2 and demos.n_dofs == 2 and demos.n_steps == (4, 3)
     assert demos.times is None and demos.velocities is None and demos.dof_names is None
+    assert demos.paths == ()
     assert demos.demos is demos.positions
     named = Demonstrations([q], None, ["x", "y"], ["a.csv"])
     assert named.dof_names == ("x", "y") and named.paths == ("a.csv",)
@@ -509,13 +510,13 @@ def test_demonstrations_validation() -> None:
         Demonstrations(())
     with pytest.raises(ValueError, match="`positions` must not be empty"):
         Demonstrations((q[:0],))
-    with pytest.raises(TypeError, match="`dof_names` must be a sequence of 2 strings"):
+    with pytest.raises(TypeError, match=r"`dof_names` must be a sequence of 2 string\(s\)"):
         Demonstrations((q,), dof_names="xy")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="`dof_names` must be 2 strings"):
+    with pytest.raises(ValueError, match=r"`dof_names` must be 2 string\(s\)"):
         Demonstrations((q,), dof_names=("x", 1))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="`dof_names` must be 2 distinct names"):
         Demonstrations((q,), dof_names=("x", "x"))
-    with pytest.raises(ValueError, match="`paths` must be 1 strings"):
+    with pytest.raises(ValueError, match=r"`paths` must be 1 string\(s\)"):
         Demonstrations((q,), paths=("a", "b"))
     # Arrays with one row per demonstration are accepted.
     stacked = Demonstrations(q[None], t[None], velocities=q[None])

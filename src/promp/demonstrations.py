@@ -58,10 +58,10 @@ def _per_demo(
 
 def _names(value: Any, name: str, n: int) -> tuple[str, ...]:
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise TypeError(f"`{name}` must be a sequence of {n} strings, got {type(value).__name__}")
+        raise TypeError(f"`{name}` must be a sequence of {n} string(s), got {type(value).__name__}")
     items = tuple(value)
     if len(items) != n or not all(isinstance(s, str) for s in items):
-        raise ValueError(f"`{name}` must be {n} strings, got {items!r}")
+        raise ValueError(f"`{name}` must be {n} string(s), got {items!r}")
     return items
 
 
@@ -85,8 +85,9 @@ class Demonstrations:
         strictly increasing. None when the source has no times (files without a time column).
     dof_names : tuple of str or None
         ``n_dofs`` distinct DoF names (a CSV header, an NPZ's ``dof_names``).
-    paths : tuple of str or None
-        ``n_demos`` file paths the demonstrations were read from, in order.
+    paths : tuple of str
+        The ``n_demos`` files the demonstrations were read from, in order; empty (the
+        default) when they were not read from files.
     velocities : tuple of ndarray or None
         One array per demonstration, each of shape ``(n_steps_i, n_dofs)``: joint velocities.
     controls : tuple of ndarray or None
@@ -132,7 +133,7 @@ class Demonstrations:
     positions: tuple[FloatArray, ...]
     times: tuple[FloatArray, ...] | None = None
     dof_names: tuple[str, ...] | None = None
-    paths: tuple[str, ...] | None = None
+    paths: tuple[str, ...] = ()
     _: KW_ONLY
     velocities: tuple[FloatArray, ...] | None = None
     controls: tuple[FloatArray, ...] | None = None
@@ -171,8 +172,8 @@ class Demonstrations:
             if len(set(names)) != d:
                 raise ValueError(f"`dof_names` must be {d} distinct names, got {names!r}")
             set_(self, "dof_names", names)
-        if self.paths is not None:
-            set_(self, "paths", _names(self.paths, "paths", n))
+        no_paths = isinstance(self.paths, (list, tuple)) and len(self.paths) == 0
+        set_(self, "paths", () if no_paths else _names(self.paths, "paths", n))
         step_shapes = [(m, d) for m in lengths]
         if self.velocities is not None:
             set_(self, "velocities", _per_demo(self.velocities, "velocities", 2, step_shapes))
@@ -188,7 +189,7 @@ class Demonstrations:
             set_(self, "control_noise", frozen_copy(cov))
         if (self.via_times is None) != (self.via_positions is None):
             raise ValueError("`via_times` and `via_positions` must be given together")
-        if self.via_times is not None:
+        if self.via_times is not None and self.via_positions is not None:
             vt = check_array(self.via_times, "via_times", ndim=1, allow_empty=True)
             vp = check_array(
                 self.via_positions, "via_positions", shape=(n, vt.size, d), allow_empty=True

@@ -110,7 +110,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     n_rollouts = 50 if quick else 1000
     seeds = np.random.SeedSequence([seed, 4]).spawn(3)
     tasks = two_via_point_tasks(n_demos, dt=dt, rng=np.random.default_rng(seeds[0]))
-    t = tasks.first.times[0]
+    t = require(tasks.first.times, "times")[0]
     su = np.asarray(tasks.first.control_noise)
     basis = GaussianBasis(n_basis)
     p1 = ProMP.fit(list(np.stack(tasks.first.positions)), basis, dt=dt)

@@ -286,11 +286,11 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         coefficients=NOMINAL_COEFFICIENTS,
         rng=np.random.default_rng(seeds[0]),
     )
-    t = demos.times[0]
+    t = require(demos.times, "times")[0]
     y = np.stack(demos.positions)  # (n_demos, n_steps, 1)
     demo_mean, demo_std = y[:, :, 0].mean(axis=0), y[:, :, 0].std(axis=0, ddof=1)
     template = fourier_template(NOMINAL_COEFFICIENTS)
-    est = estimate_phase(demos.times, demos.positions, template, period=period)
+    est = estimate_phase(require(demos.times, "times"), demos.positions, template, period=period)
     basis = VonMisesBasis(n_basis)
 
     one = t <= period + 1e-9

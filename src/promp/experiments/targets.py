@@ -64,7 +64,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         train, n_per_target=n_per_target, dt=dt, rng=np.random.default_rng(seeds[0])
     )
     ref = target_demos(test, n_per_target=n_ref, dt=dt, rng=np.random.default_rng(seeds[1]))
-    t = demos.times[0]
+    t = require(demos.times, "times")[0]
     su = np.asarray(demos.control_noise)
     y = np.stack(demos.positions)  # (n_demos, n_steps, 1)
     ref_mean = np.stack(ref.positions)[:, :, 0].reshape(test.size, n_ref, -1).mean(axis=1)

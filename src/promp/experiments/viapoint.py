@@ -92,7 +92,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     n_rollouts = 100 if quick else 2000
     seeds = np.random.SeedSequence([seed, 1]).spawn(5)
     demos = via_point_demos(n_demos, dt=dt, rng=np.random.default_rng(seeds[0]))
-    t = demos.times[0]
+    t = require(demos.times, "times")[0]
     su = np.asarray(demos.control_noise)
     y_demo = np.stack(demos.positions)[:, :, 0]
     task_t = np.concatenate([require(demos.via_times, "via_times"), [t[-1]]])
