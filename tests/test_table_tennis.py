@@ -197,6 +197,38 @@ def test_racket_velocity_matches_finite_differences(arm: RacketArm, player: Anal
     assert_allclose(np.cross(st.angular_velocity[0], st.normal[0]), 0.0, atol=1e-9)
 
 
+def test_spin_free_joint_velocity_leaves_the_spin_about_the_normal_free(
+    arm: RacketArm, player: AnalyticalPlayer
+):
+    q = np.array(player.q_nominal)
+    w = np.array([0.4, -0.2, 0.7])
+    qd = arm.joint_velocity(q, [0.3, 1.5, 0.6], w, spin_free=True)
+    st = arm.racket_states(np.concatenate([q, qd])[None])
+    n = st.normal[0]
+    proj = np.eye(3) - np.outer(n, n)
+    assert_allclose(st.velocity[0], [0.3, 1.5, 0.6], atol=1e-9)
+    # the normal turns as prescribed by w; the spin about n is whatever costs least
+    assert_allclose(proj @ st.angular_velocity[0], proj @ w, atol=1e-9)
+    # least norm: no smaller qd meets the same (projected) constraints, checked by brute force
+    unit = np.eye(7)  # the Jacobian's columns, from racket_states of unit joint velocities
+    rows = np.vstack(
+        [
+            np.column_stack([arm.racket_states(np.r_[q, e][None]).velocity[0] for e in unit]),
+            proj
+            @ np.column_stack(
+                [arm.racket_states(np.r_[q, e][None]).angular_velocity[0] for e in unit]
+            ),
+        ]
+    )
+    ref = np.linalg.pinv(rows) @ np.concatenate([[0.3, 1.5, 0.6], proj @ w])
+    assert_allclose(qd, ref, atol=1e-8)
+    # spin_free=False prescribes the full angular velocity
+    qd_full = arm.joint_velocity(q, [0.3, 1.5, 0.6], w)
+    assert_allclose(arm.racket_states(np.r_[q, qd_full][None]).angular_velocity[0], w, atol=1e-9)
+    with pytest.raises(TypeError, match="`spin_free` must be a bool"):
+        arm.joint_velocity(q, [0.3, 1.5, 0.6], spin_free=1)  # type: ignore[arg-type]
+
+
 def test_run_applies_the_measurement_delay(arm: RacketArm, player: AnalyticalPlayer):
     seen: list[np.ndarray] = []
 

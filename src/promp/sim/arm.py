@@ -58,29 +58,14 @@ from promp._validation import (
     check_scalar,
     check_std,
 )
+from promp._validation import frozen_copy as _readonly
+from promp.sim._mujoco import import_mujoco
 
 if TYPE_CHECKING:
     import mujoco
 
 FloatArray = NDArray[np.float64]
 Policy = Callable[[int, FloatArray], ArrayLike]
-
-_INSTALL_HINT = 'promp.sim needs MuJoCo; install it with: pip install "promp[sim]"'
-
-
-def _import_mujoco() -> Any:
-    """Import and return the ``mujoco`` module, or raise an ImportError saying how to get it."""
-    try:
-        import mujoco
-    except ImportError as exc:
-        raise ImportError(_INSTALL_HINT) from exc
-    return mujoco
-
-
-def _readonly(x: ArrayLike) -> FloatArray:
-    x = np.array(x, dtype=np.float64, copy=True)
-    x.setflags(write=False)
-    return x
 
 
 def load_arm_model(path: str | Path | None = None) -> mujoco.MjModel:
@@ -115,7 +100,7 @@ def load_arm_model(path: str | Path | None = None) -> mujoco.MjModel:
     >>> model.nv, model.opt.timestep
     (7, 0.001)
     """
-    mujoco = _import_mujoco()
+    mujoco = import_mujoco()
     if path is None:
         asset = importlib.resources.files("promp.sim") / "assets" / "arm7.xml"
         with importlib.resources.as_file(asset) as p:
@@ -321,7 +306,7 @@ class ArmSimulator:
         torque_limit: float | ArrayLike | None = None,
         discrete_inverse: bool = True,
     ) -> None:
-        mj = _import_mujoco()
+        mj = import_mujoco()
         if model is None:
             model = load_arm_model()
         elif not isinstance(model, mj.MjModel):
