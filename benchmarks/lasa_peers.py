@@ -11,7 +11,7 @@ Run (movement_primitives lives in its own virtual environment, promp from the so
 What is compared, fold by fold (6 demonstrations in, the 7th held out), on the same basis:
 movement_primitives' basis is promp's ``GaussianBasis(K, width=-1 / (8 K^2 log 0.7))`` (centres
 ``linspace(0, 1, K)``, normalised; checked below to 1e-12), so promp's learners run on that
-basis too, through :func:`promp.evaluation.lasa_leave_one_out`.
+basis too, through :func:`promp.experiments.lasa_evaluation.lasa_leave_one_out`.
 
 movement_primitives' time conventions (see /work/shared/peers/REPORT.md): ``imitate`` and every
 trajectory query divide the time array by its own maximum *in place* (so each array must start
@@ -21,7 +21,8 @@ primitive's ``[0, 1]``: the same mapping promp's evaluation uses (onto ``[0, dur
 
 Its fitted distribution is scored with promp's formula, by building the same Gaussian model as a
 ``promp.ProMP`` (its weight mean and covariance, its basis, its estimated noise variance
-``self.variance``, shared by both DoFs) and calling :func:`promp.evaluation.score_held_out`.
+``self.variance``, shared by both DoFs) and calling
+:func:`promp.experiments.lasa_evaluation.score_held_out`.
 Because its EM noise estimate has unexplained normalising factors (``# TODO why these
 factors?``) and comes out far below the fit residuals, a second log-likelihood replaces only the
 noise by the mean squared residual of its own least-squares fits (``ProMP.weights``) of the
@@ -42,7 +43,12 @@ import numpy as np
 
 import promp
 from promp.datasets import lasa_names, load_lasa
-from promp.evaluation import HeldOutScore, ShapeResult, lasa_leave_one_out, score_held_out
+from promp.experiments.lasa_evaluation import (
+    HeldOutScore,
+    ShapeResult,
+    lasa_leave_one_out,
+    score_held_out,
+)
 
 try:
     from movement_primitives.promp import ProMP as PeerProMP
@@ -121,7 +127,9 @@ def peer_fold(shape: object, held: int, n_basis: int) -> dict[str, object]:
     )
     out["score"] = score
     out["model"] = model
-    out["ll_ls_noise"] = alt.log_likelihood(y, promp.evaluation.map_times(t_held, 1.0))
+    out["ll_ls_noise"] = alt.log_likelihood(
+        y, promp.experiments.lasa_evaluation.map_times(t_held, 1.0)
+    )
     # its own API: condition at normalised t = 0 (noise = its variance, and exact)
     own = []
     for y_cov in (var * np.eye(2), np.zeros((2, 2))):

@@ -16,7 +16,7 @@ import numpy as np
 
 import promp
 from promp.datasets import lasa_names, load_lasa
-from promp.evaluation import lasa_leave_one_out, map_times
+from promp.experiments.lasa_evaluation import lasa_leave_one_out, map_times
 
 FIGURE_SHAPES = ("Angle", "CShape", "Multi_Models_1", "Sshape")
 HELD_OUT = 6  # the demonstration the figure holds out (0-based)

@@ -1,4 +1,4 @@
-"""Tests for the LASA leave-one-out evaluation (promp.evaluation)."""
+"""Tests for the LASA leave-one-out evaluation (promp.experiments.lasa_evaluation)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scipy.stats import multivariate_normal
 
 import promp
 from promp.datasets import lasa, load_lasa
-from promp.evaluation import (
+from promp.experiments.lasa_evaluation import (
     TIME_MAPPING,
     HeldOutScore,
     LasaEvaluation,

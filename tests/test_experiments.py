@@ -15,7 +15,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import promp
-from promp.datasets.synthetic import rhythmic_demos
+from promp.datasets import rhythmic_demos
 from promp.experiments import reproduce
 from promp.experiments.common import (
     Claim,

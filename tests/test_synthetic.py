@@ -1,4 +1,4 @@
-"""Tests for promp.datasets.synthetic: the optimal-control and rhythmic demonstration generators."""
+"""Tests for the synthetic generators of promp.datasets (optimal control and rhythmic)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from promp.datasets.synthetic import (
+from promp.datasets import (
     Demonstrations,
     ViaPointTasks,
     rhythmic_demos,

@@ -37,7 +37,7 @@ import numpy as np
 
 from promp.basis import GaussianBasis
 from promp.control import FeedbackController, closed_loop_moments, simulate
-from promp.datasets.synthetic import two_via_point_tasks
+from promp.datasets import two_via_point_tasks
 from promp.primitive import ProMP, product
 from promp.trajectory import TrajectoryDistribution, blend
 

@@ -37,7 +37,7 @@ from scipy.optimize import least_squares
 
 from promp._validation import check_array, check_int, check_scalar, check_sequence
 from promp.basis import VonMisesBasis
-from promp.datasets.synthetic import rhythmic_demos
+from promp.datasets import rhythmic_demos
 from promp.dmp import DMP, simulate_dmp
 from promp.phase import SpeedProfilePhase
 from promp.primitive import ProMP

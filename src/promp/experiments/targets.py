@@ -25,7 +25,7 @@ import numpy as np
 
 from promp.basis import GaussianBasis
 from promp.control import FeedbackController, simulate
-from promp.datasets.synthetic import target_demos
+from promp.datasets import target_demos
 from promp.dmp import DMP, simulate_dmp
 from promp.primitive import ProMP
 

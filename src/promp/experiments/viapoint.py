@@ -32,7 +32,7 @@ import numpy as np
 
 from promp.basis import GaussianBasis
 from promp.control import FeedbackController, closed_loop_moments, simulate
-from promp.datasets.synthetic import via_point_demos
+from promp.datasets import via_point_demos
 from promp.dmp import DMP, simulate_dmp
 from promp.primitive import ProMP
 

@@ -40,12 +40,12 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import check_array, check_int, check_scalar, check_times
-from .basis import GaussianBasis
-from .datasets.lasa import lasa_names, load_lasa
-from .gaussian import ConditioningError
-from .learning import ConvergenceWarning
-from .primitive import ProMP
+from promp._validation import check_array, check_int, check_scalar, check_times
+from promp.basis import GaussianBasis
+from promp.datasets.lasa import lasa_names, load_lasa
+from promp.gaussian import ConditioningError
+from promp.learning import ConvergenceWarning
+from promp.primitive import ProMP
 
 __all__ = [
     "TIME_MAPPING",

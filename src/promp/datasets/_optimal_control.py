@@ -1,0 +1,262 @@
+"""The stochastic optimal controller behind the via-point and target demonstrations (private).
+
+Shared by :mod:`promp.datasets.viapoint`, :mod:`promp.datasets.targets` and
+:mod:`promp.datasets.combination`: the checks of their common arguments, the finite-horizon
+tracking LQR and the batched simulation of its demonstrations on the plant.
+
+The optimal controller
+----------------------
+Time ``t_k = k dt`` for ``k = 0..N`` with ``N = duration / dt``. The plant is the exact ZOH double
+integrator ``x_{k+1} = A x_k + B (u_k + eps_k)`` with ``eps_k ~ N(0, Sigma_u / dt)`` (seed, after
+eq 18; :mod:`promp.plant`). The controller minimises the expected cost
+
+    sum_v w_v |q_{k_v} - r_v|^2 + w_g |q_N - g|^2 + w_d |qd_N|^2 + sum_k r_u |u_k|^2 dt
+
+(via-points ``(t_v, r_v)``, goal ``g``, control cost ``r_u``). With full state observation and
+additive noise the optimal policy is the deterministic one (certainty equivalence):
+``u_k = -K_k x_k - k_k``, from the backward Riccati recursion with the linear value-function term
+(``V_k(x) = x' P_k x + 2 s_k' x + const``):
+
+    S_k = r_u dt I + B' P_{k+1} B,   K_k = S_k^-1 B' P_{k+1} A,   k_k = S_k^-1 B' s_{k+1}
+    P_k = Q_k + A' P_{k+1} (A - B K_k),   s_k = s^Q_k + (A - B K_k)' s_{k+1}
+
+``K`` does not depend on the targets, so it is computed once; ``s`` and ``k`` are computed for all
+target sets at once, and all demonstrations are simulated in one batched loop over time steps.
+
+References
+----------
+A. Paraschos, C. Daniel, J. Peters and G. Neumann, "Probabilistic Movement Primitives", NIPS 2013.
+E. Todorov and M. I. Jordan, "Optimal feedback control as a theory of motor coordination",
+Nature Neuroscience 5(11), 2002.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from promp import plant
+from promp._validation import (
+    check_array,
+    check_covariance,
+    check_scalar,
+    check_sequence,
+    check_std,
+)
+from promp.demonstrations import Demonstrations
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+# Relative tolerance for "duration is a whole number of steps".
+_GRID_RTOL = 1e-9
+
+
+# ----------------------------------------------------------------------------------------------
+# Input parsing
+
+
+def check_grid(duration: Any, dt: Any) -> tuple[float, float, int]:
+    duration = check_scalar(duration, "duration", low=0.0, low_inclusive=False)
+    dt = check_scalar(dt, "dt", low=0.0, low_inclusive=False, high=duration)
+    ratio = duration / dt
+    n_steps = round(ratio)
+    if abs(ratio - n_steps) > _GRID_RTOL * max(ratio, 1.0):
+        raise ValueError(
+            f"`duration` must be a whole number of steps `dt`, got duration / dt = {ratio!r}"
+        )
+    return duration, dt, n_steps
+
+
+def scalar_or_array(x: Any, name: str, ndim: tuple[int, ...]) -> FloatArray:
+    # check_array returns at least 1-D arrays (np.ascontiguousarray), so restore a scalar's 0-D.
+    arr = check_array(x, name, ndim=ndim)
+    return arr.reshape(()) if np.ndim(x) == 0 else arr
+
+
+def check_stds(x: Any, name: str, n: int) -> FloatArray:
+    if np.ndim(x) == 0 and not isinstance(x, (str, bytes)) and x is not None:
+        x = np.full(n, x)
+    return check_std(x, name, n)
+
+
+def check_position(x: Any, name: str, n_dofs: int) -> FloatArray:
+    arr = scalar_or_array(x, name, (0, 1))
+    if arr.ndim == 0:
+        return np.full(n_dofs, float(arr))
+    if arr.shape != (n_dofs,):
+        raise ValueError(f"`{name}` must be a scalar or have length {n_dofs}, got {arr.shape}")
+    return arr
+
+
+def check_noise(x: Any, n_dofs: int) -> FloatArray:
+    arr = scalar_or_array(x, "control_noise", (0, 2))
+    if arr.ndim == 0:
+        if arr < 0:
+            raise ValueError(f"`control_noise` must be >= 0, got {float(arr)!r}")
+        return float(arr) * np.eye(n_dofs)
+    return check_covariance(arr, "control_noise", n_dofs)
+
+
+def check_via_points(
+    via_points: Any, n_dofs: int, dt: float, n_steps: int, name: str = "via_points"
+) -> tuple[IntArray, FloatArray]:
+    """``(time, position)`` pairs -> step indices (n_via,) and positions (n_via, n_dofs)."""
+    if isinstance(via_points, np.ndarray):
+        if via_points.ndim != 2 or via_points.shape[1] != 2:
+            raise ValueError(
+                f"`{name}` as an array must have shape (n_via, 2), got {via_points.shape}"
+            )
+        via_points = list(via_points)
+    items = check_sequence(via_points, name)
+    steps = np.empty(len(items), dtype=np.int64)
+    positions = np.empty((len(items), n_dofs))
+    duration = n_steps * dt
+    for i, item in enumerate(items):
+        if isinstance(item, (str, bytes)) or not isinstance(item, (Sequence, np.ndarray)):
+            raise TypeError(
+                f"`{name}[{i}]` must be a (time, position) pair, got {type(item).__name__}"
+            )
+        if len(item) != 2:
+            raise ValueError(
+                f"`{name}[{i}]` must be a (time, position) pair, got {len(item)} items"
+            )
+        t = check_scalar(item[0], f"{name}[{i}] time", low=0.0, low_inclusive=False, high=duration)
+        # Snap to the grid: the cost acts on the state at a step.
+        steps[i] = min(max(round(t / dt), 1), n_steps)
+        positions[i] = check_position(item[1], f"{name}[{i}] position", n_dofs)
+    if np.unique(steps).size != steps.size:
+        raise ValueError(f"`{name}` must have distinct times on the grid of step dt={dt}")
+    order = np.argsort(steps)
+    return steps[order], positions[order]
+
+
+# ----------------------------------------------------------------------------------------------
+# The optimal controller
+
+
+def tracking_lqr(
+    a: FloatArray,
+    b: FloatArray,
+    control_weight: FloatArray,
+    quadratic: FloatArray,
+    linear: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Finite-horizon LQR with linear state-cost terms, batched over target sets.
+
+    Minimises ``sum_{k=0}^{N} x_k' Q_k x_k + 2 s^Q_k' x_k + sum_{k=0}^{N-1} u_k' R u_k`` for
+    ``x_{k+1} = A x_k + B u_k``.
+
+    Parameters
+    ----------
+    a, b : (n, n), (n, m)
+    control_weight : (m, m)
+        ``R``, symmetric positive definite.
+    quadratic : (N + 1, n, n)
+        ``Q_k``, symmetric positive semi-definite.
+    linear : (n_batch, N + 1, n)
+        ``s^Q_k`` for each target set.
+
+    Returns
+    -------
+    gains : (N, m, n)
+        ``K_k``, shared by all target sets.
+    feedforward : (n_batch, N, m)
+        ``k_k``; the optimal control is ``u_k = -K_k x_k - k_k``.
+    """
+    n_steps = quadratic.shape[0] - 1
+    m = b.shape[1]
+    gains = np.empty((n_steps, m, a.shape[0]))
+    feedforward = np.empty((linear.shape[0], n_steps, m))
+    p = quadratic[-1].copy()
+    s = linear[:, -1].copy()
+    for k in range(n_steps - 1, -1, -1):
+        pb = p @ b
+        big_s = control_weight + b.T @ pb
+        rhs = np.concatenate([pb.T @ a, (s @ b).T], axis=1)
+        # S is symmetric positive definite (R > 0), so the solve cannot fail.
+        sol = np.linalg.solve(big_s, rhs)
+        gain = sol[:, : a.shape[0]]
+        gains[k] = gain
+        feedforward[:, k] = sol[:, a.shape[0] :].T
+        closed = a - b @ gain
+        p = quadratic[k] + a.T @ p @ closed
+        p = 0.5 * (p + p.T)
+        s = linear[:, k] + s @ closed
+    return gains, feedforward
+
+
+def _psd_sqrt(cov: FloatArray) -> FloatArray:
+    """``L`` with ``L L' = cov`` for a PSD (possibly singular) ``cov``."""
+    vals, vecs = np.linalg.eigh(cov)
+    return vecs * np.sqrt(np.clip(vals, 0.0, None))
+
+
+def optimal_control_demos(
+    *,
+    n_dofs: int,
+    dt: float,
+    n_steps: int,
+    via_steps: IntArray,
+    via_targets: FloatArray,
+    goals: FloatArray | None,
+    which: IntArray,
+    via_weight: float,
+    goal_weight: float,
+    final_velocity_weight: float,
+    control_cost: float,
+    start: FloatArray,
+    start_std: FloatArray,
+    start_velocity_std: FloatArray,
+    noise: FloatArray,
+    rng: np.random.Generator,
+) -> Demonstrations:
+    """Simulate the LQR controller for demos whose target set is ``which`` (n_demos,).
+
+    ``via_targets`` is (n_sets, n_via, n_dofs), ``goals`` (n_sets, n_dofs) or None.
+    """
+    n_sets = via_targets.shape[0]
+    n_state = 2 * n_dofs
+    n_demos = which.size
+    a, b = plant.discrete_matrices(n_dofs, dt)
+    quadratic = np.zeros((n_steps + 1, n_state, n_state))
+    linear = np.zeros((n_sets, n_steps + 1, n_state))
+    pos = np.arange(n_dofs)
+    vel = pos + n_dofs
+    for v, k in enumerate(via_steps):
+        quadratic[k, pos, pos] += via_weight
+        linear[:, k, :n_dofs] -= via_weight * via_targets[:, v]
+    if goals is not None:
+        quadratic[n_steps, pos, pos] += goal_weight
+        linear[:, n_steps, :n_dofs] -= goal_weight * goals
+    quadratic[n_steps, vel, vel] += final_velocity_weight
+    gains, feedforward = tracking_lqr(a, b, control_cost * dt * np.eye(n_dofs), quadratic, linear)
+
+    # Draw all randomness up front (start states, then the noise of every step).
+    start_noise = rng.standard_normal((n_demos, n_state))
+    step_noise = rng.standard_normal((n_steps, n_demos, n_dofs))
+    x = np.empty((n_steps + 1, n_demos, n_state))
+    u = np.empty((n_steps, n_demos, n_dofs))
+    x[0, :, :n_dofs] = start + start_noise[:, :n_dofs] * start_std
+    x[0, :, n_dofs:] = start_noise[:, n_dofs:] * start_velocity_std
+    noise_sqrt = _psd_sqrt(noise / dt)
+    for k in range(n_steps):
+        u[k] = -x[k] @ gains[k].T - feedforward[which, k]
+        x[k + 1] = plant.step(x[k], u[k] + step_noise[k] @ noise_sqrt.T, dt)
+
+    times: FloatArray = dt * np.arange(n_steps + 1, dtype=np.float64)
+    states = np.moveaxis(x, 1, 0)
+    controls = np.moveaxis(u, 1, 0)
+    return Demonstrations(
+        times=(times,) * n_demos,
+        positions=tuple(states[:, :, :n_dofs]),
+        velocities=tuple(states[:, :, n_dofs:]),
+        controls=tuple(controls),
+        control_noise=noise,
+        via_times=times[via_steps],
+        via_positions=via_targets[which],
+        targets=None if goals is None else goals[which],
+    )
