@@ -300,8 +300,8 @@ def test_simulate_zero_noise_equals_rollout(dmp: DMP) -> None:
     assert sim.states.shape == (3, 151, 4)
     assert sim.controls.shape == (3, 150, 2)
     ref = dmp.rollout(t)
-    for r in range(3):
-        assert_array_equal(sim.states[r], ref)
+    for r in range(3):  # equal to rounding (the batched products may sum in another order)
+        assert_allclose(sim.states[r], ref, rtol=1e-13, atol=1e-13)
     assert_array_equal(sim.t, t)
     # Controls are the policy's output at each state.
     policy = [
@@ -316,7 +316,7 @@ def test_simulate_initial_state(dmp: DMP) -> None:
     y0 = np.array([[0.0, 0.0, 1.0, 0.0], [0.2, 0.1, 0.0, 0.0]])
     sim = simulate_dmp(dmp, t, 2, initial_state=y0)
     assert_array_equal(sim.states[:, 0], y0)
-    assert_array_equal(sim.states[1], dmp.rollout(t, initial_state=y0[1]))
+    assert_allclose(sim.states[1], dmp.rollout(t, initial_state=y0[1]), rtol=1e-13, atol=1e-13)
     one = simulate_dmp(dmp, t, 2, initial_state=y0[0])
     assert_array_equal(one.states[0], one.states[1])
     assert_allclose(sim.states[:, -1, :2], [dmp.goal, dmp.goal], atol=1e-3)
@@ -581,3 +581,45 @@ def test_simulate_validation(dmp: DMP) -> None:
         simulate_dmp(dmp, t, 2, initial_state=[np.nan, 0, 0, 0])
     with pytest.raises(TypeError, match="`rng` must be"):
         simulate_dmp(dmp, t, 2, rng="seed")  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------- the DMP as a controller
+def test_as_controller_is_the_acceleration_on_the_grid(dmp: DMP) -> None:
+    t = np.linspace(0.0, 1.2, 61)
+    ctl = dmp.as_controller(t)
+    assert ctl.n_steps == 61 and ctl.dmp is dmp
+    assert_allclose(ctl.dt, 0.02, rtol=1e-12)
+    assert_array_equal(ctl.t, t)
+    assert not ctl.t.flags.writeable
+    rng = np.random.default_rng(1)
+    y = rng.normal(size=(5, 4))
+    for k in (0, 17, 60):
+        ref = dmp.acceleration(t[k], y[:, :2], y[:, 2:])
+        assert_allclose(ctl(k, y), ref, rtol=1e-13, atol=1e-12)
+        assert_allclose(ctl(k, y[0]), ref[0], rtol=1e-13, atol=1e-12)  # one state, as on the arm
+
+
+def test_as_controller_on_the_plant_loop_equals_simulate_dmp(dmp: DMP) -> None:
+    t = np.linspace(0.0, 1.0, 101)
+    sigma_u = np.array([[0.2, 0.05], [0.05, 0.1]])
+    sim = simulate_dmp(dmp, t, 6, control_noise=sigma_u, rng=3)
+    y0 = np.broadcast_to(np.concatenate([dmp.start, dmp.start_velocity]), (6, 4))
+    w, v = np.linalg.eigh(sigma_u)
+    run = plant.simulate_policy(
+        dmp.as_controller(t), y0, 100, 0.01, noise_factor=v * np.sqrt(w) / np.sqrt(0.01), rng=3
+    )
+    assert_allclose(run.states, sim.states, rtol=1e-12, atol=1e-12)
+    assert_allclose(run.controls, sim.controls, rtol=1e-12, atol=1e-12)
+
+
+def test_as_controller_validation(dmp: DMP) -> None:
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ValueError, match="`t` must be uniformly spaced"):
+        dmp.as_controller(t**2)
+    with pytest.raises(ValueError, match="`t` must have at least 2 time points"):
+        dmp.as_controller([0.0])
+    # K_p = 156 1/s^2, K_d = 25 1/s: a 0.2 s step makes the sampled loop unstable
+    with pytest.raises(ValueError, match="too coarse for this DMP"):
+        dmp.as_controller(np.linspace(0.0, 1.0, 6))
+    with pytest.raises(ValueError, match="too coarse for this DMP"):
+        simulate_dmp(dmp, np.linspace(0.0, 1.0, 6), 2)

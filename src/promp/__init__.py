@@ -10,7 +10,7 @@ from .control import (
     simulate,
 )
 from .demonstrations import Demonstrations
-from .dmp import DMP, DMPSimulation, simulate_dmp
+from .dmp import DMP, DMPController, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
 from .learning import ConvergenceWarning
@@ -22,6 +22,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "DMP",
+    "DMPController",
     "DMPSimulation",
     "Demonstrations",
     "ClosedLoopMoments",

@@ -464,6 +464,45 @@ class DMP:
     def _policy(self, g_m: FloatArray, ff: FloatArray, q: FloatArray, qd: FloatArray) -> FloatArray:
         return self.stiffness * (g_m - q) + self.damping * (self.goal_velocity - qd) + ff
 
+    def as_controller(self, t: ArrayLike) -> DMPController:
+        """The DMP as a feedback policy on the uniform grid ``t`` (for :mod:`promp.plant`'s loop).
+
+        ``controller(k, y)`` is :meth:`acceleration` at ``t[k]`` for states ``y = [q, qd]``,
+        with the moving goal and the forcing term evaluated once for the whole grid. The same
+        policy runs on the MuJoCo arm (:meth:`promp.sim.ArmSimulator.run`).
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Uniformly spaced, strictly increasing times (DMP time, 0 at the movement's start),
+            at least 2.
+
+        Returns
+        -------
+        DMPController
+            The policy on that grid.
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is not uniformly spaced, too short, or so coarse that the sampled
+            spring-damper loop is unstable (spectral radius > 1).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from promp import plant
+        >>> dmp = DMP(np.zeros((1, 3)), start=[0], goal=[1], goal_velocity=[0],
+        ...           start_velocity=[0], duration=1.0)
+        >>> t = np.linspace(0, 1, 101)
+        >>> ctl = dmp.as_controller(t)
+        >>> run = plant.simulate_policy(ctl, np.zeros((2, 2)), ctl.n_steps - 1, ctl.dt)
+        >>> bool(np.allclose(run.states[0], dmp.rollout(t)))
+        True
+        """
+        tt, dt = _uniform_grid(t)
+        return DMPController(self, tt, dt)
+
     def rollout(self, t: ArrayLike, *, initial_state: ArrayLike | None = None) -> FloatArray:
         """Deterministic execution on the plant: ``states (n_steps, 2 n_dofs)``.
 
@@ -517,6 +556,114 @@ class DMPSimulation:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
 
 
+class DMPController:
+    """A DMP as a feedback policy on a uniform time grid (made by :meth:`DMP.as_controller`).
+
+    ``controller(k, y)`` is the commanded acceleration ``K_p (g_m(t_k) - q) + K_d (gd - qd) +
+    f(x(t_k)) / tau^2`` for states ``y = [q, qd]`` of shape ``(2 n_dofs,)`` or
+    ``(n_rollouts, 2 n_dofs)``: the ``policy(k, y)`` signature of
+    :func:`promp.plant.simulate_policy` and :meth:`promp.sim.ArmSimulator.run`.
+
+    Parameters
+    ----------
+    dmp : DMP
+        The primitive.
+    t : ndarray, shape (n_steps,)
+        The uniform grid (DMP time), validated by :meth:`DMP.as_controller`.
+    dt : float
+        Its step (s).
+
+    Raises
+    ------
+    ValueError
+        If the sampled loop is unstable on this grid (a step too coarse for the DMP's gains).
+    """
+
+    def __init__(self, dmp: DMP, t: FloatArray, dt: float) -> None:
+        # The held-acceleration PD loop diverges on too coarse a grid: refuse rather than return
+        # states that grow without bound (and overflow to inf/NaN on a long grid).
+        kp, kd = dmp.stiffness, dmp.damping
+        loop = np.array(
+            [[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt], [-kp * dt, 1.0 - kd * dt]]
+        )
+        rho = float(np.max(np.abs(np.linalg.eigvals(loop))))
+        if rho > 1.0 + 1e-9:
+            raise ValueError(
+                f"`t` step {dt:.4g} s is too coarse for this DMP (K_p={kp:.4g} 1/s^2, "
+                f"K_d={kd:.4g} 1/s): the sampled loop is unstable (spectral radius {rho:.4g} "
+                "> 1); use a finer grid"
+            )
+        self._dmp = dmp
+        self._t = _readonly(t)
+        self._dt = float(dt)
+        self._goal = _readonly(dmp._moving_goal(t))
+        self._forcing = _readonly(dmp._forcing(t))
+
+    @property
+    def dmp(self) -> DMP:
+        """The primitive.
+
+        Returns
+        -------
+        DMP
+            The DMP this policy executes.
+        """
+        return self._dmp
+
+    @property
+    def t(self) -> FloatArray:
+        """The time grid.
+
+        Returns
+        -------
+        ndarray, shape (n_steps,)
+            Uniform, strictly increasing times (DMP time).
+        """
+        return self._t
+
+    @property
+    def dt(self) -> float:
+        """The grid's step.
+
+        Returns
+        -------
+        float
+            The step (s).
+        """
+        return self._dt
+
+    @property
+    def n_steps(self) -> int:
+        """Number of grid points.
+
+        Returns
+        -------
+        int
+            The length of :attr:`t`; a run on the grid has ``n_steps - 1`` steps.
+        """
+        return int(self._t.shape[0])
+
+    def __call__(self, step: int, state: FloatArray) -> FloatArray:
+        """The commanded acceleration at grid point ``step`` for a batch of states.
+
+        Parameters
+        ----------
+        step : int
+            The grid index ``k``, ``0 <= k < n_steps``.
+        state : ndarray, shape (..., 2 n_dofs)
+            States ``[q, qd]``.
+
+        Returns
+        -------
+        ndarray, shape (..., n_dofs)
+            ``K_p (g_m(t_k) - q) + K_d (gd - qd) + f(x(t_k)) / tau^2``.
+        """
+        n = self._dmp.n_dofs
+        return self._dmp._policy(
+            self._goal[step], self._forcing[step], state[..., :n], state[..., n:]
+        )
+
+
 def _noise_factor(control_noise: ArrayLike, n: int) -> FloatArray:
     """``L`` with ``L L^T = Sigma_u`` from a scalar, per-DoF or full PSD control-noise variance."""
     c = check_array(control_noise, "control_noise", ndim=(0, 1, 2))
@@ -546,10 +693,11 @@ def simulate_dmp(
 ) -> DMPSimulation:
     """Execute a DMP as a closed-loop policy on the noisy double integrator (seed Sec. III).
 
-    At each step of the uniform grid ``t`` the policy ``u = dmp.acceleration(t_k, q, qd)`` is
-    evaluated for every rollout, the noise ``eps ~ N(0, Sigma_u / dt)`` is added and the state
-    advanced by the exact zero-order-hold step (``promp.plant.step``), the same plant and noise
-    convention as the ProMP controller.
+    The policy :meth:`DMP.as_controller` (``u = dmp.acceleration(t_k, q, qd)`` at each step of
+    the uniform grid ``t``) runs in the plant's one closed loop,
+    :func:`promp.plant.simulate_policy`: the noise ``eps ~ N(0, Sigma_u / dt)`` is added and the
+    state advanced by the exact zero-order hold, the same plant and noise convention as the
+    ProMP controller.
 
     Parameters
     ----------
@@ -590,32 +738,14 @@ def simulate_dmp(
             )
         y0 = np.broadcast_to(y0, (r, 2 * n))
 
-    # The held-acceleration PD loop diverges on too coarse a grid: refuse rather than return
-    # states that grow without bound (and overflow to inf/NaN on a long grid).
-    kp, kd = dmp.stiffness, dmp.damping
-    loop = np.array(
-        [[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt], [-kp * dt, 1.0 - kd * dt]]
-    )
-    rho = float(np.max(np.abs(np.linalg.eigvals(loop))))
-    if rho > 1.0 + 1e-9:
-        raise ValueError(
-            f"`t` step {dt:.4g} s is too coarse for this DMP (K_p={kp:.4g} 1/s^2, K_d={kd:.4g} "
-            f"1/s): the sampled loop is unstable (spectral radius {rho:.4g} > 1); use a finer grid"
-        )
-    n_steps = tt.size
-    g_m = dmp._moving_goal(tt)
-    ff = dmp._forcing(tt)
+    controller = DMPController(dmp, tt, dt)
     noisy = bool(np.any(chol != 0.0))
-    noise_scale = chol.T / np.sqrt(dt)
-    states = np.empty((r, n_steps, 2 * n))
-    controls = np.empty((r, n_steps - 1, n))
-    y = np.array(y0, dtype=np.float64)
-    states[:, 0] = y
-    for k in range(n_steps - 1):
-        u = dmp._policy(g_m[k], ff[k], y[:, :n], y[:, n:])
-        controls[:, k] = u
-        if noisy:
-            u = u + gen.standard_normal((r, n)) @ noise_scale
-        y = plant.step(y, u, dt)
-        states[:, k + 1] = y
-    return DMPSimulation(t=tt, states=states, controls=controls)
+    run = plant.simulate_policy(
+        controller,
+        y0,
+        tt.size - 1,
+        dt,
+        noise_factor=chol / np.sqrt(dt) if noisy else None,
+        rng=gen,
+    )
+    return DMPSimulation(t=tt, states=run.states, controls=run.controls)

@@ -1,4 +1,4 @@
-"""The linear plant of the seed's Section III: a multi-DoF double integrator.
+"""The linear plant of the seed's Section III: a multi-DoF double integrator, and its one loop.
 
 State ``y = [q_1..q_D, qd_1..qd_D]``, control ``u = qdd`` (desired joint accelerations, realised on
 a robot by inverse dynamics). Continuous time ``dy/dt = A y + B u`` (eq 16-17 in the limit); the
@@ -10,18 +10,58 @@ exact zero-order-hold discretisation over a step ``dt`` is
 The control noise is a Wiener-process increment (seed, after eq 18): ``u = u_ctrl + eps`` with
 ``eps ~ N(0, Sigma_u / dt)``, so its effect on the velocity has variance ``Sigma_u dt`` per step.
 Everything here is vectorised over leading batch dimensions of ``y`` and ``u``.
+
+:func:`simulate_policy` is the one closed-loop simulation of this plant: the ProMP controller,
+the DMP baseline (:meth:`promp.DMP.as_controller`) and the optimal-control demonstration
+generators of :mod:`promp.datasets` all run their policies through it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from promp._validation import check_array, check_int, check_rng, check_scalar
 
 FloatArray = NDArray[np.float64]
 
+Policy = Callable[[int, FloatArray], ArrayLike]
+"""``policy(k, y) -> u``: the control ``(n_rollouts, n_dofs)`` for the state batch ``y``."""
+
+__all__ = [
+    "Policy",
+    "PolicyRollouts",
+    "continuous_matrices",
+    "discrete_matrices",
+    "simulate_policy",
+    "step",
+]
+
 
 def continuous_matrices(n_dofs: int) -> tuple[FloatArray, FloatArray]:
-    """``A (2D, 2D)`` and ``B (2D, D)`` of the continuous double integrator."""
+    """The matrices ``A`` and ``B`` of the continuous double integrator ``dy/dt = A y + B u``.
+
+    Parameters
+    ----------
+    n_dofs : int
+        Number of degrees of freedom ``D``.
+
+    Returns
+    -------
+    a : ndarray, shape (2 n_dofs, 2 n_dofs)
+        ``[[0, I], [0, 0]]``.
+    b : ndarray, shape (2 n_dofs, n_dofs)
+        ``[[0], [I]]``.
+
+    Examples
+    --------
+    >>> a, b = continuous_matrices(1)
+    >>> a.tolist(), b.tolist()
+    ([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]])
+    """
     eye = np.eye(n_dofs)
     zero = np.zeros((n_dofs, n_dofs))
     a = np.block([[zero, eye], [zero, zero]])
@@ -30,7 +70,28 @@ def continuous_matrices(n_dofs: int) -> tuple[FloatArray, FloatArray]:
 
 
 def discrete_matrices(n_dofs: int, dt: float) -> tuple[FloatArray, FloatArray]:
-    """``Ad (2D, 2D)`` and ``Bd (2D, D)`` of the exact zero-order-hold discretisation."""
+    """The matrices of the exact zero-order-hold discretisation ``y' = Ad y + Bd u``.
+
+    Parameters
+    ----------
+    n_dofs : int
+        Number of degrees of freedom ``D``.
+    dt : float
+        The step (s) over which ``u`` is held.
+
+    Returns
+    -------
+    ad : ndarray, shape (2 n_dofs, 2 n_dofs)
+        ``[[I, dt I], [0, I]]``.
+    bd : ndarray, shape (2 n_dofs, n_dofs)
+        ``[[dt^2 / 2 I], [dt I]]``.
+
+    Examples
+    --------
+    >>> ad, bd = discrete_matrices(1, 0.1)
+    >>> ad.tolist(), bd.round(6).tolist()
+    ([[1.0, 0.1], [0.0, 1.0]], [[0.005], [0.1]])
+    """
     eye = np.eye(n_dofs)
     zero = np.zeros((n_dofs, n_dofs))
     ad = np.block([[eye, dt * eye], [zero, eye]])
@@ -39,7 +100,190 @@ def discrete_matrices(n_dofs: int, dt: float) -> tuple[FloatArray, FloatArray]:
 
 
 def step(y: FloatArray, u: FloatArray, dt: float) -> FloatArray:
-    """Advance states ``y (..., 2D)`` under accelerations ``u (..., D)`` held for ``dt``."""
+    """Advance states under accelerations held for one step (the exact zero-order hold).
+
+    Parameters
+    ----------
+    y : ndarray, shape (..., 2 n_dofs)
+        States ``[q, qd]``.
+    u : ndarray, shape (..., n_dofs)
+        Accelerations, broadcast with ``y``'s batch dimensions.
+    dt : float
+        The step (s).
+
+    Returns
+    -------
+    ndarray, shape (..., 2 n_dofs)
+        ``[q + dt qd + dt^2 / 2 u, qd + dt u]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> step(np.array([0.0, 1.0]), np.array([2.0]), 0.5).tolist()
+    [0.75, 2.0]
+    """
     n = u.shape[-1]
     q, qd = y[..., :n], y[..., n:]
     return np.concatenate([q + dt * qd + 0.5 * dt * dt * u, qd + dt * u], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class PolicyRollouts:
+    """Closed-loop rollouts of a policy on the plant (the result of :func:`simulate_policy`).
+
+    The arrays are read-only views of time-major buffers, shown rollout first.
+
+    Parameters
+    ----------
+    states : ndarray, shape (n_rollouts, n_steps + 1, 2 n_dofs)
+        ``[q, qd]`` at the start and after each step.
+    controls : ndarray, shape (n_rollouts, n_steps, n_dofs)
+        The policy's outputs ``u_k`` (the commanded accelerations, without the control noise).
+    applied : ndarray, shape (n_rollouts, n_steps, n_dofs)
+        The accelerations the plant received, ``u_k + eps_k``; the same array as ``controls``
+        when the loop ran without noise.
+    """
+
+    states: FloatArray
+    controls: FloatArray
+    applied: FloatArray
+
+
+def simulate_policy(
+    policy: Policy,
+    initial_state: ArrayLike,
+    n_steps: int,
+    dt: float,
+    *,
+    noise_factor: ArrayLike | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> PolicyRollouts:
+    """Run a policy in closed loop on the noisy plant, vectorised over rollouts.
+
+    For ``k = 0 .. n_steps - 1``: ``u_k = policy(k, y_k)`` for the whole batch of states, the
+    control noise ``eps_k = z_k L_k'`` is added (``z_k`` a fresh ``(n_rollouts, n_dofs)``
+    standard-normal draw, ``L_k L_k' = Sigma_u,k / dt``), and the states advance by the exact
+    zero-order hold, ``y_{k+1} = Ad y_k + Bd (u_k + eps_k)`` (:func:`discrete_matrices`; the
+    same map as :func:`step`, to rounding). The recursion is sequential in time; rollouts are
+    batched, and the states and controls are written into preallocated time-major buffers (no
+    temporaries of the batch size per step beyond the policy's output).
+
+    The policy is called exactly once per step, in order, with the current states: a stateful
+    policy (e.g. one that buffers past measurements to model a sensor delay, or integrates an
+    observer) may keep its history between calls. ``y_k`` is a read-only view, valid during
+    the call; copy it to keep it.
+
+    Parameters
+    ----------
+    policy : callable
+        ``policy(k, y) -> u`` with ``y`` of shape ``(n_rollouts, 2 n_dofs)`` and ``u`` of shape
+        ``(n_rollouts, n_dofs)`` (or broadcastable to it, e.g. one ``(n_dofs,)`` feed-forward
+        control for all rollouts).
+    initial_state : array_like, shape (n_rollouts, 2 n_dofs)
+        The states ``y_0``.
+    n_steps : int
+        Number of steps, >= 1.
+    dt : float
+        The step (s), > 0.
+    noise_factor : array_like, shape (n_dofs, n_dofs) or (n_steps, n_dofs, n_dofs), optional
+        ``L`` (constant) or ``L_k`` (per step) with ``L_k L_k' = Sigma_u,k / dt``, the
+        covariance of the acceleration noise. None: no noise and no draws.
+    rng : numpy.random.Generator, int or None
+        Seed or generator of the noise draws (one ``(n_rollouts, n_dofs)`` draw per step, so a
+        generator shared with the caller continues its stream in order).
+
+    Returns
+    -------
+    PolicyRollouts
+        ``states (n_rollouts, n_steps + 1, 2 n_dofs)``, ``controls`` and ``applied``
+        ``(n_rollouts, n_steps, n_dofs)``.
+
+    Raises
+    ------
+    TypeError
+        If ``policy`` is not callable, or for arguments of the wrong kind.
+    ValueError
+        For an ``initial_state`` that is not 2-D with an even number of columns, a bad
+        ``n_steps`` or ``dt``, a ``noise_factor`` of the wrong shape, or a policy output that
+        does not fit ``(n_rollouts, n_dofs)``.
+
+    References
+    ----------
+    The plant of the seed's Section III (eq 16-18): ``eps ~ N(0, Sigma_u / dt)``.
+
+    Examples
+    --------
+    A PD law on a 1-DoF plant, with a policy that sees the state one step late (a stateful
+    policy keeping its own buffer):
+
+    >>> import numpy as np
+    >>> past = []
+    >>> def delayed_pd(k, y):
+    ...     past.append(y.copy())
+    ...     q, qd = past[max(k - 1, 0)].T
+    ...     return (-25.0 * (q - 1.0) - 10.0 * qd)[:, None]
+    >>> run = simulate_policy(delayed_pd, np.zeros((3, 2)), 200, 0.01,
+    ...                       noise_factor=[[0.1]], rng=0)
+    >>> run.states.shape, run.controls.shape
+    ((3, 201, 2), (3, 200, 1))
+    >>> bool(np.all(np.abs(run.states[:, -1, 0] - 1.0) < 0.05))
+    True
+    """
+    if not callable(policy):
+        raise TypeError(f"`policy` must be callable as policy(k, y), got {type(policy).__name__}")
+    y0 = check_array(initial_state, "initial_state", ndim=2)
+    nr, s = y0.shape
+    if s % 2:
+        raise ValueError(
+            f"`initial_state` must have 2 n_dofs columns [q, qd], got shape {y0.shape}"
+        )
+    d = s // 2
+    n = check_int(n_steps, "n_steps", low=1)
+    h = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
+    fac_t: FloatArray | None = None
+    if noise_factor is not None:
+        fac = check_array(noise_factor, "noise_factor", ndim=(2, 3))
+        if fac.shape[-2:] != (d, d) or (fac.ndim == 3 and fac.shape[0] != n):
+            raise ValueError(
+                f"`noise_factor` must have shape ({d}, {d}) or ({n}, {d}, {d}), got {fac.shape}"
+            )
+        fac_t = np.swapaxes(np.broadcast_to(fac, (n, d, d)), -1, -2)  # L_k'
+    gen = check_rng(rng) if fac_t is not None else None
+
+    ad, bd = discrete_matrices(d, h)
+    ad_t, bd_t = ad.T, bd.T
+    states = np.empty((n + 1, nr, s))
+    controls = np.empty((n, nr, d))
+    applied = np.empty((n, nr, d)) if fac_t is not None else controls
+    states[0] = y0
+    seen = states.view()
+    seen.flags.writeable = False  # the policy sees read-only views of the record
+    z = np.empty((nr, d))
+    for k in range(n):  # sequential in time; rollouts are batched
+        u = controls[k]
+        out = policy(k, seen[k])
+        try:
+            u[...] = out  # broadcasts a shared (n_dofs,) control
+        except (ValueError, TypeError):
+            raise ValueError(
+                f"`policy` must return controls of shape {(nr, d)} (or broadcastable to it), "
+                f"got {np.shape(out)} at step {k}"
+            ) from None
+        if gen is not None and fac_t is not None:
+            gen.standard_normal(out=z)
+            np.matmul(z, fac_t[k], out=applied[k])
+            applied[k] += u
+            u = applied[k]
+        # y' = Ad y + Bd u: two products on contiguous rows, no per-step temporaries of the
+        # state's size (the arithmetic of promp.simulate's original loop)
+        y_next = states[k + 1]
+        np.matmul(states[k], ad_t, out=y_next)
+        y_next += u @ bd_t
+    for a in (states, controls, applied):
+        a.flags.writeable = False
+    shown = np.swapaxes(controls, 0, 1)
+    return PolicyRollouts(
+        states=np.swapaxes(states, 0, 1),
+        controls=shown,
+        applied=shown if applied is controls else np.swapaxes(applied, 0, 1),
+    )

@@ -235,21 +235,22 @@ def optimal_control_demos(
     quadratic[n_steps, vel, vel] += final_velocity_weight
     gains, feedforward = tracking_lqr(a, b, control_cost * dt * np.eye(n_dofs), quadratic, linear)
 
-    # Draw all randomness up front (start states, then the noise of every step).
+    # The randomness in order: the start states, then the noise of every step (drawn by the loop).
     start_noise = rng.standard_normal((n_demos, n_state))
-    step_noise = rng.standard_normal((n_steps, n_demos, n_dofs))
-    x = np.empty((n_steps + 1, n_demos, n_state))
-    u = np.empty((n_steps, n_demos, n_dofs))
-    x[0, :, :n_dofs] = start + start_noise[:, :n_dofs] * start_std
-    x[0, :, n_dofs:] = start_noise[:, n_dofs:] * start_velocity_std
-    noise_sqrt = _psd_sqrt(noise / dt)
-    for k in range(n_steps):
-        u[k] = -x[k] @ gains[k].T - feedforward[which, k]
-        x[k + 1] = plant.step(x[k], u[k] + step_noise[k] @ noise_sqrt.T, dt)
+    x0 = np.empty((n_demos, n_state))
+    x0[:, :n_dofs] = start + start_noise[:, :n_dofs] * start_std
+    x0[:, n_dofs:] = start_noise[:, n_dofs:] * start_velocity_std
+    ff = feedforward[which]  # (n_demos, N, n_dofs)
+
+    def policy(k: int, x: FloatArray) -> FloatArray:
+        return -x @ gains[k].T - ff[:, k]
+
+    run = plant.simulate_policy(
+        policy, x0, n_steps, dt, noise_factor=_psd_sqrt(noise / dt), rng=rng
+    )
+    states, controls = run.states, run.controls
 
     times: FloatArray = dt * np.arange(n_steps + 1, dtype=np.float64)
-    states = np.moveaxis(x, 1, 0)
-    controls = np.moveaxis(u, 1, 0)
     return Demonstrations(
         times=(times,) * n_demos,
         positions=tuple(states[:, :, :n_dofs]),
