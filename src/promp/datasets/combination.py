@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from promp._validation import check_int, check_rng
 from promp._validation import frozen_copy as _frozen
-from promp.datasets._optimal_control import check_grid, check_via_points
+from promp.datasets._arguments import check_grid, check_via_points
 from promp.datasets.viapoint import via_point_demos
 from promp.demonstrations import Demonstrations
 

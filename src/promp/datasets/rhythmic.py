@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from promp._validation import check_array, check_int, check_rng, check_scalar
-from promp.datasets._optimal_control import check_position
+from promp.datasets._arguments import check_position
 from promp.demonstrations import Demonstrations
 
 __all__ = ["rhythmic_demos"]

@@ -11,13 +11,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from promp._validation import check_array, check_int, check_rng, check_scalar
-from promp.datasets._optimal_control import (
-    check_grid,
-    check_noise,
-    check_position,
-    check_stds,
-    optimal_control_demos,
-)
+from promp.datasets._arguments import check_grid, check_noise, check_position, check_stds
+from promp.datasets._optimal_control import optimal_control_demos
 from promp.demonstrations import Demonstrations
 
 __all__ = ["target_demos"]

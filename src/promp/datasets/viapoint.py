@@ -16,14 +16,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from promp._validation import check_int, check_rng, check_scalar
-from promp.datasets._optimal_control import (
+from promp.datasets._arguments import (
     check_grid,
     check_noise,
     check_position,
     check_stds,
     check_via_points,
-    optimal_control_demos,
 )
+from promp.datasets._optimal_control import optimal_control_demos
 from promp.demonstrations import Demonstrations
 
 __all__ = ["via_point_demos"]
