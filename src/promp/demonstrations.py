@@ -74,7 +74,7 @@ class Demonstrations:
     ``positions``, ``times``, ``dof_names`` and ``paths`` may be given by position, every other
     part by keyword only.
 
-    Attributes
+    Parameters
     ----------
     positions : tuple of ndarray
         One array per demonstration, each of shape ``(n_steps_i, n_dofs)``: joint positions,

@@ -129,15 +129,33 @@ class DMP:
 
     Parameters
     ----------
-    weights : (n_dofs, n_basis) forcing-term weights ``w`` (in units of ``tau^2 qdd``).
-    start : (n_dofs,) start position ``y0``.
-    goal : (n_dofs,) goal position ``g``, reached at ``t = duration``.
-    goal_velocity : (n_dofs,) goal velocity ``gd`` at ``t = duration`` (zeros: fixed goal).
-    start_velocity : (n_dofs,) velocity of the default initial state.
-    duration : float > 0, the temporal scaling ``tau`` (seconds).
-    alpha_z, beta_z, alpha_x : float > 0, the gains of the transformation and canonical systems.
-    reference_amplitude : (n_dofs,) non-zero ``g_demo - y0_demo``, or None for a fixed forcing
+    weights : array_like, shape (n_dofs, n_basis)
+        Forcing-term weights ``w`` (in units of ``tau^2 qdd``).
+    start : array_like, shape (n_dofs,)
+        Start position ``y0``.
+    goal : array_like, shape (n_dofs,)
+        Goal position ``g``, reached at ``t = duration``.
+    goal_velocity : array_like, shape (n_dofs,)
+        Goal velocity ``gd`` at ``t = duration`` (zeros: a fixed goal).
+    start_velocity : array_like, shape (n_dofs,)
+        Velocity of the default initial state.
+    duration : float
+        The temporal scaling ``tau`` (s), > 0.
+    alpha_z : float, default 25.0
+        Gain of the transformation system, > 0.
+    beta_z : float, default 6.25
+        Spring gain of the transformation system, > 0 (``alpha_z / 4``: critical damping).
+    alpha_x : float, default ln(100)
+        Decay rate of the canonical system, > 0.
+    reference_amplitude : array_like, shape (n_dofs,), optional
+        Non-zero ``g_demo - y0_demo`` for the classic goal scaling, or None for a fixed forcing
         amplitude (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shape, non-finite values, non-positive gains or duration, or a
+        zero ``reference_amplitude``.
 
     Examples
     --------
@@ -188,10 +206,24 @@ class DMP:
     # ----------------------------------------------------------------------------- properties
     @property
     def n_dofs(self) -> int:
+        """Number of degrees of freedom.
+
+        Returns
+        -------
+        int
+            The number of rows of :attr:`weights`.
+        """
         return int(self.weights.shape[0])
 
     @property
     def n_basis(self) -> int:
+        """Number of basis functions per DoF.
+
+        Returns
+        -------
+        int
+            The number of columns of :attr:`weights`.
+        """
         return int(self.weights.shape[1])
 
     @property
@@ -251,25 +283,37 @@ class DMP:
 
         Parameters
         ----------
-        t : (n_steps,) strictly increasing times, n_steps >= 3 (need not be uniform). The DMP's
-            time starts at ``t[0]``; ``duration = t[-1] - t[0]``.
-        positions : (n_steps, n_dofs) the demonstrated trajectory.
-        velocities : (n_steps, n_dofs), optional. If None, second-order finite differences
-            (``numpy.gradient``, ``edge_order=2``) of ``positions``. Accelerations are always
-            second-order finite differences of the velocities.
-        n_basis : int >= 1, basis functions per DoF.
-        alpha_z : float > 0.
-        beta_z : float > 0, default ``alpha_z / 4`` (critical damping).
-        alpha_x : float > 0, default ``ln(100)`` so that ``x(duration) = 0.01``.
-        final_velocity : bool. If True the goal velocity is the demonstration's final velocity
-            (moving goal); if False it is zero (the standard fixed-goal DMP).
-        goal_scaling : bool. If True, scale the forcing term by ``(g - y0)`` relative to the
-            demonstration (classic Ijspeert); requires ``g != y0`` in every DoF.
-        regularization : float >= 0, ``lambda`` added to the diagonal of ``Phi^T Phi``.
+        t : array_like, shape (n_steps,)
+            Strictly increasing times, ``n_steps >= 3`` (need not be uniform). The DMP's time
+            starts at ``t[0]``; ``duration = t[-1] - t[0]``.
+        positions : array_like, shape (n_steps, n_dofs)
+            The demonstrated trajectory.
+        velocities : array_like, shape (n_steps, n_dofs), optional
+            If None, second-order finite differences (``numpy.gradient``, ``edge_order=2``) of
+            ``positions``. Accelerations are always second-order finite differences of the
+            velocities.
+        n_basis : int, default 30
+            Basis functions per DoF, >= 1.
+        alpha_z : float, default 25.0
+            Gain of the transformation system, > 0.
+        beta_z : float, optional
+            Spring gain, > 0; default ``alpha_z / 4`` (critical damping).
+        alpha_x : float, optional
+            Decay rate of the canonical system, > 0; default ``ln(100)`` so that
+            ``x(duration) = 0.01``.
+        final_velocity : bool, default True
+            If True the goal velocity is the demonstration's final velocity (moving goal); if
+            False it is zero (the standard fixed-goal DMP).
+        goal_scaling : bool, default False
+            If True, scale the forcing term by ``(g - y0)`` relative to the demonstration
+            (classic Ijspeert); requires ``g != y0`` in every DoF.
+        regularization : float, default 1e-8
+            ``lambda >= 0`` added to the diagonal of ``Phi^T Phi``.
 
         Returns
         -------
         DMP
+            The learned primitive.
 
         Raises
         ------
@@ -368,7 +412,24 @@ class DMP:
     ) -> DMP:
         """The same DMP with a new goal, goal velocity and/or start (the built-in generalisation).
 
-        Each argument is ``(n_dofs,)`` or a scalar (broadcast); None keeps the current value.
+        Parameters
+        ----------
+        goal : array_like, shape (n_dofs,), optional
+            New goal position, or a scalar for every DoF; None keeps the current one.
+        goal_velocity : array_like, shape (n_dofs,), optional
+            New goal velocity, or a scalar; None keeps the current one.
+        start : array_like, shape (n_dofs,), optional
+            New start position, or a scalar; None keeps the current one.
+
+        Returns
+        -------
+        DMP
+            A new value; ``self`` is unchanged.
+
+        Raises
+        ------
+        ValueError
+            For arrays of the wrong shape or non-finite values.
 
         Examples
         --------
@@ -394,6 +455,21 @@ class DMP:
         Positions are the original ones at ``t * self.duration / duration``; the goal and start
         velocities are scaled by ``self.duration / duration``.
 
+        Parameters
+        ----------
+        duration : float
+            The new duration ``tau`` (s), > 0.
+
+        Returns
+        -------
+        DMP
+            A new value; ``self`` is unchanged.
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not > 0.
+
         Examples
         --------
         >>> import numpy as np
@@ -413,7 +489,26 @@ class DMP:
 
     # ------------------------------------------------------------------------------- policy
     def forcing(self, t: ArrayLike) -> FloatArray:
-        """(n_steps, n_dofs) feed-forward acceleration ``f(x(t)) / tau^2`` at times ``t``."""
+        """The feed-forward acceleration ``f(x(t)) / tau^2`` at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Times (DMP time, 0 at the movement's start); a scalar is one time.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_dofs)
+            The forcing term divided by ``tau^2``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> dmp = DMP(np.ones((1, 3)), start=[0], goal=[1], goal_velocity=[0],
+        ...           start_velocity=[0], duration=1.0)
+        >>> dmp.forcing([0.0, 1.0]).round(3).tolist()   # x(0) = 1, x(1) = 0.01
+        [[1.0], [0.01]]
+        """
         tt = np.atleast_1d(check_array(t, "t", ndim=(0, 1)))
         return self._forcing(tt)
 
@@ -429,12 +524,22 @@ class DMP:
 
         Parameters
         ----------
-        t : float, the DMP's time (0 at the start of the movement).
-        q, qd : (..., n_dofs) positions and velocities of a batch of states (broadcast together).
+        t : float
+            The DMP's time (0 at the start of the movement).
+        q : array_like, shape (..., n_dofs)
+            Positions of a batch of states.
+        qd : array_like, shape (..., n_dofs)
+            Velocities, broadcast with ``q``.
 
         Returns
         -------
-        (..., n_dofs) accelerations.
+        ndarray, shape (..., n_dofs)
+            The commanded accelerations.
+
+        Raises
+        ------
+        ValueError
+            For arrays of the wrong shape, or ``q`` and ``qd`` that do not broadcast.
 
         Examples
         --------
@@ -504,11 +609,27 @@ class DMP:
         return DMPController(self, tt, dt)
 
     def rollout(self, t: ArrayLike, *, initial_state: ArrayLike | None = None) -> FloatArray:
-        """Deterministic execution on the plant: ``states (n_steps, 2 n_dofs)``.
+        """Deterministic execution on the plant (no control noise).
 
         The acceleration is held over each step of the uniform grid ``t`` and the state advanced
-        by the exact zero-order-hold step of ``promp.plant``. ``initial_state`` (2 n_dofs,)
-        defaults to ``[start, start_velocity]`` at ``t[0]``.
+        by the exact zero-order hold (:func:`simulate_dmp` with one rollout).
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Uniformly spaced, strictly increasing times (DMP time), at least 2.
+        initial_state : array_like, shape (2 n_dofs,), optional
+            ``[q, qd]`` at ``t[0]``; default ``[start, start_velocity]``.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, 2 n_dofs)
+            The states ``[q, qd]`` on ``t``.
+
+        Raises
+        ------
+        ValueError
+            As :func:`simulate_dmp`.
 
         Examples
         --------
@@ -539,12 +660,17 @@ def _features(t: FloatArray, tau: float, alpha_x: float, n_basis: int) -> FloatA
 class DMPSimulation:
     """Closed-loop executions of a DMP on the noisy double integrator.
 
-    Attributes
+    The arrays are stored as read-only float64 copies.
+
+    Parameters
     ----------
-    t : (n_steps,) the time grid.
-    states : (n_rollouts, n_steps, 2 n_dofs) ``[q, qd]`` at each time.
-    controls : (n_rollouts, n_steps - 1, n_dofs) commanded accelerations (the noise-free policy
-        output); the plant applied ``controls + eps``.
+    t : ndarray, shape (n_steps,)
+        The time grid.
+    states : ndarray, shape (n_rollouts, n_steps, 2 n_dofs)
+        ``[q, qd]`` at each time.
+    controls : ndarray, shape (n_rollouts, n_steps - 1, n_dofs)
+        Commanded accelerations (the noise-free policy output); the plant applied
+        ``controls + eps``.
     """
 
     t: FloatArray
@@ -702,15 +828,32 @@ def simulate_dmp(
     Parameters
     ----------
     dmp : DMP
-    t : (n_steps,) uniformly spaced, strictly increasing times (DMP time), n_steps >= 2.
-    n_rollouts : int >= 1.
-    control_noise : ``Sigma_u``: a scalar variance, (n_dofs,) variances or (n_dofs, n_dofs) PSD.
-    initial_state : (2 n_dofs,) or (n_rollouts, 2 n_dofs); default ``[start, start_velocity]``.
-    rng : numpy.random.Generator, int seed or None.
+        The primitive.
+    t : array_like, shape (n_steps,)
+        Uniformly spaced, strictly increasing times (DMP time), ``n_steps >= 2``.
+    n_rollouts : int
+        Number of rollouts, >= 1.
+    control_noise : float or array_like, default 0.0
+        ``Sigma_u``: a scalar variance, ``(n_dofs,)`` variances or an ``(n_dofs, n_dofs)``
+        positive semi-definite matrix.
+    initial_state : array_like, shape (2 n_dofs,) or (n_rollouts, 2 n_dofs), optional
+        Default ``[start, start_velocity]``.
+    rng : numpy.random.Generator, int or None
+        Seed or generator of the control noise.
 
     Returns
     -------
     DMPSimulation
+        ``t``, ``states (n_rollouts, n_steps, 2 n_dofs)`` and ``controls``.
+
+    Raises
+    ------
+    TypeError
+        If ``dmp`` is not a DMP, or for arguments of the wrong kind.
+    ValueError
+        For a grid that is not uniform or too coarse for the DMP's gains, a bad count, a
+        ``control_noise`` that is negative, not symmetric or not positive semi-definite, or an
+        ``initial_state`` of the wrong shape.
 
     Examples
     --------

@@ -30,13 +30,13 @@ FloatArray = NDArray[np.float64]
 class ViaPointTasks:
     """Two via-point tasks and the four via-points their combination should pass (Fig. 3b).
 
-    Attributes
+    Parameters
     ----------
     first, second : Demonstrations
         The demonstrations of each task; each is tight at its own two via-points.
-    via_times : ndarray (4,)
+    via_times : ndarray, shape (4,)
         All four via-point times, sorted.
-    via_positions : ndarray (4, n_dofs)
+    via_positions : ndarray, shape (4, n_dofs)
         The positions at ``via_times``.
     """
 
@@ -74,8 +74,18 @@ def two_via_point_tasks(
         Demonstrations per task.
     first_via_points, second_via_points : sequence of (time, position)
         The via-points of each task, as in :func:`via_point_demos`; all times must differ.
-    duration, dt, n_dofs, start, start_std, control_noise, via_weight, control_cost, rng
-        As in :func:`via_point_demos`. ``rng`` draws the first set, then the second.
+    duration, dt : float
+        Horizon and time step in seconds, as in :func:`via_point_demos`.
+    n_dofs : int, default 1
+        Number of degrees of freedom.
+    start, start_std : float or array (n_dofs,)
+        Mean start position and its standard deviation, as in :func:`via_point_demos`.
+    control_noise : float or array (n_dofs, n_dofs), default 20.0
+        ``Sigma_u``, as in :func:`via_point_demos`.
+    via_weight, control_cost : float
+        The cost weights, as in :func:`via_point_demos`.
+    rng : numpy.random.Generator, int or None
+        Seed or generator; it draws the first set, then the second.
 
     Returns
     -------

@@ -100,7 +100,9 @@ class LasaNotInstalledError(ModuleNotFoundError):
 class LasaShape:
     """The 7 demonstrations of one LASA shape.
 
-    Attributes
+    All arrays are read-only float64 and cannot be made writeable again.
+
+    Parameters
     ----------
     name : str
         The shape's name, spelled as its file (one of :func:`lasa_names`).
@@ -114,8 +116,6 @@ class LasaShape:
         Accelerations in mm/s^2, as stored (forward differences of the velocities).
     dt : tuple of float
         Each demonstration's sampling step in seconds.
-
-    All arrays are read-only float64 and cannot be made writeable again.
     """
 
     name: str

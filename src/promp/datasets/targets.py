@@ -61,10 +61,18 @@ def target_demos(
         Height of the via-point above the straight start-target line.
     via_target_gain : float, default 0.5
         How much the via-point moves with the target.
-    duration, dt, start, start_std, start_velocity_std, control_noise
-        As in :func:`via_point_demos`.
-    via_weight, goal_weight, final_velocity_weight, control_cost, rng
-        As in :func:`via_point_demos`; the goal cost is always on (``goal_weight > 0``).
+    duration, dt : float
+        Horizon and time step in seconds, as in :func:`via_point_demos`.
+    start, start_std, start_velocity_std : float or array (n_dofs,)
+        Mean start position and the standard deviations of the start, as in
+        :func:`via_point_demos`.
+    control_noise : float or array (n_dofs, n_dofs), default 0.05
+        ``Sigma_u``, as in :func:`via_point_demos`.
+    via_weight, goal_weight, final_velocity_weight, control_cost : float
+        The cost weights, as in :func:`via_point_demos`; the goal cost is always on
+        (``goal_weight > 0``).
+    rng : numpy.random.Generator, int or None
+        Seed or generator for the start states and the control noise.
 
     Returns
     -------

@@ -68,6 +68,7 @@ def via_point_demos(
     duration, dt : float
         Horizon and time step in seconds; ``duration`` must be a whole number of steps.
     n_dofs : int, default 1
+        Number of degrees of freedom.
     start : float or array (n_dofs,), default 0.0
         Mean initial position; the initial velocity has mean 0.
     start_std, start_velocity_std : float or array (n_dofs,), default 0.0

@@ -76,12 +76,20 @@ def map_times(times: ArrayLike, duration: float) -> FloatArray:
 
     Parameters
     ----------
-    times : (n_steps,) strictly increasing times in seconds (any start, at least 2 entries).
-    duration : the target duration in seconds, > 0 (a model's ``duration``).
+    times : array_like, shape (n_steps,)
+        Strictly increasing times in seconds (any start, at least 2 entries).
+    duration : float
+        The target duration in seconds, > 0 (a model's ``duration``).
 
     Returns
     -------
-    (n_steps,) ``(t - t[0]) / (t[-1] - t[0]) * duration``; the end points are exact.
+    ndarray, shape (n_steps,)
+        ``(t - t[0]) / (t[-1] - t[0]) * duration``; the end points are exact.
+
+    Raises
+    ------
+    ValueError
+        For fewer than 2 times, times that do not increase, or a ``duration`` that is not > 0.
 
     Examples
     --------
@@ -100,10 +108,27 @@ def map_times(times: ArrayLike, duration: float) -> FloatArray:
 class HeldOutScore(NamedTuple):
     """Scores of one model on one held-out demonstration (see the module docstring).
 
-    ``rmse_*`` and ``start_error_*`` are in the demonstration's units (mm for LASA);
-    ``start_error_*`` is the Euclidean error of the prediction at ``t = 0``. Conditioned values
-    are NaN when conditioning was not asked for, or when an exact conditioning was
-    inconsistent with the model's support.
+    Conditioned values are NaN when conditioning was not asked for, or when an exact
+    conditioning was inconsistent with the model's support.
+
+    Parameters
+    ----------
+    log_likelihood : float
+        Held-out log-likelihood of the whole demonstration (nats).
+    n_steps : int
+        Its number of time steps.
+    rmse_mean : float
+        RMSE of the model's mean, in the demonstration's units (mm for LASA).
+    rmse_conditioned : float
+        RMSE after conditioning on the start with ``std = observation_noise``.
+    rmse_conditioned_exact : float
+        RMSE after conditioning on the start exactly.
+    start_error_mean : float
+        Euclidean error of the mean at ``t = 0``.
+    start_error_conditioned : float
+        The same after conditioning with ``std = observation_noise``.
+    start_error_conditioned_exact : float
+        The same after exact conditioning.
     """
 
     log_likelihood: float
@@ -117,7 +142,13 @@ class HeldOutScore(NamedTuple):
 
     @property
     def log_likelihood_per_step(self) -> float:
-        """``log_likelihood / n_steps`` (nats per time step, all DoFs together)."""
+        """The log-likelihood per time step.
+
+        Returns
+        -------
+        float
+            ``log_likelihood / n_steps`` (nats per time step, all DoFs together).
+        """
         return self.log_likelihood / self.n_steps
 
 
@@ -136,16 +167,20 @@ def score_held_out(
 
     Parameters
     ----------
-    model : an unbatched ProMP with a positive ``observation_noise`` (e.g. from
-        :meth:`ProMP.fit`).
-    positions : (n_steps, n_dofs) the held-out demonstration.
-    times : (n_steps,) its own times; mapped onto ``[0, model.duration]`` (:func:`map_times`).
-    condition_on_start : also predict after conditioning on ``positions[0]`` at ``t = 0``, with
+    model : promp.ProMP
+        Unbatched, with a positive ``observation_noise`` (e.g. from :meth:`ProMP.fit`).
+    positions : array_like, shape (n_steps, n_dofs)
+        The held-out demonstration.
+    times : array_like, shape (n_steps,)
+        Its own times; mapped onto ``[0, model.duration]`` (:func:`map_times`).
+    condition_on_start : bool, default True
+        Also predict after conditioning on ``positions[0]`` at ``t = 0``, with
         ``position_std = model.observation_noise`` and exactly.
 
     Returns
     -------
     HeldOutScore
+        The log-likelihood, RMSEs and start errors.
 
     Raises
     ------
@@ -205,20 +240,37 @@ def score_held_out(
 class ShapeResult:
     """Leave-one-out scores of one learner on one shape, one entry per held-out demonstration.
 
-    Attributes
-    ----------
-    name : the shape.
-    method : the learner ("em" or "two_stage"; other labels for peers in ``benchmarks/``).
-    log_likelihood : (n_demos,) held-out log-likelihood of each demonstration (nats).
-    n_steps : (n_demos,) time steps of each demonstration.
-    rmse_mean, rmse_conditioned, rmse_conditioned_exact : (n_demos,) in mm.
-    start_error_mean, start_error_conditioned, start_error_conditioned_exact : (n_demos,) mm.
-    observation_noise : (n_demos, n_dofs) the fitted noise standard deviations.
-    weight_cov_rank : (n_demos,) numerical rank of each fitted weight covariance
-        (eigenvalues above ``1e-10`` times the largest).
-    converged : (n_demos,) whether each fit met its tolerance (always True for two-stage).
-
     All arrays are read-only. The properties average over the held-out demonstrations.
+
+    Parameters
+    ----------
+    name : str
+        The shape.
+    method : str
+        The learner ("em" or "two_stage"; other labels for peers in ``benchmarks/``).
+    log_likelihood : ndarray, shape (n_demos,)
+        Held-out log-likelihood of each demonstration (nats).
+    n_steps : ndarray, shape (n_demos,)
+        Time steps of each demonstration.
+    rmse_mean : ndarray, shape (n_demos,)
+        RMSE of the mean (mm).
+    rmse_conditioned : ndarray, shape (n_demos,)
+        RMSE after conditioning on the start with ``std = observation_noise`` (mm).
+    rmse_conditioned_exact : ndarray, shape (n_demos,)
+        RMSE after exact conditioning on the start (mm).
+    start_error_mean : ndarray, shape (n_demos,)
+        Error of the mean at ``t = 0`` (mm).
+    start_error_conditioned : ndarray, shape (n_demos,)
+        The same after conditioning with ``std = observation_noise`` (mm).
+    start_error_conditioned_exact : ndarray, shape (n_demos,)
+        The same after exact conditioning (mm).
+    observation_noise : ndarray, shape (n_demos, n_dofs)
+        The fitted noise standard deviations.
+    weight_cov_rank : ndarray, shape (n_demos,)
+        Numerical rank of each fitted weight covariance (eigenvalues above ``1e-10`` times the
+        largest).
+    converged : ndarray, shape (n_demos,)
+        Whether each fit met its tolerance (always True for two-stage).
     """
 
     name: str
@@ -243,7 +295,29 @@ class ShapeResult:
         scores: Sequence[HeldOutScore],
         models: Sequence[ProMP],
     ) -> ShapeResult:
-        """Collect per-fold scores and the fitted models' noise, rank and convergence."""
+        """Collect per-fold scores and the fitted models' noise, rank and convergence.
+
+        Parameters
+        ----------
+        name : str
+            The shape.
+        method : str
+            The learner's label.
+        scores : sequence of HeldOutScore
+            One score per fold.
+        models : sequence of promp.ProMP
+            The model fitted in each fold, in the same order.
+
+        Returns
+        -------
+        ShapeResult
+            The scores as read-only arrays, one entry per fold.
+
+        Raises
+        ------
+        ValueError
+            If ``scores`` and ``models`` are empty or of different lengths.
+        """
         if len(scores) != len(models) or not scores:
             raise ValueError("`scores` and `models` must be non-empty and of equal length")
         cols = {f: [getattr(s, f) for s in scores] for f in HeldOutScore._fields}
@@ -268,28 +342,68 @@ class ShapeResult:
 
     @property
     def n_demos(self) -> int:
+        """Number of held-out demonstrations (folds).
+
+        Returns
+        -------
+        int
+            The length of every per-fold array.
+        """
         return int(self.log_likelihood.shape[0])
 
     @property
     def mean_log_likelihood(self) -> float:
-        """Mean held-out log-likelihood per demonstration (nats)."""
+        """Mean held-out log-likelihood per demonstration.
+
+        Returns
+        -------
+        float
+            In nats.
+        """
         return float(np.mean(self.log_likelihood))
 
     @property
     def mean_log_likelihood_per_step(self) -> float:
-        """Mean over demonstrations of ``log_likelihood / n_steps``."""
+        """Mean over demonstrations of ``log_likelihood / n_steps``.
+
+        Returns
+        -------
+        float
+            In nats per time step.
+        """
         return float(np.mean(self.log_likelihood / self.n_steps))
 
     @property
     def mean_rmse(self) -> float:
+        """Mean RMSE of the unconditioned mean.
+
+        Returns
+        -------
+        float
+            In mm.
+        """
         return float(np.mean(self.rmse_mean))
 
     @property
     def mean_rmse_conditioned(self) -> float:
+        """Mean RMSE after conditioning on the start with ``std = observation_noise``.
+
+        Returns
+        -------
+        float
+            In mm (NaN without conditioning).
+        """
         return float(np.mean(self.rmse_conditioned))
 
     @property
     def mean_rmse_conditioned_exact(self) -> float:
+        """Mean RMSE after exact conditioning on the start.
+
+        Returns
+        -------
+        float
+            In mm (NaN without conditioning).
+        """
         return float(np.mean(self.rmse_conditioned_exact))
 
 
@@ -308,15 +422,22 @@ def _fmt(x: float, digits: int) -> str:
 class LasaEvaluation:
     """Results of :func:`lasa_leave_one_out`: one :class:`ShapeResult` per shape and method.
 
-    Attributes
+    Parameters
     ----------
-    names : the shapes, in evaluation order.
-    methods : the learners.
-    n_basis : basis functions per DoF (``n_weights = 2 * n_basis``).
-    basis_width : the Gaussian basis variance in phase units.
-    condition_on_start : whether the conditioned predictions were computed.
-    results : ``len(names) * len(methods)`` results, shape-major.
-    time_mapping : how held-out times were mapped onto the model (:data:`TIME_MAPPING`).
+    names : tuple of str
+        The shapes, in evaluation order.
+    methods : tuple of str
+        The learners.
+    n_basis : int
+        Basis functions per DoF (``n_weights = 2 * n_basis``).
+    basis_width : float
+        The Gaussian basis variance in phase units.
+    condition_on_start : bool
+        Whether the conditioned predictions were computed.
+    results : tuple of ShapeResult
+        ``len(names) * len(methods)`` results, shape-major.
+    time_mapping : str, default TIME_MAPPING
+        How held-out times were mapped onto the model (:data:`TIME_MAPPING`).
     """
 
     names: tuple[str, ...]
@@ -328,7 +449,25 @@ class LasaEvaluation:
     time_mapping: str = TIME_MAPPING
 
     def result(self, name: str, method: str) -> ShapeResult:
-        """The result of ``method`` on shape ``name``."""
+        """The result of ``method`` on shape ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A shape of :attr:`names`.
+        method : str
+            A learner of :attr:`methods`.
+
+        Returns
+        -------
+        ShapeResult
+            Its leave-one-out scores.
+
+        Raises
+        ------
+        KeyError
+            If there is no such result.
+        """
         for r in self.results:
             if r.name == name and r.method == method:
                 return r
@@ -340,6 +479,16 @@ class LasaEvaluation:
         Columns per method: mean held-out log-likelihood per time step (nats), and the mean
         RMSE (mm) of the unconditioned mean and of the start-conditioned predictions (std =
         observation noise, and exact).
+
+        Parameters
+        ----------
+        digits : int, default 2
+            Digits after the decimal point.
+
+        Returns
+        -------
+        str
+            The table, one line per row.
         """
         cols = [
             ("LL/step", "mean_log_likelihood_per_step"),
@@ -417,21 +566,28 @@ def lasa_leave_one_out(
 
     Parameters
     ----------
-    names : LASA shapes (see :func:`promp.datasets.lasa_names`); default all 30.
-    n_basis : Gaussian basis functions per DoF (>= 2). Default 25 (50 weights, against 6
-        training demonstrations). On LASA, between 15 and 30 the held-out RMSE of the mean
+    names : sequence of str, optional
+        LASA shapes (see :func:`promp.datasets.lasa_names`); default all 30.
+    n_basis : int, default 25
+        Gaussian basis functions per DoF (>= 2); 50 weights, against 6 training
+        demonstrations. On LASA, between 15 and 30 the held-out RMSE of the mean
         changes by < 0.002 mm per shape and the start-conditioned RMSEs, averaged over the 30
         shapes, by < 0.07 mm; the held-out log-likelihood keeps rising over that range (the
         estimated noise falls as the basis resolves more detail), so it singles out no size.
-    basis_width : the basis variance in phase units; default the squared centre spacing
+    basis_width : float, optional
+        The basis variance in phase units; default the squared centre spacing
         (:class:`promp.GaussianBasis`).
-    methods : learners, entries of ``("em", "two_stage")``.
-    condition_on_start : also compute the start-conditioned predictions.
-    progress : a progress bar over shapes on stderr (needs the optional ``tqdm``).
+    methods : sequence of str, default ("em", "two_stage")
+        Learners, distinct entries of ``("em", "two_stage")``.
+    condition_on_start : bool, default True
+        Also compute the start-conditioned predictions.
+    progress : bool, default False
+        A progress bar over shapes on stderr (needs the optional ``tqdm``).
 
     Returns
     -------
     LasaEvaluation
+        One :class:`ShapeResult` per shape and method.
 
     Raises
     ------

@@ -136,8 +136,9 @@ def double_integrator_step_equivalent(
     Returns
     -------
     Ad : ndarray, shape (2 D, 2 D)
+        The state transition of one control period.
     Bd : ndarray, shape (2 D, D)
-        ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
+        The input matrix: ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
 
     Raises
     ------
@@ -213,7 +214,7 @@ class Push:
 class ArmRun:
     """The record of one :meth:`ArmSimulator.run`.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps + 1,)
         Control instants ``k dt`` (s).
@@ -473,6 +474,8 @@ class ArmSimulator:
         Returns
         -------
         ArmRun
+            The states at the control instants, the policy's and the commanded accelerations
+            and the torques.
 
         Raises
         ------

@@ -72,7 +72,7 @@ _ARM_DETOUR = _ro([0.3, -0.3, 0.2, 0.4, -0.3, 0.3, -0.4])
 class ArmRollouts:
     """Rollouts on the arm, time first.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps,)
         Control instants (s), ``t[0]`` the grid's start.
@@ -546,7 +546,9 @@ def recovery_time(
     Parameters
     ----------
     dist : promp.TrajectoryDistribution
+        The desired distribution, unbatched.
     states : array_like, shape (n_steps, 2 n_dofs) or (n_rollouts, n_steps, 2 n_dofs)
+        Measured states on ``dist.t``.
     after : float
         Start of the measurement (s), e.g. the end of a push; within ``dist.t``.
     level : float, default 2.0
@@ -558,6 +560,12 @@ def recovery_time(
         ``t_j - after`` for the first control instant ``t_j >= after`` from which on all
         ``|q - mu_q| / sigma_q < level``; 0 if the state is inside from ``after`` on; ``inf`` if
         it is still outside at the last step.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`position_deviation`, and for an ``after`` outside ``dist.t`` or a ``level``
+        that is not > 0.
 
     Examples
     --------

@@ -47,6 +47,24 @@ __all__ = [
 class Table:
     """Table geometry (ITTF sizes, metres); the table frame is described in the module docstring.
 
+    Parameters
+    ----------
+    length : float, default 2.74
+        Along ``y`` (m).
+    width : float, default 1.525
+        Along ``x`` (m).
+    height : float, default 0.76
+        Of the table top (m).
+    net_height : float, default 0.1525
+        Of the net above the table top (m).
+    net_overhang : float, default 0.1525
+        How far the net reaches beyond each side line (m).
+
+    Raises
+    ------
+    ValueError
+        For a negative or non-finite size.
+
     Examples
     --------
     >>> Table().height, Table().on_opponent_half([[0.0, 0.5], [0.0, -0.5]]).tolist()
@@ -64,12 +82,34 @@ class Table:
             object.__setattr__(self, name, check_scalar(getattr(self, name), name, low=0.0))
 
     def on_table(self, xy: ArrayLike) -> NDArray[np.bool_]:
-        """Whether points ``(..., 2)`` (or ``(..., 3)``, z ignored) lie on the table top."""
+        """Whether points lie on the table top.
+
+        Parameters
+        ----------
+        xy : array_like, shape (..., 2) or (..., 3)
+            Points ``(x, y)`` (a third coordinate ``z`` is ignored).
+
+        Returns
+        -------
+        ndarray of bool, shape (...)
+            True on the table top (edges included).
+        """
         p = np.asarray(xy, dtype=np.float64)
         return (np.abs(p[..., 0]) <= self.width / 2) & (np.abs(p[..., 1]) <= self.length / 2)
 
     def on_opponent_half(self, xy: ArrayLike) -> NDArray[np.bool_]:
-        """Whether points lie on the opponent's half (``y > 0``) of the table top."""
+        """Whether points lie on the opponent's half (``y > 0``) of the table top.
+
+        Parameters
+        ----------
+        xy : array_like, shape (..., 2) or (..., 3)
+            Points ``(x, y)`` (a third coordinate ``z`` is ignored).
+
+        Returns
+        -------
+        ndarray of bool, shape (...)
+            True on the opponent's half.
+        """
         p = np.asarray(xy, dtype=np.float64)
         return self.on_table(p) & (p[..., 1] > 0.0)
 
@@ -80,14 +120,29 @@ class BallModel:
 
     Parameters
     ----------
-    radius : ball radius (m).
-    drag : ``c_d`` (1/m) of the drag acceleration ``-c_d |v| v``.
-    gravity : (m/s^2), acting along ``-z``.
-    table_restitution : ``e_t``, vertical.
-    table_friction : ``k_t``, the fraction of the horizontal velocity kept at a bounce.
-    racket_restitution : ``e_r``, along the racket normal.
-    racket_radius, racket_half_thickness : the disc (m).
-    dt : integration step (s).
+    radius : float, default 0.02
+        Ball radius (m).
+    drag : float, default 0.14
+        ``c_d`` (1/m) of the drag acceleration ``-c_d |v| v``.
+    gravity : float, default 9.81
+        Acceleration of gravity (m/s^2), acting along ``-z``.
+    table_restitution : float, default 0.9
+        ``e_t``, vertical, in ``[0, 1]``.
+    table_friction : float, default 0.85
+        ``k_t``, the fraction of the horizontal velocity kept at a bounce, in ``[0, 1]``.
+    racket_restitution : float, default 0.8
+        ``e_r``, along the racket normal, in ``[0, 1]``.
+    racket_radius : float, default 0.08
+        Radius of the racket disc (m), > 0.
+    racket_half_thickness : float, default 0.006
+        Half-thickness of the disc (m).
+    dt : float, default 0.001
+        Integration step (s), > 0.
+
+    Raises
+    ------
+    ValueError
+        For a parameter out of its range.
 
     Examples
     --------
@@ -118,7 +173,18 @@ class BallModel:
             )
 
     def acceleration(self, velocity: FloatArray) -> FloatArray:
-        """``g - c_d |v| v`` for velocities ``(..., 3)``."""
+        """The ball's acceleration in flight, ``g - c_d |v| v``.
+
+        Parameters
+        ----------
+        velocity : ndarray, shape (..., 3)
+            Ball velocities (m/s).
+
+        Returns
+        -------
+        ndarray, shape (..., 3)
+            Accelerations (m/s^2).
+        """
         speed = np.sqrt(np.sum(velocity * velocity, axis=-1, keepdims=True))
         out = -self.drag * speed * velocity
         out[..., 2] -= self.gravity
@@ -142,8 +208,23 @@ def impact(
     """Ball velocity after a frictionless racket impact.
 
     ``v' = v_r + (v - v_r)_t - e_r (v - v_r)_n``: the relative normal velocity is reflected with
-    restitution ``e_r``, the tangential relative velocity kept. Shapes ``(..., 3)``; ``normal``
-    is normalised here (either sign).
+    restitution ``e_r``, the tangential relative velocity kept.
+
+    Parameters
+    ----------
+    ball_velocity : array_like, shape (..., 3)
+        Incoming ball velocities ``v``.
+    racket_velocity : array_like, shape (..., 3)
+        Racket velocities ``v_r`` at the contact point.
+    normal : array_like, shape (..., 3)
+        Racket normals, normalised here (either sign).
+    restitution : float
+        ``e_r`` in ``[0, 1]``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The outgoing ball velocities ``v'``.
 
     Examples
     --------
@@ -169,11 +250,24 @@ def _impact(v: FloatArray, vr: FloatArray, n: FloatArray, e: float) -> FloatArra
 class RacketTrajectory:
     """A racket disc sampled on the ball's time grid, for :func:`simulate_ball`.
 
-    Attributes
+    Arrays are in the table frame at the ball's times ``k * dt``, with NaN rows where the
+    racket is absent (no contact possible); stored as read-only copies.
+
+    Parameters
     ----------
-    position, normal, velocity, angular_velocity : (n_balls, n_steps + 1, 3) in the table frame,
-        at the ball's times ``k * dt``; NaN rows where the racket is absent (no contact possible).
-        ``velocity`` is that of the disc centre.
+    position : array_like, shape (n_balls, n_steps + 1, 3)
+        Disc centre (m).
+    normal : array_like, shape (n_balls, n_steps + 1, 3)
+        Unit normal of the disc.
+    velocity : array_like, shape (n_balls, n_steps + 1, 3)
+        Velocity of the disc centre (m/s).
+    angular_velocity : array_like, shape (n_balls, n_steps + 1, 3)
+        Angular velocity of the disc (rad/s).
+
+    Raises
+    ------
+    ValueError
+        For arrays of different shapes or not of the form ``(n_balls, n_steps + 1, 3)``.
     """
 
     position: FloatArray
@@ -197,18 +291,28 @@ class RacketTrajectory:
 class BallFlight:
     """The result of :func:`simulate_ball` for a batch of balls.
 
-    Attributes
+    Parameters
     ----------
-    t : (n_steps + 1,) times from the start (s).
-    position, velocity : (n_balls, n_steps + 1, 3).
-    hit_step : (n_balls,) step index of the racket contact, -1 without one.
-    landing : (n_balls, 2) ``(x, y)`` where the ball, after the racket contact, first reaches the
-        table-top plane ``z = height + radius`` (on or off the table), or its position at the net
-        if it stopped there; NaN when there was no contact or no landing within the simulation.
-    landing_step : (n_balls,) step of that event, -1 without one.
-    net : (n_balls,) the ball stopped at the net.
-    bounces : (n_balls,) number of table bounces.
-    first_bounce : (n_balls, 2) ``(x, y)`` of the first bounce, NaN without one.
+    t : ndarray, shape (n_steps + 1,)
+        Times from the start (s).
+    position : ndarray, shape (n_balls, n_steps + 1, 3)
+        Ball positions (m).
+    velocity : ndarray, shape (n_balls, n_steps + 1, 3)
+        Ball velocities (m/s).
+    hit_step : ndarray of int, shape (n_balls,)
+        Step index of the racket contact, -1 without one.
+    landing : ndarray, shape (n_balls, 2)
+        ``(x, y)`` where the ball, after the racket contact, first reaches the table-top plane
+        ``z = height + radius`` (on or off the table), or its position at the net if it stopped
+        there; NaN when there was no contact or no landing within the simulation.
+    landing_step : ndarray of int, shape (n_balls,)
+        Step of that event, -1 without one.
+    net : ndarray of bool, shape (n_balls,)
+        The ball stopped at the net.
+    bounces : ndarray of int, shape (n_balls,)
+        Number of table bounces.
+    first_bounce : ndarray, shape (n_balls, 2)
+        ``(x, y)`` of the first bounce, NaN without one.
     """
 
     t: FloatArray
@@ -235,14 +339,30 @@ def simulate_ball(
 
     Parameters
     ----------
-    position, velocity : (3,) or (n_balls, 3) initial states at ``t = 0``.
-    n_steps : number of steps of ``model.dt``.
-    model, table : defaults ``BallModel()``, ``Table()``.
-    racket : RacketTrajectory with arrays ``(n_balls, n_steps + 1, 3)``, optional.
+    position : array_like, shape (3,) or (n_balls, 3)
+        Initial positions at ``t = 0`` (m).
+    velocity : array_like, shape (3,) or (n_balls, 3)
+        Initial velocities (m/s).
+    n_steps : int
+        Number of steps of ``model.dt``, >= 1.
+    model : BallModel, optional
+        Default ``BallModel()``.
+    table : Table, optional
+        Default ``Table()``.
+    racket : RacketTrajectory, optional
+        A racket with arrays ``(n_balls, n_steps + 1, 3)``; default none.
 
     Returns
     -------
     BallFlight
+        The trajectories and the events (hit, bounces, net, landing) of every ball.
+
+    Raises
+    ------
+    TypeError
+        For a ``model``, ``table`` or ``racket`` of the wrong kind.
+    ValueError
+        For states of the wrong shape, a bad ``n_steps`` or a racket of the wrong shape.
 
     Examples
     --------

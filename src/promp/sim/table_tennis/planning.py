@@ -31,13 +31,19 @@ __all__ = [
 class HitPrediction:
     """Where and when balls cross the hitting plane after bouncing on the robot's half.
 
-    Attributes
+    Parameters
     ----------
-    step : (n_balls,) first step on the far side of the plane (-1 if it never gets there).
-    t : (n_balls,) its time ``step * dt`` (NaN if invalid).
-    position, velocity : (n_balls, 3) the ball's state at that step (NaN if invalid).
-    valid : (n_balls,) the ball cleared the net, bounced exactly once, on the robot's half, and
-        reached the plane.
+    step : ndarray of int, shape (n_balls,)
+        First step on the far side of the plane (-1 if it never gets there).
+    t : ndarray, shape (n_balls,)
+        Its time ``step * dt`` (NaN if invalid).
+    position : ndarray, shape (n_balls, 3)
+        The ball's position at that step (NaN if invalid).
+    velocity : ndarray, shape (n_balls, 3)
+        The ball's velocity at that step (NaN if invalid).
+    valid : ndarray of bool, shape (n_balls,)
+        The ball cleared the net, bounced exactly once, on the robot's half, and reached the
+        plane.
     """
 
     step: IntArray
@@ -60,6 +66,31 @@ def predict_hit(
 
     The hitting time is on the ball's time grid (the first step with ``y <= hitting_y``), so a
     racket placed there at that step meets the ball exactly in :func:`simulate_ball`.
+
+    Parameters
+    ----------
+    position : array_like, shape (3,) or (n_balls, 3)
+        The balls' initial positions (m).
+    velocity : array_like, shape (3,) or (n_balls, 3)
+        Their initial velocities (m/s).
+    hitting_y : float, default -1.6
+        The hitting plane ``y = hitting_y`` (m).
+    max_time : float, default 2.0
+        How long to simulate (s), > 0.
+    model : BallModel, optional
+        Default ``BallModel()``.
+    table : Table, optional
+        Default ``Table()``.
+
+    Returns
+    -------
+    HitPrediction
+        The step, time and ball state at the hitting plane, and whether each is valid.
+
+    Raises
+    ------
+    ValueError
+        For states of the wrong shape or a ``max_time`` that is not > 0.
 
     Examples
     --------
@@ -125,18 +156,31 @@ def solve_return(
 
     Parameters
     ----------
-    position : (3,) or (n_balls, 3) hitting positions.
-    target : (2,) or (n_balls, 2) landing points ``(x, y)`` on the table.
-    flight_time : seconds; rounded to the ball's time grid.
+    position : array_like, shape (3,) or (n_balls, 3)
+        Hitting positions (m).
+    target : array_like, shape (2,) or (n_balls, 2)
+        Landing points ``(x, y)`` on the table (m).
+    flight_time : float
+        Flight time (s), > 0; rounded to the ball's time grid.
+    model : BallModel, optional
+        Default ``BallModel()``.
+    table : Table, optional
+        Default ``Table()``.
+    tol : float, default 1e-6
+        Tolerance on the landing point (m).
+    max_iter : int, default 20
+        Newton iterations, >= 1.
 
     Returns
     -------
-    (n_balls, 3) velocities.
+    ndarray, shape (n_balls, 3)
+        The outgoing velocities (m/s).
 
     Raises
     ------
     ValueError
-        If Newton's method does not converge (an unreachable target).
+        For arrays of the wrong shape, out-of-range parameters, or if Newton's method does not
+        converge (an unreachable target).
 
     Examples
     --------
@@ -203,9 +247,26 @@ def racket_for_return(
     ``v_out . n - s = -e_r (v_in . n - s)`` is ``s = (v_out . n + e_r v_in . n) / (1 + e_r)``, and
     the racket moves along ``n`` (``v_r = s n``).
 
+    Parameters
+    ----------
+    ball_velocity : array_like, shape (3,) or (n_balls, 3)
+        Incoming ball velocities ``v_in`` (m/s).
+    outgoing_velocity : array_like, shape (3,) or (n_balls, 3)
+        Wanted velocities ``v_out`` after the hit (m/s).
+    restitution : float
+        ``e_r`` in ``[0, 1]``.
+
     Returns
     -------
-    normal, velocity : (n_balls, 3) each.
+    normal : ndarray, shape (n_balls, 3)
+        The racket normals ``n``.
+    velocity : ndarray, shape (n_balls, 3)
+        The racket velocities ``v_r = s n``.
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shape, or an outgoing velocity equal to the incoming one.
 
     Examples
     --------

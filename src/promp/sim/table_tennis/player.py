@@ -44,13 +44,30 @@ def quintic(
 
     Parameters
     ----------
-    q0, qd0, q1, qd1 : (..., n_dofs) boundary positions and velocities (broadcast together).
-    duration : seconds.
-    t : (n_steps,) times in ``[0, duration]``.
+    q0 : array_like, shape (..., n_dofs)
+        Start positions.
+    qd0 : array_like, shape (..., n_dofs)
+        Start velocities.
+    q1 : array_like, shape (..., n_dofs)
+        End positions.
+    qd1 : array_like, shape (..., n_dofs)
+        End velocities; all four broadcast together.
+    duration : float
+        Duration (s), > 0.
+    t : array_like, shape (n_steps,)
+        Times in ``[0, duration]``.
 
     Returns
     -------
-    positions, velocities : (..., n_steps, n_dofs).
+    positions : ndarray, shape (..., n_steps, n_dofs)
+        The polynomials at ``t``.
+    velocities : ndarray, shape (..., n_steps, n_dofs)
+        Their derivatives.
+
+    Raises
+    ------
+    ValueError
+        For non-finite inputs or a ``duration`` that is not > 0.
 
     Examples
     --------
@@ -97,14 +114,28 @@ Q_REST = (-1.869, -0.018, 1.4, -1.524, -0.15, -1.439, 1.097)
 class HittingPlan:
     """The analytical player's hitting solutions for a batch of balls (leading dim ``n_balls``).
 
-    Attributes
+    Parameters
     ----------
-    t_hit : (n,) predicted hitting time after the ball's start (s), on the ball's grid.
-    ball_position, ball_velocity : (n, 3) the predicted incoming ball at ``t_hit``.
-    outgoing_velocity : (n, 3) the ball's velocity after the hit that reaches the target.
-    racket_position, racket_normal, racket_velocity : (n, 3) the racket at ``t_hit``.
-    q, qd : (n, 7) the arm's hitting state.
-    valid : (n,) prediction valid and inverse kinematics converged.
+    t_hit : ndarray, shape (n,)
+        Predicted hitting time after the ball's start (s), on the ball's grid.
+    ball_position : ndarray, shape (n, 3)
+        The predicted incoming ball's position at ``t_hit``.
+    ball_velocity : ndarray, shape (n, 3)
+        Its velocity at ``t_hit``.
+    outgoing_velocity : ndarray, shape (n, 3)
+        The ball's velocity after the hit that reaches the target.
+    racket_position : ndarray, shape (n, 3)
+        The racket centre at ``t_hit``.
+    racket_normal : ndarray, shape (n, 3)
+        The racket normal at ``t_hit``.
+    racket_velocity : ndarray, shape (n, 3)
+        The racket velocity at ``t_hit``.
+    q : ndarray, shape (n, n_dofs)
+        The arm's hitting joint angles.
+    qd : ndarray, shape (n, n_dofs)
+        The arm's hitting joint velocities.
+    valid : ndarray of bool, shape (n,)
+        Prediction valid and inverse kinematics converged.
     """
 
     t_hit: FloatArray
@@ -124,12 +155,31 @@ class AnalyticalPlayer:
 
     Parameters
     ----------
-    arm : RacketArm, optional (default: a new one on ``tt_arm.xml``).
-    model, table : ball model and table (defaults).
-    hitting_y : the hitting plane (m).
-    flight_time : the return flight time from the hit to the landing (s).
-    swing_time, return_time : the stroke's durations rest -> hit and hit -> rest (s).
-    q_nominal, q_rest : (7,) postures (defaults :data:`Q_NOMINAL`, :data:`Q_REST`).
+    arm : RacketArm, optional
+        Default: a new one on ``tt_arm.xml``.
+    model : BallModel, optional
+        Default ``BallModel()``.
+    table : Table, optional
+        Default ``Table()``.
+    hitting_y : float, default -1.6
+        The hitting plane ``y = hitting_y`` (m).
+    flight_time : float, default 0.55
+        The return flight time from the hit to the landing (s).
+    swing_time : float, default 0.5
+        The stroke's duration rest -> hit (s).
+    return_time : float, default 0.5
+        The stroke's duration hit -> rest (s).
+    q_nominal : array_like, shape (n_dofs,), default Q_NOMINAL
+        Start and null-space target of the inverse kinematics (:data:`Q_NOMINAL`).
+    q_rest : array_like, shape (n_dofs,), default Q_REST
+        The rest posture (:data:`Q_REST`).
+
+    Raises
+    ------
+    TypeError
+        If ``arm`` is not a RacketArm.
+    ValueError
+        For out-of-range times or postures of the wrong shape.
 
     Examples
     --------
@@ -171,18 +221,38 @@ class AnalyticalPlayer:
 
     @property
     def duration(self) -> float:
-        """The stroke's duration ``swing_time + return_time`` (s)."""
+        """The stroke's duration.
+
+        Returns
+        -------
+        float
+            ``swing_time + return_time`` (s).
+        """
         return self.swing_time + self.return_time
 
     def plan(
         self, ball_position: ArrayLike, ball_velocity: ArrayLike, target: ArrayLike
     ) -> HittingPlan:
-        """Hitting solutions for balls ``(3,)``/``(n, 3)`` and targets ``(2,)``/``(n, 2)``.
+        """Hitting solutions for a batch of incoming balls and their targets.
 
         A ball that is not predicted to reach the hitting plane after one bounce on the
         robot's half, whose return cannot be solved, or whose racket pose the inverse
         kinematics does not reach, is marked invalid (``valid`` False; the states that could
         not be computed are NaN, or the nominal posture at rest).
+
+        Parameters
+        ----------
+        ball_position : array_like, shape (3,) or (n, 3)
+            The balls' (estimated) initial positions (m).
+        ball_velocity : array_like, shape (3,) or (n, 3)
+            Their initial velocities (m/s).
+        target : array_like, shape (2,) or (n, 2)
+            Landing points ``(x, y)`` on the opponent's half (m).
+
+        Returns
+        -------
+        HittingPlan
+            The hitting time, ball, racket and arm states of every ball.
         """
         hp = predict_hit(
             ball_position,
@@ -242,8 +312,29 @@ class AnalyticalPlayer:
         )
 
     def strokes(self, plan: HittingPlan, *, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Joint-space strokes rest -> hitting state -> rest: ``t (n_steps,)``, ``q`` and ``qd``
-        ``(n_balls, n_steps, 7)``; the hit is at ``t = swing_time`` (a grid point)."""
+        """Joint-space strokes rest -> hitting state -> rest, by quintic polynomials.
+
+        Parameters
+        ----------
+        plan : HittingPlan
+            Hitting states from :meth:`plan`.
+        dt : float
+            Sampling step (s), dividing ``swing_time`` and ``return_time``.
+
+        Returns
+        -------
+        t : ndarray, shape (n_steps,)
+            Times from the stroke's start; the hit is at ``t = swing_time`` (a grid point).
+        q : ndarray, shape (n_balls, n_steps, n_dofs)
+            Joint angles.
+        qd : ndarray, shape (n_balls, n_steps, n_dofs)
+            Joint velocities.
+
+        Raises
+        ------
+        ValueError
+            If ``dt`` is not > 0 or does not divide the swing and return times.
+        """
         h = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
         n1 = round(self.swing_time / h)
         n2 = round(self.return_time / h)

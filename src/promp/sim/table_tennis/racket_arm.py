@@ -51,6 +51,16 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
 def load_tt_arm_model() -> mujoco.MjModel:
     """The table-tennis arm ``tt_arm.xml``: arm7's kinematics holding a racket (site "racket").
 
+    Returns
+    -------
+    mujoco.MjModel
+        A freshly compiled model (the caller owns it).
+
+    Raises
+    ------
+    ImportError
+        If MuJoCo is not installed.
+
     Examples
     --------
     >>> m = load_tt_arm_model()
@@ -64,8 +74,19 @@ def load_tt_arm_model() -> mujoco.MjModel:
 
 @dataclass(frozen=True)
 class IKResult:
-    """Inverse kinematics: joint angles ``q (7,)``, the residual position error (m) and normal
-    error (rad), and whether both are within tolerance."""
+    """The result of :meth:`RacketArm.inverse_kinematics`.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n_dofs,)
+        Joint angles (rad).
+    position_error : float
+        Residual distance of the racket centre from the target (m).
+    normal_error : float
+        Residual angle of the racket normal from the target normal (rad).
+    converged : bool
+        Both errors are within tolerance.
+    """
 
     q: FloatArray
     position_error: float
@@ -75,8 +96,19 @@ class IKResult:
 
 @dataclass(frozen=True, eq=False)
 class RacketStates:
-    """Racket centre ``position``, face ``normal``, ``velocity`` and ``angular_velocity``, each
-    ``(n_steps, 3)``, from the arm's joint states."""
+    """The racket along the arm's joint states (the result of :meth:`RacketArm.racket_states`).
+
+    Parameters
+    ----------
+    position : ndarray, shape (n_steps, 3)
+        Racket centre (m).
+    normal : ndarray, shape (n_steps, 3)
+        Face normal (unit).
+    velocity : ndarray, shape (n_steps, 3)
+        Velocity of the centre (m/s).
+    angular_velocity : ndarray, shape (n_steps, 3)
+        Angular velocity of the racket (rad/s).
+    """
 
     position: FloatArray
     normal: FloatArray
@@ -86,9 +118,19 @@ class RacketStates:
 
 @dataclass(frozen=True, eq=False)
 class ArmRunResult:
-    """One execution on the racket arm: ``t (n + 1,)`` from the stroke's start, joint
-    ``states (n + 1, 14)``, the policy's ``accelerations (n, 7)`` (before the control noise) and
-    the racket along the states."""
+    """One execution on the racket arm (the result of :meth:`RacketArm.run`).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n_steps + 1,)
+        Control instants from the stroke's start (s).
+    states : ndarray, shape (n_steps + 1, 2 n_dofs)
+        Joint states ``[q, qd]`` at the control instants.
+    accelerations : ndarray, shape (n_steps, n_dofs)
+        The policy's outputs (before the control noise).
+    racket : RacketStates
+        The racket along ``states``.
+    """
 
     t: FloatArray
     states: FloatArray
@@ -105,6 +147,27 @@ def racket_on_ball_grid(
     throughout). Positions are interpolated by cubic Hermite polynomials with the racket
     velocities, the other quantities linearly (the normal renormalised); outside a run's time
     span the racket is absent (NaN).
+
+    Parameters
+    ----------
+    runs : list of ArmRunResult
+        The arm's runs, one per ball.
+    t_start : array_like, shape (n_balls,)
+        Start of each run (s after the ball's start), NaN for no racket.
+    n_steps : int
+        Steps of the ball's grid, >= 1.
+    dt : float, default 0.001
+        The ball's time step (s).
+
+    Returns
+    -------
+    RacketTrajectory
+        Arrays ``(n_balls, n_steps + 1, 3)`` for :func:`simulate_ball`.
+
+    Raises
+    ------
+    ValueError
+        For an infinite ``t_start``, one of the wrong length, or a bad ``n_steps``.
     """
     ts = np.atleast_1d(check_array(t_start, "t_start", ndim=(0, 1), finite=False))
     if np.any(np.isinf(ts)):
@@ -185,16 +248,35 @@ class RacketArm:
 
     @property
     def model(self) -> mujoco.MjModel:
-        """The arm's own model copy."""
+        """The arm's own model copy.
+
+        Returns
+        -------
+        mujoco.MjModel
+            Not shared with the caller's model.
+        """
         return self._model
 
     @property
     def n_dofs(self) -> int:
+        """Number of joints.
+
+        Returns
+        -------
+        int
+            The model's ``nv``.
+        """
         return self._n
 
     @property
     def joint_range(self) -> FloatArray:
-        """(n_dofs, 2) joint limits."""
+        """Joint limits.
+
+        Returns
+        -------
+        ndarray, shape (n_dofs, 2)
+            Lower and upper limit of each joint (rad; infinite for unlimited joints).
+        """
         return self._range
 
     def _kin(self, q: FloatArray) -> None:
@@ -215,7 +297,20 @@ class RacketArm:
         )
 
     def racket_pose(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Racket centre and normal, ``(n, 3)`` each, for joint angles ``(7,)`` or ``(n, 7)``."""
+        """Racket centre and normal for joint angles (forward kinematics).
+
+        Parameters
+        ----------
+        q : array_like, shape (n_dofs,) or (n, n_dofs)
+            Joint angles (rad).
+
+        Returns
+        -------
+        position : ndarray, shape (n, 3)
+            Racket centres (m).
+        normal : ndarray, shape (n, 3)
+            Face normals.
+        """
         qq = _vectors(q, "q", self._n)
         pos = np.empty((qq.shape[0], 3))
         nrm = np.empty((qq.shape[0], 3))
@@ -225,7 +320,17 @@ class RacketArm:
         return pos, nrm
 
     def racket_states(self, states: ArrayLike) -> RacketStates:
-        """Racket position, normal, velocity and angular velocity along joint states ``(n, 14)``.
+        """Racket position, normal, velocity and angular velocity along joint states.
+
+        Parameters
+        ----------
+        states : array_like, shape (2 n_dofs,) or (n, 2 n_dofs)
+            Joint states ``[q, qd]``.
+
+        Returns
+        -------
+        RacketStates
+            Arrays ``(n, 3)``.
 
         Examples
         --------
@@ -268,12 +373,22 @@ class RacketArm:
 
         Parameters
         ----------
-        policy : ``policy(k, y) -> u`` (see :meth:`ArmSimulator.run`).
-        q0, qd0 : (7,) initial state (``qd0`` default zero).
-        n_steps, dt : number and length (s) of the control periods.
-        control_noise : (7, 7) ``Sigma_u`` (the acceleration noise ``N(0, Sigma_u / dt)``).
-        measurement_delay : int >= 0.
-        rng : seed of the control noise.
+        policy : callable
+            ``policy(k, y) -> u`` (see :meth:`ArmSimulator.run`).
+        q0 : array_like, shape (n_dofs,)
+            Initial joint angles (rad).
+        n_steps : int
+            Number of control periods.
+        dt : float
+            Length of a control period (s).
+        qd0 : array_like, shape (n_dofs,), optional
+            Initial joint velocities; default zero.
+        control_noise : array_like, shape (n_dofs, n_dofs), optional
+            ``Sigma_u`` of the acceleration noise ``N(0, Sigma_u / dt)``; default none.
+        measurement_delay : int, default 0
+            Lag (control periods, >= 0) of the state the policy sees.
+        rng : numpy.random.Generator, int or None
+            Seed or generator of the control noise.
 
         Returns
         -------
@@ -326,6 +441,37 @@ class RacketArm:
         null-space pull towards ``q_nominal`` (default ``q_init``) and clipping to the joint
         limits. ``either_face`` accepts ``-normal`` (the other face) when it is closer to the
         racket's normal at ``q_init``.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            Target racket centre (m).
+        normal : array_like, shape (3,)
+            Target face normal (non-zero; normalised here).
+        q_init : array_like, shape (n_dofs,)
+            Start of the iteration (rad).
+        q_nominal : array_like, shape (n_dofs,), optional
+            Target of the null-space pull; default ``q_init``.
+        either_face : bool, default True
+            Accept the other face (``-normal``) when it is closer at ``q_init``.
+        tol : float, default 1e-6
+            Tolerance on both errors.
+        max_iter : int, default 300
+            Iterations, >= 1.
+        damping : float, default 0.05
+            Damping ``lambda >= 0`` of the least-squares step.
+        nullspace_gain : float, default 0.1
+            Gain (>= 0) of the pull towards ``q_nominal``.
+
+        Returns
+        -------
+        IKResult
+            The joint angles, the residual errors and whether they are within tolerance.
+
+        Raises
+        ------
+        ValueError
+            For arrays of the wrong shape, a zero ``normal`` or out-of-range parameters.
 
         Examples
         --------
