@@ -1,10 +1,10 @@
 """Simulated robots for executing ProMP controllers (optional extra ``promp[sim]``).
 
 :mod:`promp.sim.arm`: a 7-DoF MuJoCo arm driven by inverse dynamics; :mod:`promp.sim.execute`:
-the ProMP feedback controller executed on it, pushes, and a feed-forward replay for comparison.
-Importing this package does
-not need MuJoCo; using a simulator without it raises an ``ImportError`` naming
-``pip install "promp[sim]"``.
+the ProMP feedback controller executed on it, pushes, and a feed-forward replay for comparison;
+:mod:`promp.sim.table_tennis`: ball flight, return planning, a racket arm and an analytical
+player (imported on its own). Importing this package does not need MuJoCo; using a simulator
+without it raises an ``ImportError`` naming ``pip install "promp[sim]"``.
 """
 
 from promp.sim.arm import (
