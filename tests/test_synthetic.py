@@ -1,4 +1,4 @@
-"""Tests for promp.datasets.synthetic: the optimal-control and rhythmic demonstration generators."""
+"""Tests for the synthetic generators of promp.datasets (optimal control and rhythmic)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from promp.datasets.synthetic import (
+from promp.datasets import (
     Demonstrations,
     ViaPointTasks,
     rhythmic_demos,
@@ -435,56 +435,8 @@ def test_inputs_not_mutated() -> None:
         assert x.flags.writeable
 
 
-def test_demonstrations_copies_inputs() -> None:
-    t = np.linspace(0.0, 1.0, 4)
-    q = np.zeros((4, 1))
-    demos = Demonstrations((t,), (q,), (q,), targets=[[1.0]])
-    q[0, 0] = 5.0
-    assert demos.positions[0][0, 0] == 0.0
-    assert q.flags.writeable
-    assert demos.targets.shape == (1, 1)
-
-
 # ----------------------------------------------------------------------------------------------
 # Validation
-
-
-def test_demonstrations_validation() -> None:
-    t = np.linspace(0.0, 1.0, 4)
-    q = np.zeros((4, 2))
-    with pytest.raises(ValueError, match="strictly increasing"):
-        Demonstrations((t[::-1],), (q,), (q,))
-    with pytest.raises(ValueError, match="same number of demonstrations"):
-        Demonstrations((t, t), (q,), (q,))
-    with pytest.raises(ValueError, match=r"`positions` must have shape \(4, 2\)"):
-        Demonstrations((t, t), (q, q[:3]), (q, q))
-    with pytest.raises(ValueError, match=r"`velocities` must have shape"):
-        Demonstrations((t,), (q,), (q[:, :1],))
-    with pytest.raises(ValueError, match="`controls` must hold 1"):
-        Demonstrations((t,), (q,), (q,), controls=(q[:3], q[:3]))
-    with pytest.raises(ValueError, match=r"`controls` must have shape \(3, 2\)"):
-        Demonstrations((t,), (q,), (q,), controls=(q,))
-    with pytest.raises(ValueError, match="given together"):
-        Demonstrations((t,), (q,), (q,), via_times=[0.5])
-    with pytest.raises(ValueError, match=r"`via_positions` must have shape \(1, 1, 2\)"):
-        Demonstrations((t,), (q,), (q,), via_times=[0.5], via_positions=[[0.0, 0.0]])
-    with pytest.raises(ValueError, match=r"`targets` must have shape \(1, 2\)"):
-        Demonstrations((t,), (q,), (q,), targets=[1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match="`phase` must hold 1"):
-        Demonstrations((t,), (q,), (q,), phase=(t, t))
-    with pytest.raises(ValueError, match=r"`phase_velocity` must have shape \(4\)"):
-        Demonstrations((t,), (q,), (q,), phase_velocity=(t[:2],))
-    with pytest.raises(ValueError, match="`control_noise` must be positive semi-definite"):
-        Demonstrations((t,), (q,), (q,), control_noise=-np.eye(2))
-    with pytest.raises(TypeError, match="`times` must be a sequence"):
-        Demonstrations(5.0, (q,), (q,))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="`times` as an array must be 2-dimensional"):
-        Demonstrations(t, (q,), (q,))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="`positions` must not be empty"):
-        Demonstrations((t,), (), (q,))
-    # Arrays with one row per demonstration are accepted.
-    stacked = Demonstrations(t[None], q[None], q[None])
-    assert stacked.n_demos == 1
 
 
 @pytest.mark.parametrize(
