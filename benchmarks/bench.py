@@ -326,8 +326,8 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
     tr = rec("promp", "traj", lambda: p.trajectory(t))
     m_rmse = float(np.sqrt(np.mean((tr.position_mean - demo_mean) ** 2)))
     notes.append(
-        f"promp (a) EM: {p.fit_info['n_iter']} iterations, converged="
-        f"{p.fit_info['converged']}; mean RMSE vs demo mean {m_rmse:.3g}"
+        f"promp (a) EM: {p.fit_info.n_iter} iterations, converged="
+        f"{p.fit_info.converged}; mean RMSE vs demo mean {m_rmse:.3g}"
     )
     del tr
     pred_cov = (D * T) ** 2 * 8

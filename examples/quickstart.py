@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
     fig.savefig(args.out, dpi=120)
     print(
         f"fitted {model.n_dofs}-DoF ProMP to {len(demos)} demonstrations "
-        f"(EM: {model.fit_info['n_iter']} iterations); figure written to {args.out}"
+        f"(EM: {model.fit_info.n_iter} iterations); figure written to {args.out}"
     )
 
 

@@ -519,7 +519,9 @@ def _check_dmp_scaled(states: np.ndarray) -> None:
 
 def _check_inert_fit_info(p: ProMP) -> None:
     info = p.fit_info
-    assert info == {"py/reduce": [{"py/function": "os.system"}, {"py/tuple": ["touch x"]}]}
+    assert info is not None and info.extra == {
+        "py/reduce": [{"py/function": "os.system"}, {"py/tuple": ["touch x"]}]
+    }
 
 
 # ------------------------------------------------------------------------------- helpers

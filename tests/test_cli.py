@@ -78,8 +78,8 @@ def test_fit_csv_time_column_matches_library(model_file: str, demo_files: tuple)
     m = promp.load(model_file)
     ref = promp.ProMP.fit(demos, promp.GaussianBasis(8), times=times)
     assert m.dof_names == ("x", "y")
-    assert m.fit_info is not None and m.fit_info["method"] == "em"
-    assert m.fit_info["n_iter"] == ref.fit_info["n_iter"]  # type: ignore[index]
+    assert m.fit_info is not None and m.fit_info.method == "em"
+    assert m.fit_info.n_iter == ref.fit_info.n_iter
     assert_allclose(m.duration, np.mean([t[-1] - t[0] for t in times]), rtol=1e-12)
     assert_allclose(m.weight_mean, ref.weight_mean, rtol=1e-10, atol=1e-12)
     assert_allclose(m.weight_cov, ref.weight_cov, rtol=1e-8, atol=1e-14)
@@ -149,7 +149,7 @@ def test_fit_explicit_time_column_dt_and_columns(
         [y[:, 1:] for y in demos], promp.GaussianBasis(6), times=times, method="two_stage"
     )
     assert m.dof_names == ("b",) and m.n_dofs == 1
-    assert m.fit_info is not None and m.fit_info["method"] == "two_stage"
+    assert m.fit_info is not None and m.fit_info.method == "two_stage"
     assert_allclose(m.weight_mean, ref_b.weight_mean, rtol=1e-10, atol=1e-12)
     capsys.readouterr()
 
@@ -247,7 +247,7 @@ def test_info(model_file: str, capsys: pytest.CaptureFixture[str], demo_files: t
     assert "gaussian, 8 functions per DoF" in out
     assert f"{m.duration:.6g} s" in out
     assert "em (EM with a prior), 5 demonstrations" in out
-    assert f"iterations      {m.fit_info['n_iter']} (converged)" in out
+    assert f"iterations      {m.fit_info.n_iter} (converged)" in out
     assert "noise std" in out and "log-likelihood" in out
 
 

@@ -105,7 +105,7 @@ def fingerprints() -> dict[str, str]:
         two = ProMP.fit(demos, GaussianBasis(8), dt=0.02, method="two_stage")
     assert em.fit_info is not None
     out["fit_em"] = _digest(
-        em.weight_mean, em.weight_cov, em.observation_noise, em.fit_info["log_likelihood_history"]
+        em.weight_mean, em.weight_cov, em.observation_noise, em.fit_info.log_likelihood_history
     )
     out["fit_two_stage"] = _digest(two.weight_mean, two.weight_cov, two.observation_noise)
     return out
@@ -169,7 +169,7 @@ def test_em_is_deterministic_and_ignores_the_global_state() -> None:
     assert np.array_equal(a.weight_cov, b.weight_cov)
     assert np.array_equal(a.observation_noise, b.observation_noise)
     assert a.fit_info == b.fit_info
-    assert a.fit_info is not None and a.fit_info["converged"]
+    assert a.fit_info is not None and a.fit_info.converged
 
 
 def test_nothing_touches_the_global_random_state() -> None:

@@ -304,10 +304,10 @@ def test_em_objective_matches_dense_marginal_likelihood():
     )
     demos = demos + 0.01 * rng.standard_normal(demos.shape)
     p = ProMP.fit(demos, GaussianBasis(6), dt=t[1], max_iter=500, tol=1e-10)
-    assert p.fit_info["converged"]  # so the returned parameters are those of the last entry
+    assert p.fit_info.converged  # so the returned parameters are those of the last entry
     p0 = _raw_features(p, t)[0]
     psi = np.kron(np.eye(2), p0)  # DoF-major vec(Y) = [y_dof0 (40), y_dof1 (40)]
     cov = psi @ p.weight_cov @ psi.T + np.diag(np.repeat(p.observation_noise**2, len(t)))
     dense = sum(multivariate_normal(psi @ p.weight_mean, cov).logpdf(y.T.ravel()) for y in demos)
-    assert_allclose(p.fit_info["log_likelihood"], dense, rtol=1e-9)
+    assert_allclose(p.fit_info.log_likelihood, dense, rtol=1e-9)
     assert_allclose(sum(p.log_likelihood(y, t) for y in demos), dense, rtol=1e-9)

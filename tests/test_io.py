@@ -108,10 +108,11 @@ def test_round_trip_fit_info_with_non_finite_and_arrays(tmp_path):
     f = tmp_path / "m.json"
     p.save(f)
     q = promp.load(f)
-    assert q.fit_info["ll"] == float("-inf") and q.fit_info["n"] == 3
-    assert np.isnan(q.fit_info["hist"][1]) and q.fit_info["hist"][0] == 1.5
-    assert np.array_equal(q.fit_info["arr"], np.arange(3.0))
-    assert q.fit_info["note"] == "x"
+    extra = q.fit_info.extra  # entries that are no FitInfo field are kept as plain data
+    assert extra["ll"] == float("-inf") and extra["n"] == 3
+    assert np.isnan(extra["hist"][1]) and extra["hist"][0] == 1.5
+    assert np.array_equal(extra["arr"], np.arange(3.0))
+    assert extra["note"] == "x"
     json.loads(f.read_text())  # strict JSON (no NaN/Infinity literals written)
     assert "NaN" not in f.read_text() and "Infinity" not in f.read_text()
 
@@ -335,7 +336,7 @@ def test_moderate_nesting_in_fit_info_is_kept(tmp_path):
     p = _model(9, fit_info={"deep": nested})
     f = tmp_path / "m.json"
     p.save(f)
-    assert promp.load(f).fit_info == {"deep": nested}
+    assert promp.load(f).fit_info.extra == {"deep": nested}
 
 
 def test_load_does_not_follow_a_directory(tmp_path):

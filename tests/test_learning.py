@@ -66,8 +66,8 @@ def test_em_recovers_known_model():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         p = ProMP.fit(demos, true.basis, times=times)
-    assert p.fit_info["method"] == "em" and p.fit_info["converged"]
-    assert p.fit_info["n_demos"] == 200
+    assert p.fit_info.method == "em" and p.fit_info.converged
+    assert p.fit_info.n_demos == 200
     durations = [t[-1] - t[0] for t in times]
     assert p.duration == pytest.approx(np.mean(durations), rel=1e-12)
     z = np.linspace(0, 1, 30)
@@ -222,8 +222,8 @@ def test_em_convergence_warning():
     demos, times = _synthetic_demos(true, 5, noise=0.02, seed=9)
     with pytest.warns(ConvergenceWarning, match="EM did not converge in 2 iterations"):
         p = ProMP.fit(demos, true.basis, times=times, max_iter=2)
-    assert p.fit_info["converged"] is False and p.fit_info["n_iter"] == 2
-    assert len(p.fit_info["log_likelihood_history"]) == 2
+    assert p.fit_info.converged is False and p.fit_info.n_iter == 2
+    assert len(p.fit_info.log_likelihood_history) == 2
 
 
 # ---------------------------------------------------------------------------------- two-stage
@@ -245,7 +245,7 @@ def test_two_stage_matches_independent_ridge_and_cov():
     assert_allclose(p.weight_mean, ws.mean(axis=0), rtol=1e-9, atol=1e-10)
     assert_allclose(p.weight_cov, np.cov(ws, rowvar=False), rtol=1e-8, atol=1e-10)
     assert_allclose(p.observation_noise**2, sq / n_obs, rtol=1e-6)
-    assert p.fit_info["method"] == "two_stage" and p.fit_info["n_iter"] == 0
+    assert p.fit_info.method == "two_stage" and p.fit_info.n_iter == 0
 
 
 def test_two_stage_single_demo_zero_cov():
@@ -338,5 +338,5 @@ def test_em_callback_reports_every_iteration() -> None:
     p = promp.ProMP.fit(
         demos, promp.GaussianBasis(6), dt=t[1], callback=lambda it, lp: seen.append((it, lp))
     )
-    assert [i for i, _ in seen] == list(range(1, p.fit_info["n_iter"] + 1))
+    assert [i for i, _ in seen] == list(range(1, p.fit_info.n_iter + 1))
     assert np.all(np.diff([lp for _, lp in seen]) >= -1e-8)  # EM never decreases it

@@ -141,9 +141,11 @@ def test_pickle_smuggled_into_a_model_file_is_never_unpickled(
             q = promp.load(f)
         except ModelFileError:
             continue
-        # accepted only as inert data (fit_info is free-form): floats or a string, no objects
+        # accepted only as inert data (a FitInfo's unknown entries): no objects
         info = q.fit_info
-        assert info is None or isinstance(info, (str, np.ndarray)), type(info)
+        assert info is None or all(isinstance(v, (str, np.ndarray)) for v in info.extra.values()), (
+            type(info)
+        )
     assert not marker.exists() and tripwires == []
 
 
@@ -168,7 +170,8 @@ def test_reduce_style_json_stays_inert_data(tmp_path: Path, tripwires: list[str]
             q = promp.load(f)
         except ModelFileError:  # the malformed __array__ entry
             continue
-        assert q.fit_info == style  # plain dicts, lists and strings, as written
+        assert q.fit_info is not None
+        assert q.fit_info.extra == style  # plain dicts, lists and strings, as written
         for key in ("basis", "phase", "weight_mean"):
             d2 = json.loads(json.dumps(doc))
             d2["model"][key] = style

@@ -10,9 +10,10 @@ from .control import (
     simulate,
 )
 from .dmp import DMP, DMPSimulation, simulate_dmp
+from .fitting import FitInfo
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
-from .learning import ConvergenceWarning
+from .learning import ConvergenceWarning, EMPrior
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product
 from .trajectory import TrajectoryDistribution, blend
@@ -30,6 +31,8 @@ __all__ = [
     "simulate_dmp",
     "ConditioningError",
     "ConvergenceWarning",
+    "EMPrior",
+    "FitInfo",
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",

@@ -476,11 +476,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if many:
         _status(f"done in {time.perf_counter() - start:.1f} s")
     model.save(args.output)
-    info = model.fit_info or {}
-    how = str(info.get("method", args.method))
-    if how == "em":
-        how += f": {info.get('n_iter')} iterations, " + (
-            "converged" if info.get("converged") else "NOT converged"
+    info = model.fit_info
+    how = args.method if info is None or info.method is None else info.method
+    if info is not None and how == "em":
+        how += f": {info.n_iter} iterations, " + (
+            "converged" if info.converged else "NOT converged"
         )
     print(
         f"wrote {args.output}: {data.n_demos} demonstrations, {_dof_label(model)}, "
@@ -517,36 +517,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
             + (f", batched: {model.batch_shape[0]} targets" if model.batch_shape else ""),
         )
     )
-    if model.observation_noise is not None:
-        rows.append(
-            (
-                "noise std",
-                ", ".join(
-                    f"{n} {s:.4g}" for n, s in zip(names, model.observation_noise, strict=True)
-                ),
-            )
-        )
     info = model.fit_info
-    if info:
-        learner = str(info.get("method", "unknown"))
-        learner += {"em": " (EM with a prior)", "two_stage": " (two-stage estimate)"}.get(
-            learner, ""
+    if model.observation_noise is not None and (info is None or info.noise_std is None):
+        noise = ", ".join(
+            f"{n} {s:.4g}" for n, s in zip(names, model.observation_noise, strict=True)
         )
-        if info.get("n_demos") is not None:
-            learner += f", {info['n_demos']} demonstrations"
-        rows.append(("learner", learner))
-        if info.get("n_iter") is not None:
-            conv = info.get("converged")
-            rows.append(
-                (
-                    "iterations",
-                    f"{info['n_iter']}"
-                    + ("" if conv is None else " (converged)" if conv else " (not converged)"),
-                )
-            )
-        ll = info.get("log_likelihood")
-        if isinstance(ll, (int, float)):
-            rows.append(("log-likelihood", f"{ll:.6g}"))
+        rows.append(("noise std", noise))
+    if info is not None:
+        rows.extend(info.rows(names))
     else:
         rows.append(("learner", "unknown (no fit information in the file)"))
     for i, vp in enumerate(model.via_points):

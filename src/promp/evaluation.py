@@ -262,7 +262,7 @@ class ShapeResult:
             observation_noise=_ro(np.stack(noise)),  # type: ignore[arg-type]
             weight_cov_rank=_ro([_rank(m.weight_cov) for m in models], np.intp),
             converged=_ro(
-                [bool((m.fit_info or {}).get("converged", True)) for m in models], np.bool_
+                [m.fit_info is None or m.fit_info.converged is not False for m in models], np.bool_
             ),
         )
 

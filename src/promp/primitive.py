@@ -34,7 +34,8 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
-from .learning import demo_statistics, fit_em, fit_two_stage
+from .fitting import FitInfo, check_fit_info, resolve_prior
+from .learning import EMPrior, demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
 
@@ -178,11 +179,12 @@ class ProMP:
     observation_noise: FloatArray | None = None
     dof_names: tuple[str, ...] | None = None
     via_points: tuple[ViaPoint, ...] = ()
-    fit_info: dict[str, Any] | None = field(default=None, repr=False)
+    fit_info: FitInfo | None = field(default=None, repr=False)
     _validate: InitVar[bool] = True
 
     def __post_init__(self, _validate: bool = True) -> None:
         basis = check_basis(self.basis)
+        object.__setattr__(self, "fit_info", check_fit_info(self.fit_info))
         if _validate:
             mean = check_array(self.weight_mean, "weight_mean", ndim=(1, 2))
         else:
@@ -273,8 +275,9 @@ class ProMP:
         dof_names: Sequence[str] | None = None,
         max_iter: int = 300,
         tol: float = 1e-7,
-        prior_strength: float = 1.0,
-        prior_scale: float = 0.1,
+        prior_strength: float | None = None,
+        prior_scale: float | None = None,
+        prior: EMPrior | None = None,
         ridge: float = 1e-8,
         callback: Callable[[int, float], None] | None = None,
     ) -> ProMP:
@@ -293,8 +296,10 @@ class ProMP:
         method : "em" (default; EM with a Normal-inverse-Wishart-type prior, also estimates the
             observation noise) or "two_stage" (ridge per demo, then sample mean/covariance).
         dof_names : names kept in the model.
-        max_iter, tol, prior_strength, prior_scale : EM settings, see
-            :func:`promp.learning.fit_em`.
+        max_iter, tol : EM settings, see :func:`promp.learning.fit_em`.
+        prior_strength, prior_scale : shortcuts for ``prior=EMPrior(strength=..., scale=...)``
+            (defaults 1.0 and 0.1).
+        prior : the full EM prior, a :class:`promp.EMPrior` (not with the shortcuts; EM only).
         ridge : relative ridge of the per-demo least squares.
         callback : EM only: called as ``callback(iteration, log_posterior)`` each iteration
             (for progress bars).
@@ -305,7 +310,8 @@ class ProMP:
         Returns
         -------
         ProMP
-            With ``fit_info`` holding the learner, iterations, convergence and log-likelihood.
+            With ``fit_info`` (a :class:`promp.FitInfo`) holding the learner, iterations,
+            convergence, log-likelihood, noise estimate, prior and the demos' durations.
 
         Raises
         ------
@@ -320,10 +326,10 @@ class ProMP:
         >>> times = [np.linspace(0, d, n) for d, n in ((1.0, 60), (1.2, 80), (0.9, 50))]
         >>> demos = [np.sin(np.pi * t / t[-1])[:, None] * rng.normal(1, 0.1) for t in times]
         >>> p = promp.ProMP.fit(demos, promp.GaussianBasis(6), times=times)
-        >>> round(p.duration, 3), p.fit_info["method"], p.fit_info["converged"]
+        >>> round(p.duration, 3), p.fit_info.method, p.fit_info.converged
         (1.033, 'em', True)
         >>> q = promp.ProMP.fit(demos, promp.GaussianBasis(6), times=times, method="two_stage")
-        >>> q.fit_info["method"]
+        >>> q.fit_info.method
         'two_stage'
         """
         basis = check_basis(basis)
@@ -394,15 +400,20 @@ class ProMP:
                 grids.append(_flush_tiny(basis(z)))
             group[i] = keys[key]
         stats = demo_statistics(grids, group, ys)
+        em_prior = resolve_prior(prior, prior_strength, prior_scale, method, basis.n_basis * n_dofs)
         if method == "em":
+            assert em_prior is not None
             res = fit_em(
                 stats,
                 max_iter=check_int(max_iter, "max_iter", low=1),
                 tol=check_scalar(tol, "tol", low=0.0),
-                prior_strength=check_scalar(
-                    prior_strength, "prior_strength", low=0.0, low_inclusive=False
-                ),
-                prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0, low_inclusive=False),
+                prior_strength=em_prior.strength,
+                prior_scale=em_prior.scale or 0.1,
+                prior_cov=em_prior.cov,
+                mean_prior_strength=em_prior.mean_strength,
+                prior_mean=em_prior.mean,
+                noise_prior_strength=em_prior.noise_strength,
+                noise_floor=em_prior.noise_floor,
                 ridge=check_scalar(ridge, "ridge", low=0.0),
                 callback=callback,
             )
@@ -414,14 +425,21 @@ class ProMP:
             duration = float(np.mean(spans))
         else:
             duration = 1.0
-        info = {
-            "method": res.method,
-            "n_demos": n,
-            "n_iter": res.n_iter,
-            "converged": res.converged,
-            "log_likelihood": float(res.log_likelihood[-1]) if res.log_likelihood.size else None,
-            "log_likelihood_history": res.log_likelihood.tolist(),
-        }
+        if period is not None:
+            durations: Any = np.full(n, duration)
+        else:
+            durations = spans
+        kw: dict[str, Any] = dict(
+            method=res.method,
+            n_demos=n,
+            n_iter=res.n_iter,
+            converged=res.converged,
+            log_likelihood_history=tuple(res.log_likelihood.tolist()),
+            log_posterior_history=tuple(res.log_posterior.tolist()),
+            noise_std=tuple(np.sqrt(res.noise_var).tolist()),
+            prior=em_prior,
+        )
+        info = FitInfo(**kw) if durations is None else FitInfo.from_durations(durations, **kw)
         return cls(
             basis=basis,
             weight_mean=res.weight_mean,
@@ -869,7 +887,7 @@ class ProMP:
             "weight_cov": self.weight_cov,
             "observation_noise": self.observation_noise,
             "dof_names": None if self.dof_names is None else list(self.dof_names),
-            "fit_info": self.fit_info,
+            "fit_info": None if self.fit_info is None else self.fit_info.to_dict(),
             "via_points": [
                 {
                     "t": v.t,
