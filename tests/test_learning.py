@@ -340,3 +340,118 @@ def test_em_callback_reports_every_iteration() -> None:
     )
     assert [i for i, _ in seen] == list(range(1, p.fit_info.n_iter + 1))
     assert np.all(np.diff([lp for _, lp in seen]) >= -1e-8)  # EM never decreases it
+
+
+# ---------------------------------------------------------------------------------- EMPrior
+def test_em_prior_fields_reach_fit_em_and_match_the_dense_objective():
+    """Every EMPrior field changes the fit the documented way: the converged objective is
+    the dense log-likelihood plus the log-prior written out with these fields."""
+    true = _true_model(50, n_basis=4)
+    demos, times = _synthetic_demos(true, 5, noise=0.05, seed=51)
+    stats = _stats(demos, times, true.basis)
+    nw = true.n_weights
+    rng = np.random.default_rng(52)
+    a = rng.standard_normal((nw, nw))
+    s0 = a @ a.T / nw + 0.1 * np.eye(nw)
+    mu0 = rng.standard_normal(nw)
+    prior = promp.EMPrior(
+        strength=3.0, cov=s0, mean_strength=2.0, mean=mu0, noise_strength=2.5, noise_floor=0.02
+    )
+    res = fit_em(stats, prior=prior, max_iter=3000, tol=1e-13)
+    zd = [(y, (t - t[0]) / (t[-1] - t[0])) for y, t in zip(demos, times, strict=True)]
+    y = np.concatenate(demos)
+    s = y.std(axis=0)
+
+    def objective(mean, cov, noise):
+        ll = _dense_log_likelihood(zd, true.basis, mean, cov, noise)
+        _, logdet = np.linalg.slogdet(cov)
+        lp = -0.5 * 3.0 * (logdet + np.trace(np.linalg.solve(cov, s0)))
+        dm = mean - mu0
+        lp += -0.5 * 2.0 * dm @ np.linalg.solve(cov, dm)
+        beta0 = 2.5 * (0.02 * s) ** 2
+        return ll + lp + np.sum(-(2.5 + 1) * np.log(noise) - beta0 / noise)
+
+    best = objective(res.weight_mean, res.weight_cov, res.noise_var)
+    assert_allclose(best, res.log_posterior[-1], rtol=1e-9)
+    for eps in (1e-3, -1e-3):  # a stationary point: every perturbation lowers it
+        assert objective(res.weight_mean + eps, res.weight_cov, res.noise_var) < best
+        assert objective(res.weight_mean, res.weight_cov * (1 + eps), res.noise_var) < best
+        assert objective(res.weight_mean, res.weight_cov, res.noise_var * (1 + eps)) < best
+    # the mean prior pulls towards mu0
+    free = fit_em(stats, max_iter=3000, tol=1e-13)
+    assert np.linalg.norm(res.weight_mean - mu0) < np.linalg.norm(free.weight_mean - mu0)
+
+
+def test_fit_with_prior_equals_the_shortcuts():
+    true = _true_model(53)
+    demos, times = _synthetic_demos(true, 4, noise=0.02, seed=54)
+    a = ProMP.fit(demos, true.basis, times=times, prior_strength=2.0, prior_scale=0.3)
+    b = ProMP.fit(demos, true.basis, times=times, prior=promp.EMPrior(strength=2.0, scale=0.3))
+    assert_allclose(a.weight_cov, b.weight_cov, rtol=0, atol=0)
+    assert a.fit_info.prior == b.fit_info.prior == promp.EMPrior(strength=2.0, scale=0.3)
+    c = ProMP.fit(demos, true.basis, times=times)
+    assert c.fit_info.prior == promp.EMPrior() and not np.allclose(c.weight_cov, a.weight_cov)
+
+
+@pytest.mark.parametrize(
+    ("kw", "exc", "match"),
+    [
+        ({"strength": 0.0}, ValueError, r"`strength` must be > 0.0, got 0.0"),
+        ({"strength": "a"}, TypeError, r"`strength` must be a real number"),
+        ({"scale": -1.0}, ValueError, r"`scale` must be > 0.0, got -1.0"),
+        ({"scale": np.nan}, ValueError, r"`scale` must be finite"),
+        ({"mean_strength": -1.0}, ValueError, r"`mean_strength` must be >= 0.0"),
+        ({"noise_strength": 0.0}, ValueError, r"`noise_strength` must be > 0.0"),
+        ({"noise_floor": -1e-3}, ValueError, r"`noise_floor` must be > 0.0"),
+        ({"cov": np.eye(2), "scale": 0.1}, ValueError, r"give `scale` or `cov`, not both"),
+        ({"cov": np.ones((2, 3))}, ValueError, r"`cov` must be a non-empty square matrix"),
+        ({"cov": np.ones(3)}, ValueError, r"`cov` must be 2-dimensional"),
+        ({"cov": [[1.0, 2.0], [0.0, 1.0]]}, ValueError, r"`cov` must be symmetric"),
+        ({"cov": -np.eye(2)}, ValueError, r"`cov` must be positive semi-definite"),
+        ({"cov": [[1.0, np.inf], [np.inf, 1.0]]}, ValueError, r"`cov` must be finite"),
+        ({"mean": np.zeros(2)}, ValueError, r"`mean` has no effect with `mean_strength`=0"),
+        ({"mean": [[0.0]], "mean_strength": 1.0}, ValueError, r"`mean` must be 1-dimensional"),
+        (
+            {"mean": np.zeros(3), "mean_strength": 1.0, "cov": np.eye(2)},
+            ValueError,
+            r"`mean` must have 2 entries like `cov`, got 3",
+        ),
+    ],
+)
+def test_em_prior_validation(kw, exc, match):
+    with pytest.raises(exc, match=match):
+        promp.EMPrior(**kw)
+
+
+def test_em_prior_is_frozen_and_compares_by_value():
+    p = promp.EMPrior(cov=np.eye(2))
+    assert p == promp.EMPrior(cov=np.eye(2)) and p != promp.EMPrior(cov=2 * np.eye(2))
+    assert p.scale is None and promp.EMPrior().scale == 0.1
+    with pytest.raises(AttributeError):
+        p.strength = 2.0  # type: ignore[misc]
+    assert not p.cov.flags.writeable
+    assert promp.EMPrior.from_dict(p.to_dict()) == p
+
+
+def test_fit_prior_argument_errors():
+    true = _true_model(55)
+    demos, times = _synthetic_demos(true, 3, noise=0.02, seed=56)
+    with pytest.raises(ValueError, match=r"give `prior` or `prior_strength`, not both"):
+        ProMP.fit(demos, true.basis, times=times, prior=promp.EMPrior(), prior_strength=2.0)
+    with pytest.raises(ValueError, match=r"`prior` is a setting of method='em', not 'two_st"):
+        ProMP.fit(demos, true.basis, times=times, method="two_stage", prior=promp.EMPrior())
+    with pytest.raises(ValueError, match=r"`prior_scale` is a setting of method='em'"):
+        ProMP.fit(demos, true.basis, times=times, method="two_stage", prior_scale=0.2)
+    with pytest.raises(TypeError, match=r"`prior` must be a promp.EMPrior, got dict"):
+        ProMP.fit(demos, true.basis, times=times, prior={"strength": 1.0})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"`prior.cov` must have shape \(12, 12\)"):
+        ProMP.fit(demos, true.basis, times=times, prior=promp.EMPrior(cov=np.eye(3)))
+    with pytest.raises(ValueError, match=r"`prior.mean` must have 12 entries"):
+        ProMP.fit(
+            demos,
+            true.basis,
+            times=times,
+            prior=promp.EMPrior(mean_strength=1.0, mean=np.zeros(5)),
+        )
+    with pytest.raises(TypeError, match=r"`prior` must be a promp.EMPrior, got float"):
+        fit_em(_stats(demos, times, true.basis), prior=1.0)  # type: ignore[arg-type]

@@ -1,4 +1,8 @@
-"""What :meth:`promp.ProMP.fit` does around the learners: the fit's record, :class:`FitInfo`.
+"""What :meth:`promp.ProMP.fit` does around the learners: demo preparation and the fit's record.
+
+:func:`prepare_demos` validates the demonstrations, maps each onto the phase ``z`` by its own
+time span (or a period, or explicit phases), groups the demos that share a phase grid and
+warns (:class:`promp.PlausibilityWarning`) about inputs that are valid but probably not meant.
 
 ``FitInfo`` is a frozen value kept on the fitted primitive (``ProMP.fit_info``) and in its
 model file. Besides the learner's report (method, iterations, convergence, likelihood history,
@@ -11,16 +15,26 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from ._validation import check_scalar
-from .learning import EMPrior
+from ._validation import (
+    PlausibilityWarning,
+    check_array,
+    check_scalar,
+    check_sequence,
+    check_times,
+)
+from .basis import Basis
+from .learning import EMPrior, FitResult
+
+FloatArray = NDArray[np.float64]
 
 DURATION_LOG_STD_FLOOR = 0.05
 """Lower bound of ``FitInfo.duration_log_std``: about 5 % relative spread of the durations.
@@ -462,3 +476,204 @@ def resolve_prior(
     if scale is not None:
         scale = check_scalar(scale, "prior_scale", low=0.0, low_inclusive=False)
     return EMPrior(strength=strength, scale=scale)
+
+
+@dataclass(frozen=True)
+class PreparedDemos:
+    """Validated demonstrations on their phase grids.
+
+    Attributes
+    ----------
+    positions : tuple of ndarray
+        ``(n_steps_i, n_dofs)`` float64 copies of the demos.
+    grid_phases : tuple of ndarray
+        The distinct phase grids ``z``.
+    group : ndarray of int, shape (n_demos,)
+        The grid of each demo.
+    duration : float
+        The nominal duration: the mean demo duration (the period for a periodic fit, 1.0 for
+        explicit phases).
+    durations : ndarray, shape (n_demos,), or None
+        Each demo's duration in seconds (the period for a periodic fit); None for explicit
+        phases.
+    """
+
+    positions: tuple[FloatArray, ...]
+    grid_phases: tuple[FloatArray, ...]
+    group: NDArray[np.intp]
+    duration: float
+    durations: FloatArray | None
+
+    @property
+    def n_demos(self) -> int:
+        """Number of demonstrations."""
+        return len(self.positions)
+
+    @property
+    def n_dofs(self) -> int:
+        """Degrees of freedom."""
+        return int(self.positions[0].shape[1])
+
+
+def prepare_demos(
+    demos: Sequence[ArrayLike],
+    basis: Basis,
+    *,
+    times: Sequence[ArrayLike] | None = None,
+    dt: float | None = None,
+    phases: Sequence[ArrayLike] | None = None,
+    period: float | None = None,
+) -> PreparedDemos:
+    """Validate demonstrations and map them onto phase grids, as :meth:`promp.ProMP.fit` does.
+
+    Parameters
+    ----------
+    demos : sequence of array_like
+        ``(n_steps_i, n_dofs)`` arrays, or one ``(n_demos, n_steps, n_dofs)`` array.
+    basis : GaussianBasis or VonMisesBasis
+        The basis (a periodic one allows ``period`` and phases beyond 1).
+    times : sequence of array_like, optional
+        One strictly increasing time array per demo (any start).
+    dt : float, optional
+        A common sampling period in seconds (instead of ``times``).
+    phases : sequence of array_like, optional
+        Explicit phases per demo; overrides ``times`` and ``dt``.
+    period : float, optional
+        For a periodic basis: the phase is ``(t - t_0) / period``.
+
+    Returns
+    -------
+    PreparedDemos
+        The demos, their distinct phase grids and durations.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Empty or non-finite demos, mismatched DoFs or lengths, non-increasing times, neither
+        or both of ``times`` and ``dt``, phases outside [0, 1] for a stroke basis.
+
+    Warns
+    -----
+    PlausibilityWarning
+        A demo with fewer time steps than DoFs (probably transposed), or more basis functions
+        than the shortest demo has samples.
+    """
+    ys = [
+        check_array(y, f"demos[{i}]", ndim=2) for i, y in enumerate(check_sequence(demos, "demos"))
+    ]
+    n_dofs = ys[0].shape[1]
+    for i, y in enumerate(ys):
+        if y.shape[1] != n_dofs:
+            raise ValueError(f"`demos[{i}]` has {y.shape[1]} DoFs, expected {n_dofs} like demos[0]")
+    n = len(ys)
+    durations: FloatArray | None
+    if phases is not None:
+        zs = [
+            check_times(z, f"phases[{i}]") for i, z in enumerate(check_sequence(phases, "phases"))
+        ]
+        if len(zs) != n:
+            raise ValueError(f"`phases` must have {n} arrays (one per demo), got {len(zs)}")
+        durations, duration = None, 1.0
+    else:
+        if (times is None) == (dt is None):
+            raise ValueError("give exactly one of `times` (one array per demo) or `dt`")
+        if dt is not None:
+            step = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
+            ts = [np.arange(y.shape[0]) * step for y in ys]
+        else:
+            tl = check_sequence(times, "times")
+            if len(tl) != n:
+                raise ValueError(f"`times` must have {n} arrays (one per demo), got {len(tl)}")
+            ts = [check_times(t, f"times[{i}]") for i, t in enumerate(tl)]
+        for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
+            if t.shape[0] != y.shape[0]:
+                raise ValueError(
+                    f"`times[{i}]` has {t.shape[0]} entries but `demos[{i}]` has {y.shape[0]} steps"
+                )
+            if t.shape[0] < 2:
+                raise ValueError(f"`demos[{i}]` needs at least 2 steps, got {t.shape[0]}")
+        spans = np.array([t[-1] - t[0] for t in ts])
+        if period is not None:
+            per = check_scalar(period, "period", low=0.0, low_inclusive=False)
+            if not basis.periodic:
+                raise ValueError("`period` needs a periodic basis (VonMisesBasis)")
+            zs = [(t - t[0]) / per for t in ts]
+            durations, duration = np.full(n, per), float(per)
+        else:
+            zs = [(t - t[0]) / (t[-1] - t[0]) for t in ts]
+            durations, duration = spans, float(np.mean(spans))
+    for i, (z, y) in enumerate(zip(zs, ys, strict=True)):
+        if z.shape[0] != y.shape[0]:
+            raise ValueError(f"`phases[{i}]` has {z.shape[0]} entries, demo has {y.shape[0]}")
+    if not basis.periodic:
+        for i, z in enumerate(zs):
+            if z[0] < -1e-9 or z[-1] > 1 + 1e-9:
+                raise ValueError(f"`phases[{i}]` must lie in [0, 1] for a stroke basis")
+    _warn_implausible(ys, basis.n_basis)
+    # group demos that share a phase grid: they share P^T P
+    keys: dict[bytes, int] = {}
+    group = np.empty(n, dtype=np.intp)
+    grid_phases: list[FloatArray] = []
+    for i, z in enumerate(zs):
+        # grids equal up to round-off (same length, other dt) share one basis matrix
+        key = np.round(z, 12).tobytes()
+        if key not in keys:
+            keys[key] = len(grid_phases)
+            grid_phases.append(z)
+        group[i] = keys[key]
+    return PreparedDemos(tuple(ys), tuple(grid_phases), group, duration, durations)
+
+
+def _warn_implausible(ys: Sequence[FloatArray], n_basis: int) -> None:
+    n_dofs = ys[0].shape[1]
+    short = [i for i, y in enumerate(ys) if y.shape[0] < n_dofs]
+    if short:
+        i = short[0]
+        warnings.warn(
+            f"`demos[{i}]` has {ys[i].shape[0]} time steps but {n_dofs} DoFs"
+            + (f" ({len(short)} demos like it)" if len(short) > 1 else "")
+            + "; demos are (n_steps, n_dofs): is it transposed?",
+            PlausibilityWarning,
+            stacklevel=4,
+        )
+    shortest = min(y.shape[0] for y in ys)
+    if n_basis > shortest:
+        warnings.warn(
+            f"`n_basis`={n_basis} is larger than the shortest demonstration's {shortest} "
+            "samples; the weights are then fixed by the prior, not the data (use fewer basis "
+            "functions)",
+            PlausibilityWarning,
+            stacklevel=4,
+        )
+
+
+def fit_info_from(result: FitResult, prepared: PreparedDemos, prior: EMPrior | None) -> FitInfo:
+    """The :class:`FitInfo` of a learner's result on prepared demos.
+
+    Parameters
+    ----------
+    result : FitResult
+        What the learner returned.
+    prepared : PreparedDemos
+        The demos it learned from.
+    prior : EMPrior or None
+        The prior EM used.
+
+    Returns
+    -------
+    FitInfo
+        The record, with the demos' duration distribution when their durations are known.
+    """
+    kw: dict[str, Any] = dict(
+        method=result.method,
+        n_demos=prepared.n_demos,
+        n_iter=result.n_iter,
+        converged=result.converged,
+        log_likelihood_history=tuple(result.log_likelihood.tolist()),
+        log_posterior_history=tuple(result.log_posterior.tolist()),
+        noise_std=tuple(np.sqrt(result.noise_var).tolist()),
+        prior=prior,
+    )
+    if prepared.durations is None:
+        return FitInfo(**kw)
+    return FitInfo.from_durations(prepared.durations, **kw)

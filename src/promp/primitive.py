@@ -34,7 +34,7 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
-from .fitting import FitInfo, check_fit_info, resolve_prior
+from .fitting import FitInfo, check_fit_info, fit_info_from, prepare_demos, resolve_prior
 from .learning import EMPrior, demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
@@ -333,121 +333,31 @@ class ProMP:
         'two_stage'
         """
         basis = check_basis(basis)
-        ys = [
-            check_array(y, f"demos[{i}]", ndim=2)
-            for i, y in enumerate(check_sequence(demos, "demos"))
-        ]
-        n_dofs = ys[0].shape[1]
-        for i, y in enumerate(ys):
-            if y.shape[1] != n_dofs:
-                raise ValueError(
-                    f"`demos[{i}]` has {y.shape[1]} DoFs, expected {n_dofs} like demos[0]"
-                )
         if method not in ("em", "two_stage"):
             raise ValueError(f"`method` must be 'em' or 'two_stage', got {method!r}")
-        n = len(ys)
-        if phases is not None:
-            zs = [
-                check_times(z, f"phases[{i}]")
-                for i, z in enumerate(check_sequence(phases, "phases"))
-            ]
-            if len(zs) != n:
-                raise ValueError(f"`phases` must have {n} arrays (one per demo), got {len(zs)}")
-            spans = None
-        else:
-            if (times is None) == (dt is None):
-                raise ValueError("give exactly one of `times` (one array per demo) or `dt`")
-            if dt is not None:
-                step = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
-                ts = [np.arange(y.shape[0]) * step for y in ys]
-            else:
-                tl = check_sequence(times, "times")
-                if len(tl) != n:
-                    raise ValueError(f"`times` must have {n} arrays (one per demo), got {len(tl)}")
-                ts = [check_times(t, f"times[{i}]") for i, t in enumerate(tl)]
-            for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
-                if t.shape[0] != y.shape[0]:
-                    raise ValueError(
-                        f"`times[{i}]` has {t.shape[0]} entries but `demos[{i}]` has "
-                        f"{y.shape[0]} steps"
-                    )
-                if t.shape[0] < 2:
-                    raise ValueError(f"`demos[{i}]` needs at least 2 steps, got {t.shape[0]}")
-            spans = np.array([t[-1] - t[0] for t in ts])
-            if period is not None:
-                per = check_scalar(period, "period", low=0.0, low_inclusive=False)
-                if not basis.periodic:
-                    raise ValueError("`period` needs a periodic basis (VonMisesBasis)")
-                zs = [(t - t[0]) / per for t in ts]
-            else:
-                zs = [(t - t[0]) / (t[-1] - t[0]) for t in ts]
-        for i, (z, y) in enumerate(zip(zs, ys, strict=True)):
-            if z.shape[0] != y.shape[0]:
-                raise ValueError(f"`phases[{i}]` has {z.shape[0]} entries, demo has {y.shape[0]}")
-        if not basis.periodic:
-            for i, z in enumerate(zs):
-                if z[0] < -1e-9 or z[-1] > 1 + 1e-9:
-                    raise ValueError(f"`phases[{i}]` must lie in [0, 1] for a stroke basis")
-        # group demos that share a phase grid: they share P^T P
-        keys: dict[bytes, int] = {}
-        group = np.empty(n, dtype=np.intp)
-        grids: list[FloatArray] = []
-        for i, z in enumerate(zs):
-            # grids equal up to round-off (same length, other dt) share one basis matrix
-            key = np.round(z, 12).tobytes()
-            if key not in keys:
-                keys[key] = len(grids)
-                grids.append(_flush_tiny(basis(z)))
-            group[i] = keys[key]
-        stats = demo_statistics(grids, group, ys)
-        em_prior = resolve_prior(prior, prior_strength, prior_scale, method, basis.n_basis * n_dofs)
+        prep = prepare_demos(demos, basis, times=times, dt=dt, phases=phases, period=period)
+        n_weights = basis.n_basis * prep.n_dofs
+        em_prior = resolve_prior(prior, prior_strength, prior_scale, method, n_weights)
+        ridge = check_scalar(ridge, "ridge", low=0.0)
         if method == "em":
-            assert em_prior is not None
+            max_iter = check_int(max_iter, "max_iter", low=1)
+            tol = check_scalar(tol, "tol", low=0.0)
+        grids = [_flush_tiny(basis(z)) for z in prep.grid_phases]
+        stats = demo_statistics(grids, prep.group, list(prep.positions))
+        if method == "em":
             res = fit_em(
-                stats,
-                max_iter=check_int(max_iter, "max_iter", low=1),
-                tol=check_scalar(tol, "tol", low=0.0),
-                prior_strength=em_prior.strength,
-                prior_scale=em_prior.scale or 0.1,
-                prior_cov=em_prior.cov,
-                mean_prior_strength=em_prior.mean_strength,
-                prior_mean=em_prior.mean,
-                noise_prior_strength=em_prior.noise_strength,
-                noise_floor=em_prior.noise_floor,
-                ridge=check_scalar(ridge, "ridge", low=0.0),
-                callback=callback,
+                stats, prior=em_prior, max_iter=max_iter, tol=tol, ridge=ridge, callback=callback
             )
         else:
-            res = fit_two_stage(stats, ridge=check_scalar(ridge, "ridge", low=0.0))
-        if period is not None:
-            duration = float(period)
-        elif spans is not None:
-            duration = float(np.mean(spans))
-        else:
-            duration = 1.0
-        if period is not None:
-            durations: Any = np.full(n, duration)
-        else:
-            durations = spans
-        kw: dict[str, Any] = dict(
-            method=res.method,
-            n_demos=n,
-            n_iter=res.n_iter,
-            converged=res.converged,
-            log_likelihood_history=tuple(res.log_likelihood.tolist()),
-            log_posterior_history=tuple(res.log_posterior.tolist()),
-            noise_std=tuple(np.sqrt(res.noise_var).tolist()),
-            prior=em_prior,
-        )
-        info = FitInfo(**kw) if durations is None else FitInfo.from_durations(durations, **kw)
+            res = fit_two_stage(stats, ridge=ridge)
         return cls(
             basis=basis,
             weight_mean=res.weight_mean,
             weight_cov=res.weight_cov,
-            duration=duration,
+            duration=prep.duration,
             observation_noise=np.sqrt(res.noise_var),
             dof_names=None if dof_names is None else tuple(dof_names),
-            fit_info=info,
+            fit_info=fit_info_from(res, prep, em_prior),
         )
 
     # ---------------------------------------------------------------------- features
