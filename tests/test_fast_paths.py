@@ -257,9 +257,9 @@ def test_features_flush_subnormals_without_changing_values():
     demos = np.sin(np.linspace(0, 3, 400))[None, :, None] + 0.1 * rng.standard_normal((4, 1, 1))
     m = ProMP.fit(demos, GaussianBasis(40, width=2e-4), dt=1 / 399, method="two_stage")
     p0 = raw[0]
-    w = np.linalg.solve(
-        p0.T @ p0 + 1e-8 * np.trace(p0.T @ p0) / 40 * np.eye(40), p0.T @ demos[..., 0].T
-    ).T
+    lam = 1e-8 * np.trace(p0.T @ p0) / 40
+    ref = lam * demos.mean()  # the ridge shrinks towards the DoF's mean position
+    w = np.linalg.solve(p0.T @ p0 + lam * np.eye(40), p0.T @ demos[..., 0].T + ref).T
     assert_allclose(m.weight_mean, w.mean(0), rtol=1e-8, atol=1e-8)
 
 

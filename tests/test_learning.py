@@ -233,11 +233,13 @@ def test_two_stage_matches_independent_ridge_and_cov():
     ridge = 1e-6
     p = ProMP.fit(demos, true.basis, times=times, method="two_stage", ridge=ridge)
     ws, sq, n_obs = [], 0.0, 0
+    # the ridge shrinks each DoF's weights towards the DoF's mean position
+    ref = np.ones((true.n_basis, 1)) * np.concatenate(demos).mean(axis=0)  # (K, D)
     for y, t in zip(demos, times, strict=True):
         phi = true.basis((t - t[0]) / (t[-1] - t[0]))
         g = phi.T @ phi
         lam = ridge * np.trace(g) / phi.shape[1]
-        w = np.linalg.solve(g + lam * np.eye(phi.shape[1]), phi.T @ y)  # (K, D)
+        w = np.linalg.solve(g + lam * np.eye(phi.shape[1]), phi.T @ y + lam * ref)  # (K, D)
         ws.append(w.T.reshape(-1))  # DoF by DoF
         sq = sq + ((y - phi @ w) ** 2).sum(axis=0)
         n_obs += len(t)
@@ -455,3 +457,53 @@ def test_fit_prior_argument_errors():
         )
     with pytest.raises(TypeError, match=r"`prior` must be a promp.EMPrior, got float"):
         fit_em(_stats(demos, times, true.basis), prior=1.0)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------------- numerics
+@pytest.mark.parametrize("method", ["em", "two_stage"])
+@pytest.mark.parametrize("offset", [1e6, -3e8])
+def test_constant_offset_changes_nothing_but_the_mean(method, offset):
+    """Positions far from zero (micrometres, encoder counts): the residuals are formed from
+    centred data, so noise and std are those of the same data near zero (the residual
+    y'y - 2w'b + w'Gw of the raw data lost 99 % of the noise at an offset of 1e6)."""
+    rng = np.random.default_rng(60)
+    t = np.linspace(0, 1, 100)
+    amp = rng.normal(1, 0.1, (8, 2))
+    demos = [
+        np.stack([np.sin(np.pi * t) * a, np.cos(np.pi * t) * b], 1)
+        + 0.01 * rng.standard_normal((100, 2))
+        for a, b in amp
+    ]
+    fits = []
+    for off in (0.0, offset):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            p = ProMP.fit([d + off for d in demos], GaussianBasis(10), dt=t[1], method=method)
+        fits.append((p, p.trajectory(t)))
+    (p0, d0), (p1, d1) = fits
+    assert_allclose(p1.observation_noise, p0.observation_noise, rtol=1e-6)  # issue: < 1 %
+    assert_allclose(d1.position_std, d0.position_std, rtol=1e-6)
+    assert_allclose(d1.position_mean - offset, d0.position_mean, rtol=0, atol=1e-6)
+    # and the noise is the data's: near the generating 0.01
+    assert_allclose(p0.observation_noise, 0.01, rtol=0.15)
+
+
+def test_two_stage_noise_from_residual_vectors_at_an_offset():
+    """The two-stage noise against residual vectors formed explicitly, in extended precision."""
+    rng = np.random.default_rng(61)
+    t = np.linspace(0, 1, 60)
+    basis = GaussianBasis(7)
+    demos = [
+        1e6 + np.sin(3 * t)[:, None] * rng.normal(1, 0.2) + 0.003 * rng.standard_normal((60, 1))
+        for _ in range(5)
+    ]
+    p = ProMP.fit(demos, basis, dt=t[1], method="two_stage", ridge=0.0)
+    phi = basis(t).astype(np.longdouble)
+    sq = np.longdouble(0)
+    for y in demos:
+        yl = y.astype(np.longdouble)
+        c = yl - yl.mean()  # exact least squares is offset-free for a normalised basis
+        w, *_ = np.linalg.lstsq(phi.astype(float), c.astype(float), rcond=None)
+        r = c - phi @ w.astype(np.longdouble)
+        sq += np.sum(r * r)
+    assert_allclose(p.observation_noise**2, float(sq / 300), rtol=1e-6)

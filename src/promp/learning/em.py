@@ -221,15 +221,25 @@ def _weight_space(
     sig_inv = factor.inv
     eye = np.eye(nw)
     dd = np.arange(d)
-    mu_b = mu.reshape(d, k)
+    gs_all = np.asarray(groups, dtype=np.intp)
+    idx_all = np.concatenate([stats.members[g] for g in gs_all])
+    counts = np.array([stats.members[g].size for g in gs_all], dtype=float)
+    b = stats.proj[idx_all]  # (n, K, D)
+    rhs = (sig_inv @ mu)[None, :] + flat(b / noise)
+    gram_demo = stats.gram[stats.group[idx_all]]
+    u = flat((b - np.einsum("nkl,dl->nkd", gram_demo, mu.reshape(d, k))) / noise)
+    m = np.empty((idx_all.size, nw))
+    uvu = np.empty(idx_all.size)
+    logdet_lam = np.empty(gs_all.size)
+    pos = np.concatenate([[0], np.cumsum(counts).astype(np.intp)])
     # Posterior covariances V_g = Lambda_g^-1 exist per phase grid; process them in chunks
     # so memory stays O(chunk * n_weights^2) however many distinct grids there are.
     chunk = max(1, int(2**22 // (nw * nw)))  # <= 32 MB per (chunk, nw, nw) buffer
-    for start in range(0, len(groups), chunk):
-        gs = np.asarray(groups[start : start + chunk])
-        gram = stats.gram[gs]
-        lam = np.broadcast_to(sig_inv, (gs.size, nw, nw)).copy()
-        l5 = lam.reshape(gs.size, d, k, d, k)
+    for start in range(0, gs_all.size, chunk):
+        stop = min(gs_all.size, start + chunk)
+        gram = stats.gram[gs_all[start:stop]]
+        lam = np.broadcast_to(sig_inv, (stop - start, nw, nw)).copy()
+        l5 = lam.reshape(stop - start, d, k, d, k)
         l5[:, dd, :, dd, :] += gram[None] / noise[:, None, None, None]
         try:
             lc = np.linalg.cholesky(symmetrize(lam))
@@ -240,53 +250,22 @@ def _weight_space(
             ) from None
         lc_inv = np.linalg.solve(lc, np.broadcast_to(eye, lc.shape))
         v = np.swapaxes(lc_inv, -1, -2) @ lc_inv  # (chunk, nw, nw)
-        logdet_lam = 2 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), axis=1)
-        v5 = v.reshape(gs.size, d, k, d, k)[:, dd, :, dd, :]  # (D, chunk, K, K)
-        tr_dg = np.einsum("dgkl,gkl->dg", v5, gram)
-        for j, g in enumerate(gs):  # demos sharing a grid: one product
-            idx = stats.members[g]
-            c = idx.size
-            cov_sum += c * v[j]
-            trace += c * tr_dg[:, j]
-            b = stats.proj[idx]  # (c, K, D)
-            rhs = (sig_inv @ mu)[None, :] + flat(b / noise)
-            means[idx] = rhs @ v[j]
-            u = flat((b - np.einsum("kl,dl->kd", gram[j], mu_b)[None]) / noise)
+        logdet_lam[start:stop] = 2 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), axis=1)
+        cov_sum += np.einsum("g,gij->ij", counts[start:stop], v)
+        v5 = v.reshape(stop - start, d, k, d, k)[:, dd, :, dd, :]  # (D, chunk, K, K)
+        trace += np.einsum("dgkl,gkl->dg", v5, gram) @ counts[start:stop]
+        for j in range(stop - start):  # demos sharing a grid: one product
+            sl = slice(pos[start + j], pos[start + j + 1])
+            m[sl] = rhs[sl] @ v[j]
             # (u V) . u with one GEMM; a three-operand einsum is an unblocked triple loop
-            uvu = np.einsum("ni,ni->n", u @ v[j], u)
-            r_ss = residual_ss_at(stats, idx, mu)  # (c, D)
-            n_i = stats.n_obs[idx]
-            quad = (r_ss / noise).sum(axis=1) - uvu
-            logdet = n_i * np.sum(np.log(noise)) + factor.logdet + logdet_lam[j]
-            ll[idx] = -0.5 * (quad + logdet + n_i * d * _LOG_2PI)
-
-
-def residual_ss_at(stats: DemoStatistics, idx: NDArray[np.intp], w: FloatArray) -> FloatArray:
-    """``sum_t (y_i - P_i w)^2`` of demos ``idx`` at one weight vector, ``(len(idx), D)``.
-
-    Parameters
-    ----------
-    stats : DemoStatistics
-        The statistics.
-    idx : ndarray of int
-        Demos, all on one grid.
-    w : ndarray, shape (n_weights,)
-        Weights relative to ``stats.offset``.
-
-    Returns
-    -------
-    ndarray, shape (len(idx), n_dofs)
-        Squared residuals.
-    """
-    d, k = stats.n_dofs, stats.n_basis
-    wb = w.reshape(d, k)
-    gram = stats.gram[stats.group[idx[0]]]
-    gw = np.einsum("kl,dl->dk", gram, wb)
-    return (
-        stats.yy[idx]
-        - 2 * np.einsum("dk,nkd->nd", wb, stats.proj[idx])
-        + np.einsum("dk,dk->d", wb, gw)[None]
-    )
+            uvu[sl] = np.einsum("ni,ni->n", u[sl] @ v[j], u[sl])
+    means[idx_all] = m
+    # marginal log-likelihood at the current parameters (matrix determinant lemma)
+    r_ss = residual_ss(stats, np.broadcast_to(mu, (stats.n_demos, nw)))[idx_all]  # (n, D)
+    n_i = stats.n_obs[idx_all]
+    quad = (r_ss / noise).sum(axis=1) - uvu
+    logdet = n_i * np.sum(np.log(noise)) + factor.logdet + np.repeat(logdet_lam, counts.astype(int))
+    ll[idx_all] = -0.5 * (quad + logdet + n_i * d * _LOG_2PI)
 
 
 def _observation_space(

@@ -8,9 +8,11 @@ phase grid), ``b_i = P_i^T y_i``, ``y_i^T y_i`` and ``n_i``.
 Residuals ``||y - P w||^2 = y'y - 2 w'b + w'G w`` cancel catastrophically when the data sit far
 from zero (positions in micrometres, encoder counts): at an offset of 1e6 the three terms are
 ~1e12 times the residual. So the statistics are those of the *centred* demonstrations
-``y_i - P_i w_ref``, with ``w_ref`` (``offset``) the mean of the per-demo least-squares weights,
-formed directly from the data; the learners estimate weights relative to ``offset``, whose
-residual terms are of the size of the data's spread.
+``y_i - P_i w_ref``, formed directly from the data, with ``w_ref`` (``offset``) each DoF's mean
+position on every one of its weights (for the normalised bases, ``P w_ref`` is that constant).
+The learners estimate weights relative to ``offset``, whose residual terms are of the size of
+the data's spread, and their ridge shrinks towards ``offset``, not zero, so a change of origin
+changes no estimate.
 """
 
 from __future__ import annotations
@@ -23,9 +25,6 @@ import scipy.linalg as sla
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
-
-REFERENCE_RIDGE = 1e-8
-"""Relative ridge of the least-squares fits whose mean weights centre the data."""
 
 
 @dataclass(frozen=True)
@@ -51,7 +50,8 @@ class DemoStatistics:
     y_absdev : ndarray, shape (n_dofs,)
         Largest absolute deviation from the DoF's mean.
     offset : ndarray, shape (n_weights,)
-        The reference weights ``w_ref`` (DoF by DoF) the statistics are centred on.
+        The reference weights ``w_ref`` the statistics are centred on: each DoF's mean
+        position, repeated over its ``n_basis`` weights (DoF by DoF).
     grids : tuple of ndarray
         The basis matrix ``P (n_g, n_basis)`` of each grid.
     members : tuple of ndarray of int
@@ -104,11 +104,6 @@ def flat(b: FloatArray) -> FloatArray:
     return np.swapaxes(b, -1, -2).reshape(b.shape[:-2] + (-1,))
 
 
-def blocks(w: FloatArray, n_dofs: int) -> FloatArray:
-    """``(..., D*K)`` weights -> ``(..., K, D)`` per-DoF columns (inverse of :func:`flat`)."""
-    return np.swapaxes(w.reshape(w.shape[:-1] + (n_dofs, -1)), -1, -2)
-
-
 def _project(
     grids: Sequence[FloatArray],
     members: Sequence[NDArray[np.intp]],
@@ -127,12 +122,11 @@ def ridge_solve(
     group: NDArray[np.intp],
     rhs: FloatArray,
     ridge: float,
-    shift: FloatArray | None = None,
 ) -> FloatArray:
-    """``(G_i + lam_i I)^{-1} (rhs_i - lam_i shift)`` per demo, ``(n_demos, K, D)``.
+    """``(G_i + lam_i I)^{-1} rhs_i`` per demo, ``(n_demos, K, D)``, ``lam_i = ridge tr(G_i)/K``.
 
-    ``lam_i = ridge * tr(G_i) / K``. With ``rhs = P^T (y - P w_ref)`` and ``shift = W_ref`` this
-    is the ridge solution of the raw data minus ``W_ref``.
+    With ``rhs = P^T (y - P w_ref)`` this is the ridge solution shrunk towards ``w_ref``,
+    minus ``w_ref``.
     """
     k = gram.shape[1]
     out = np.empty(rhs.shape)
@@ -143,8 +137,7 @@ def ridge_solve(
         gm = gram[g]
         lam = ridge * max(float(np.trace(gm)) / k, 1e-300)
         c = sla.cho_factor(gm + lam * np.eye(k), lower=True)
-        r = rhs[idx] if shift is None else rhs[idx] - lam * shift
-        sol = sla.cho_solve(c, np.moveaxis(r, 0, 1).reshape(k, -1))
+        sol = sla.cho_solve(c, np.moveaxis(rhs[idx], 0, 1).reshape(k, -1))
         out[idx] = np.moveaxis(sol.reshape(k, idx.size, -1), 1, 0)
     return out
 
@@ -152,7 +145,7 @@ def ridge_solve(
 def demo_statistics(
     grids: Sequence[FloatArray], group: NDArray[np.intp], ys: Sequence[FloatArray]
 ) -> DemoStatistics:
-    """Statistics from basis matrices of the distinct phase grids and the demos.
+    """Statistics from basis matrices of the distinct phase grids and the demos, centred.
 
     Parameters
     ----------
@@ -166,7 +159,7 @@ def demo_statistics(
     Returns
     -------
     DemoStatistics
-        The statistics of the demos centred on their mean least-squares weights.
+        The statistics of the demos centred on each DoF's mean position.
     """
     group = np.asarray(group, dtype=np.intp)
     n_demos, d = len(ys), ys[0].shape[1]
@@ -176,15 +169,15 @@ def demo_statistics(
         for p, idx in zip(grids, members, strict=True)
     ]
     gram = np.stack([p.T @ p for p in grids])
-    raw = _project(grids, members, stacks, n_demos)
-    ref = ridge_solve(gram, group, raw, REFERENCE_RIDGE).mean(axis=0)  # (K, D)
+    y_all = np.concatenate(list(ys), axis=0)
+    mean = y_all.mean(axis=0)
+    ref = np.broadcast_to(mean, (grids[0].shape[1], d))  # (K, D)
     # the centred demos, formed directly: their statistics carry no offset to cancel
     centred = tuple(y - (p @ ref)[None] for p, y in zip(grids, stacks, strict=True))
     proj = _project(grids, members, centred, n_demos)
     yy = np.empty((n_demos, d))
     for idx, yc in zip(members, centred, strict=True):
         yy[idx] = np.einsum("ntd,ntd->nd", yc, yc)
-    y_all = np.concatenate(list(ys), axis=0)
     n_obs = np.array([y.shape[0] for y in ys], dtype=float)
     for c in centred:
         c.setflags(write=False)
@@ -196,7 +189,7 @@ def demo_statistics(
         n_obs=n_obs,
         y_var=y_all.var(axis=0),
         y_absmax=np.abs(y_all).max(axis=0),
-        y_absdev=np.abs(y_all - y_all.mean(axis=0)).max(axis=0),
+        y_absdev=np.abs(y_all - mean).max(axis=0),
         offset=flat(ref),
         grids=tuple(grids),
         members=members,
@@ -234,7 +227,7 @@ def residual_ss(stats: DemoStatistics, w: FloatArray) -> FloatArray:
         Squared residuals.
     """
     wb = w.reshape(stats.n_demos, stats.n_dofs, stats.n_basis)  # (N, D, K)
-    gw = np.einsum("nkl,ndl->ndk", stats.gram[stats.group], wb, optimize=True)
+    gw = wb @ stats.gram[stats.group]  # (N, D, K); each gram is symmetric
     return (
         stats.yy - 2 * np.einsum("ndk,nkd->nd", wb, stats.proj) + np.einsum("ndk,ndk->nd", wb, gw)
     )

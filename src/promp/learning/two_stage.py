@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..gaussian import symmetrize
-from .statistics import DemoStatistics, blocks, data_scale, flat, residual_ss, ridge_solve
+from .statistics import DemoStatistics, data_scale, flat, residual_ss, ridge_solve
 
 FloatArray = NDArray[np.float64]
 
@@ -50,10 +50,10 @@ class FitResult:
 def centred_ridge_weights(stats: DemoStatistics, ridge: float) -> FloatArray:
     """Per-demo ridge solutions relative to ``stats.offset``, ``(n_demos, n_weights)``.
 
-    Equal to the ridge solution of each raw demo minus the offset.
+    The ridge shrinks towards ``offset`` (each DoF's mean position), not towards zero, so that
+    a constant offset of the data (a change of origin) does not change the estimate.
     """
-    ref = blocks(stats.offset, stats.n_dofs)
-    return flat(ridge_solve(stats.gram, stats.group, stats.proj, ridge, shift=ref))
+    return flat(ridge_solve(stats.gram, stats.group, stats.proj, ridge))
 
 
 def two_stage_centred(
@@ -71,7 +71,9 @@ def two_stage_centred(
 def fit_two_stage(stats: DemoStatistics, *, ridge: float = 1e-8) -> FitResult:
     """Ridge fit per demonstration, then sample mean and (ddof=1) covariance of the weights.
 
-    The noise variance is the mean squared ridge residual per DoF. With one demonstration the
+    The ridge shrinks each DoF's weights towards the DoF's mean position (``stats.offset``),
+    so a constant offset of the data shifts the estimate and changes nothing else. The noise
+    variance is the mean squared ridge residual per DoF. With one demonstration the
     covariance is zero.
 
     Parameters
