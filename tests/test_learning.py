@@ -507,3 +507,83 @@ def test_two_stage_noise_from_residual_vectors_at_an_offset():
         r = c - phi @ w.astype(np.longdouble)
         sq += np.sum(r * r)
     assert_allclose(p.observation_noise**2, float(sq / 300), rtol=1e-6)
+
+
+# ---------------------------------------------------------------------------------- E-step
+def _mixed_grid_stats(seed=70, n_basis=12, n_dofs=3, lengths=(5, 7, 7, 9, 30)):
+    """Demos on grids with fewer observations than weights (5, 7, 9 steps x 3 DoFs < 36)
+    and one with more (30 steps), far from zero."""
+    rng = np.random.default_rng(seed)
+    basis = GaussianBasis(n_basis)
+    uniq = sorted(set(lengths))
+    grids = [basis(np.linspace(0, 1, n) ** 1.3) for n in uniq]
+    group = np.array([uniq.index(n) for n in lengths])
+    ys = [5 + np.cumsum(rng.standard_normal((n, n_dofs)), axis=0) for n in lengths]
+    stats = demo_statistics(grids, group, ys)
+    nw = n_basis * n_dofs
+    a = rng.standard_normal((nw, nw))
+    params = promp.learning.EMParams(
+        rng.standard_normal(nw), a @ a.T / nw + 0.1 * np.eye(nw), np.array([0.1, 0.2, 0.05])
+    )
+    return stats, params, grids, group, ys
+
+
+def test_observation_space_e_step_equals_weight_space():
+    stats, params, *_ = _mixed_grid_stats()
+    e_w = promp.learning.e_step(stats, params, space="weights")
+    e_o = promp.learning.e_step(stats, params, space="observations")
+    e_a = promp.learning.e_step(stats, params)  # auto: both kinds of grid
+    for e in (e_o, e_a):
+        for name in ("means", "cov_sum", "trace_gv"):
+            x, y = getattr(e_w, name), getattr(e, name)
+            assert_allclose(y, x, rtol=0, atol=1e-10 * np.abs(x).max(), err_msg=name)
+        assert_allclose(e.log_likelihood, e_w.log_likelihood, rtol=1e-12)
+    assert promp.learning.uses_observation_space(9, 3, 12)
+    assert not promp.learning.uses_observation_space(30, 3, 12)
+    with pytest.raises(ValueError, match=r"`space` must be 'auto', 'weights' or 'observations'"):
+        promp.learning.e_step(stats, params, space="dense")
+
+
+def test_e_step_against_the_dense_joint_gaussian():
+    """Posterior means, covariances and evidence per demo, from the joint Gaussian of weights
+    and observations built densely."""
+    stats, params, grids, group, ys = _mixed_grid_stats(seed=71)
+    d, k = 3, 12
+    e = promp.learning.e_step(stats, params)
+    mu = params.mean + stats.offset
+    cov_sum = np.zeros_like(params.cov)
+    trace = np.zeros(d)
+    ll = 0.0
+    for i, y in enumerate(ys):
+        p = grids[group[i]]
+        psi = np.kron(np.eye(d), p)  # DoF-major rows
+        r = np.diag(np.repeat(params.noise_var, p.shape[0]))
+        s = psi @ params.cov @ psi.T + r
+        gain = params.cov @ psi.T @ np.linalg.inv(s)
+        m = mu + gain @ (y.T.reshape(-1) - psi @ mu)
+        v = params.cov - gain @ psi @ params.cov
+        assert_allclose(e.means[i] + stats.offset, m, rtol=1e-9, atol=1e-9)
+        cov_sum += v
+        trace += [np.trace(p.T @ p @ v[j * k : (j + 1) * k, j * k : (j + 1) * k]) for j in range(d)]
+        ll += multivariate_normal(psi @ mu, s).logpdf(y.T.reshape(-1))
+    assert_allclose(e.cov_sum, cov_sum, rtol=1e-9, atol=1e-12)
+    assert_allclose(e.trace_gv, trace, rtol=1e-9)
+    assert_allclose(e.log_likelihood, ll, rtol=1e-11)
+
+
+def test_fit_with_more_weights_than_observations_per_demo():
+    """n_basis larger than a demo's steps: the observation-space E-step; EM's objective is
+    still monotone and its likelihood the dense one."""
+    true = _true_model(72, n_basis=30)
+    demos, times = _synthetic_demos(true, 4, noise=0.02, seed=73)
+    demos = [y[:20] for y in demos]
+    times = [t[:20] for t in times]
+    stats = _stats(demos, times, true.basis)
+    assert all(promp.learning.uses_observation_space(p.shape[0], 2, 30) for p in stats.grids)
+    res = fit_em(stats, max_iter=3000, tol=1e-8)
+    assert res.converged  # so the returned parameters are those of the last entry
+    lp = res.log_posterior
+    assert np.all(np.diff(lp) >= -1e-9 * np.abs(lp[:-1]))
+    zd = [(y, (t - t[0]) / (t[-1] - t[0])) for y, t in zip(demos, times, strict=True)]
+    dense = _dense_log_likelihood(zd, true.basis, res.weight_mean, res.weight_cov, res.noise_var)
+    assert_allclose(res.log_likelihood[-1], dense, rtol=1e-9)

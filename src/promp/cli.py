@@ -31,15 +31,16 @@ from . import __version__
 from .basis import GaussianBasis, VonMisesBasis
 from .demos_io import Demonstrations, read_demos
 from .io import load
+from .learning import em_seconds_estimate
 from .primitive import ProMP, ViaPoint
 
 EXIT_OK = 0
 EXIT_ERROR = 2
 PROGRESS_MIN_DEMOS = 10
-"""``fit`` reports progress on stderr from this many demonstrations on."""
-
-"""Key of ``fit_info`` under which ``condition`` records its via-points (model files do not
-store ``ProMP.via_points``), so that ``info`` and ``plot`` can show them."""
+"""``fit`` reports reading progress on stderr from this many demonstrations on."""
+PROGRESS_MIN_SECONDS = 1.0
+"""``fit`` shows an EM progress bar when EM is expected to take longer than this, estimated
+from the problem size by :func:`promp.learning.em_seconds_estimate`."""
 
 _TIMES_HELP = """\
 times: --time-column NAME (or an index for .npy), or --dt DT; by default a column (or .npz
@@ -144,6 +145,16 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _nonnegative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
 def _numbers(text: str, option: str) -> list[float]:
     parts = text.split(",")
     if any(not p.strip() for p in parts):
@@ -178,6 +189,7 @@ def _parse_via(text: str) -> tuple[float, list[float], float | None]:
 
 # options whose value may start with '-' (a negative number): argparse would read it as an option
 _SIGNED_OPTIONS = ("--at", "--position", "--velocity", "--via", "--std", "--velocity-std")
+_SIGNED_OPTIONS += ("--tol", "--prior-strength")  # so that a negative value is reported as such
 _NEGATIVE = re.compile(r"^-(\d|\.\d)")
 
 
@@ -248,6 +260,16 @@ def build_parser() -> argparse.ArgumentParser:
         default="em",
         help="em: EM with a prior, also learns the observation noise (default); "
         "two_stage: least squares per demo, then mean and covariance",
+    )
+    p.add_argument("--max-iter", type=_positive_int, metavar="N", help="EM: most iterations (300)")
+    p.add_argument(
+        "--tol", type=_nonnegative_float, metavar="X", help="EM: relative tolerance (1e-7)"
+    )
+    p.add_argument(
+        "--prior-strength",
+        type=_positive_float,
+        metavar="S",
+        help="EM: pseudo-demonstrations of the covariance prior (1)",
     )
     p.set_defaults(func=_cmd_fit)
 
@@ -433,19 +455,24 @@ class _EMBar:
         self._bar.close()
 
 
-def _em_progress(enabled: bool) -> _EMBar | None:
+def _em_progress(enabled: bool, max_iter: int) -> _EMBar | None:
     if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return _EMBar(tqdm(desc="promp: EM", unit="it", file=sys.stderr, leave=False))
+    bar = tqdm(desc="promp: EM", total=max_iter, unit="it", file=sys.stderr, leave=False)
+    return _EMBar(bar)
 
 
 # --------------------------------------------------------------------------- commands
 def _cmd_fit(args: argparse.Namespace) -> int:
     _check_output(args.output)
+    em_only = (("--max-iter", args.max_iter), ("--tol", args.tol))
+    given = [k for k, v in em_only + (("--prior-strength", args.prior_strength),) if v is not None]
+    if args.method != "em" and given:
+        raise CLIError(f"{given[0]} is an EM setting; it needs --method em")
     many = len(args.demos) >= PROGRESS_MIN_DEMOS
     data = _read(args, args.demos, progress=many)
     if data.times is None:
@@ -454,13 +481,18 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             "--time-column NAME or --dt DT"
         )
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
-    if many:
+    max_iter = 300 if args.max_iter is None else args.max_iter
+    slow = args.method == "em" and (
+        em_seconds_estimate([len(y) for y in data.demos], data.n_dofs, args.n_basis, max_iter)
+        > PROGRESS_MIN_SECONDS
+    )
+    if many or slow:
         _status(
             f"fitting {data.n_demos} demonstrations ({data.n_dofs} DoFs, {args.n_basis} "
             f"{args.basis} basis functions, {args.method}) ..."
         )
     start = time.perf_counter()
-    bar = _em_progress(many and args.method == "em")
+    bar = _em_progress(slow, max_iter)
     try:
         model = ProMP.fit(
             list(data.demos),
@@ -469,11 +501,14 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             method=args.method,
             dof_names=data.dof_names,
             callback=bar,
+            max_iter=max_iter,
+            tol=1e-7 if args.tol is None else args.tol,
+            prior_strength=args.prior_strength,
         )
     finally:
         if bar is not None:
             bar.close()
-    if many:
+    if many or slow:
         _status(f"done in {time.perf_counter() - start:.1f} s")
     model.save(args.output)
     info = model.fit_info

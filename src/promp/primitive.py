@@ -358,6 +358,7 @@ class ProMP:
             observation_noise=np.sqrt(res.noise_var),
             dof_names=None if dof_names is None else tuple(dof_names),
             fit_info=fit_info_from(res, prep, em_prior),
+            _validate=False,  # symmetric PSD by construction (EM's factorised it)
         )
 
     # ---------------------------------------------------------------------- features

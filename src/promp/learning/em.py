@@ -120,7 +120,10 @@ class CovFactor:
     def inv_chol(self) -> FloatArray:
         """``L^-1`` (lower triangular), computed once."""
         if self._inv_chol is None:
-            self._inv_chol = sla.solve_triangular(self.chol, np.eye(self.chol.shape[0]), lower=True)
+            inv, info = sla.lapack.dtrtri(self.chol, lower=1)  # a third of a solve's flops
+            if info != 0:
+                raise ValueError("EM: the weight covariance became singular")
+            self._inv_chol = inv  # lower triangular: the zeros above are the factor's
         return self._inv_chol
 
     @property
@@ -318,7 +321,8 @@ def _observation_space(
         tr_sub += c * np.einsum("mdt,mdt->d", wp, wp)
         gram_sum += c * stats.gram[g]
         count += c
-    wtw = np.triu(wtw) + np.triu(wtw, 1).T  # dsyrk fills the upper triangle
+    wtw = np.triu(wtw)  # dsyrk fills the upper triangle
+    wtw += np.triu(wtw, 1).T
     cov_sum += count * sigma - wtw
     dd = np.arange(d)
     sig_dd = sigma.reshape(d, k, d, k)[dd, :, dd, :]  # (D, K, K)
