@@ -188,8 +188,8 @@ def _parse_via(text: str) -> tuple[float, list[float], float | None]:
 
 
 # options whose value may start with '-' (a negative number): argparse would read it as an option
-_SIGNED_OPTIONS = ("--at", "--position", "--velocity", "--via", "--std", "--velocity-std")
-_SIGNED_OPTIONS += ("--tol", "--prior-strength")  # so that a negative value is reported as such
+_SIGNED_OPTIONS: tuple[str, ...] = ("--at", "--position", "--velocity", "--via", "--std")
+_SIGNED_OPTIONS += ("--velocity-std", "--tol", "--prior-strength")  # negatives: reported as such
 _NEGATIVE = re.compile(r"^-(\d|\.\d)")
 
 
