@@ -587,3 +587,42 @@ def test_fit_with_more_weights_than_observations_per_demo():
     zd = [(y, (t - t[0]) / (t[-1] - t[0])) for y, t in zip(demos, times, strict=True)]
     dense = _dense_log_likelihood(zd, true.basis, res.weight_mean, res.weight_cov, res.noise_var)
     assert_allclose(res.log_likelihood[-1], dense, rtol=1e-9)
+
+
+def _short_grid_stats(lengths, seed=80, n_basis=30, n_dofs=2):
+    rng = np.random.default_rng(seed)
+    basis = GaussianBasis(n_basis, width=0.02)
+    uniq = sorted(set(lengths))
+    grids = [basis(np.linspace(0, 1, n)) for n in uniq]
+    group = np.array([uniq.index(n) for n in lengths])
+    ys = [3 + np.cumsum(rng.standard_normal((n, n_dofs)), axis=0) for n in lengths]
+    return demo_statistics(grids, group, ys)
+
+
+@pytest.mark.parametrize("lengths", [(10, 10, 10, 10), (6, 9, 9), (12,)])
+def test_row_space_reduction_is_exact(lengths):
+    """Fewer grid rows than basis functions: EM on the row space equals EM on all weights."""
+    stats = _short_grid_stats(lengths)
+    assert promp.learning.reduction.row_space(stats, promp.EMPrior()) is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        a = fit_em(stats, max_iter=60, tol=1e-10, ridge=1e-4)
+        b = fit_em(stats, max_iter=60, tol=1e-10, ridge=1e-4, row_space_reduction=False)
+    assert a.n_iter == b.n_iter
+    assert_allclose(a.log_posterior, b.log_posterior, rtol=1e-10, atol=1e-9)
+    assert_allclose(a.log_likelihood, b.log_likelihood, rtol=1e-10, atol=1e-9)
+    assert_allclose(a.weight_mean, b.weight_mean, rtol=0, atol=1e-8)
+    assert_allclose(a.weight_cov, b.weight_cov, rtol=0, atol=1e-9 * np.abs(b.weight_cov).max())
+    assert_allclose(a.noise_var, b.noise_var, rtol=1e-8)
+    assert np.linalg.eigvalsh(a.weight_cov)[0] > 0
+
+
+def test_row_space_reduction_only_when_exact():
+    stats = _short_grid_stats((10, 10))
+    rs = promp.learning.reduction.row_space
+    assert rs(stats, promp.EMPrior(cov=np.eye(60))) is None  # a non-isotropic S0
+    assert rs(stats, promp.EMPrior(mean_strength=1.0)) is None  # a mean prior
+    assert rs(_short_grid_stats((20, 12)), promp.EMPrior()) is None  # 32 rows >= 30
+    red = rs(stats, promp.EMPrior())
+    assert red.rank == 10 and red.stats.n_basis == 10
+    assert_allclose(red.basis.T @ red.basis, np.eye(10), atol=1e-12)

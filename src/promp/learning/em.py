@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from ..gaussian import symmetrize
 from .prior import EMPrior, ResolvedPrior, resolve_prior
+from .reduction import row_space
 from .statistics import DemoStatistics, flat, residual_ss
 from .two_stage import FitResult, two_stage_centred
 
@@ -130,9 +131,23 @@ class CovFactor:
     def inv(self) -> FloatArray:
         """``Sigma^-1 = L^-T L^-1``, computed once."""
         if self._inv is None:
-            li = self.inv_chol
-            self._inv = li.T @ li
+            self._inv = chol_inverse(self.chol)
         return self._inv
+
+    def has_inverse(self) -> bool:
+        """Whether ``inv`` has been computed already."""
+        return self._inv is not None
+
+
+def chol_inverse(chol: FloatArray) -> FloatArray:
+    """``(L L^T)^-1`` from the lower Cholesky factor ``L`` (LAPACK potri), symmetric."""
+    inv, info = sla.lapack.dpotri(chol, lower=1)
+    if info != 0:
+        raise ValueError("EM: a covariance became singular")
+    # potri fills the lower triangle; above it are the factor's zeros
+    full = inv + inv.T
+    full[np.diag_indices_from(full)] *= 0.5
+    return full
 
 
 def uses_observation_space(n_steps: int, n_dofs: int, n_basis: int) -> bool:
@@ -251,8 +266,11 @@ def _weight_space(
                 "EM: posterior precision not positive definite; increase "
                 "`noise_floor` or `prior_strength`"
             ) from None
-        lc_inv = np.linalg.solve(lc, np.broadcast_to(eye, lc.shape))
-        v = np.swapaxes(lc_inv, -1, -2) @ lc_inv  # (chunk, nw, nw)
+        if nw > 64:  # LAPACK's inverse from the factor: a fifth of a solve and a product
+            v = np.stack([chol_inverse(f) for f in lc])
+        else:  # small: one batched call beats a Python loop over the grids
+            lc_inv = np.linalg.solve(lc, np.broadcast_to(eye, lc.shape))
+            v = np.swapaxes(lc_inv, -1, -2) @ lc_inv  # (chunk, nw, nw)
         logdet_lam[start:stop] = 2 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), axis=1)
         cov_sum += np.einsum("g,gij->ij", counts[start:stop], v)
         v5 = v.reshape(stop - start, d, k, d, k)[:, dd, :, dd, :]  # (D, chunk, K, K)
@@ -386,14 +404,16 @@ def log_prior(params: EMParams, prior: ResolvedPrior, factor: CovFactor | None =
         inverse-gamma terms of the noise variances.
     """
     factor = CovFactor(params.cov) if factor is None else factor
-    li = factor.inv_chol
-    if prior.s0 is None:
-        tr = float(np.einsum("ij,ij->j", li, li) @ prior.s0_diag)  # diag(Sigma^-1) . diag(S0)
+    if prior.s0 is None and not factor.has_inverse():
+        li = factor.inv_chol  # diag(Sigma^-1) from L^-1: a third of the inverse's cost
+        tr = float(np.einsum("ij,ij->j", li, li) @ prior.s0_diag)
+    elif prior.s0 is None:
+        tr = float(np.diag(factor.inv) @ prior.s0_diag)
     else:
         tr = float(np.sum(factor.inv * prior.s0))
     lp = -0.5 * prior.nu0 * (factor.logdet + tr)
     if prior.kappa0 > 0:
-        z = li @ (params.mean - prior.mu0)
+        z = sla.solve_triangular(factor.chol, params.mean - prior.mu0, lower=True)
         lp += -0.5 * prior.kappa0 * float(z @ z)
     noise = params.noise_var
     return lp + float(np.sum(-(prior.alpha0 + 1) * np.log(noise) - prior.beta0 / noise))
@@ -431,6 +451,7 @@ def fit_em(
     tol: float = 1e-7,
     ridge: float = 1e-8,
     callback: Callable[[int, float], None] | None = None,
+    row_space_reduction: bool = True,
 ) -> FitResult:
     """EM for the MAP weight distribution and noise under conjugate priors.
 
@@ -448,6 +469,10 @@ def fit_em(
         Relative ridge of the two-stage estimate EM starts from.
     callback : callable, optional
         Called as ``callback(iteration, log_posterior)`` after each E-step (progress).
+    row_space_reduction : bool, default True
+        Run EM on the row space of the basis matrices when it is smaller than ``n_basis``
+        and the reduction is exact (:mod:`promp.learning.reduction`); False runs it on all
+        weights (the same result up to round-off, for comparison).
 
     Returns
     -------
@@ -470,20 +495,28 @@ def fit_em(
         prior = EMPrior()
     elif not isinstance(prior, EMPrior):
         raise TypeError(f"`prior` must be a promp.EMPrior, got {type(prior).__name__}")
-    rp = resolve_prior(prior, stats)
+    red = row_space(stats, prior) if row_space_reduction else None
+    work = stats if red is None else red.stats
+    rp = resolve_prior(prior, work)
     n = stats.n_demos
-    mu, cov, noise = two_stage_centred(stats, ridge)
+    # the same ridge (lambda) on the reduced basis: tr(P^T P) is unchanged, K is not
+    mu, cov, noise = two_stage_centred(
+        work, ridge if red is None else ridge * red.rank / stats.n_basis
+    )
     s0 = rp.s0_dense()
     sigma = symmetrize((rp.nu0 * s0 + max(n - 1, 0) * cov) / (rp.nu0 + max(n - 1, 0)))
     params = EMParams(mu, sigma, np.maximum(noise, rp.beta0 / (rp.alpha0 + 1)))
+    gamma = 0.0 if red is None else red.gamma0(rp, n)
     ll_hist: list[float] = []
     lp_hist: list[float] = []
     converged = False
     it = 0
     for it in range(1, max_iter + 1):
         factor = CovFactor(params.cov)
-        e = e_step(stats, params, factor=factor)
+        e = e_step(work, params, factor=factor)
         lp = objective(e, params, rp, factor)
+        if red is not None:
+            lp += red.log_prior(gamma, rp)
         ll_hist.append(e.log_likelihood)
         lp_hist.append(lp)
         if callback is not None:
@@ -491,7 +524,9 @@ def fit_em(
         if it > 1 and abs(lp - lp_hist[-2]) <= tol * (abs(lp) + 1.0):
             converged = True
             break
-        params = m_step(stats, e, rp)
+        params = m_step(work, e, rp)
+        if red is not None:
+            gamma = red.next_gamma(gamma, rp, n)
     if not converged:
         # with max_iter=1 there is no change to report yet
         change = (
@@ -505,9 +540,12 @@ def fit_em(
             ConvergenceWarning,
             stacklevel=3,
         )
+    mean, cov = params.mean, params.cov
+    if red is not None:
+        mean, cov = red.expand(mean, cov, gamma, rp)
     return FitResult(
-        params.mean + stats.offset,
-        params.cov,
+        mean + stats.offset,
+        cov,
         params.noise_var,
         "em",
         it,
@@ -520,7 +558,8 @@ def fit_em(
 def em_iteration_flops(n_steps: Sequence[int], n_dofs: int, n_basis: int) -> float:
     """Floating-point operations of one EM iteration, estimated from the problem size.
 
-    Demos of equal length are taken to share a phase grid (as with a common ``dt``).
+    Demos of equal length are taken to share a phase grid (as with a common ``dt``), and the
+    default prior's row-space reduction (:mod:`promp.learning.reduction`) to apply.
 
     Parameters
     ----------
@@ -534,8 +573,9 @@ def em_iteration_flops(n_steps: Sequence[int], n_dofs: int, n_basis: int) -> flo
     float
         The estimate (dense-algebra operation counts, leading terms).
     """
-    nw = float(n_dofs * n_basis)
     steps, counts = np.unique(np.asarray(n_steps, dtype=float), return_counts=True)
+    n_basis = min(n_basis, int(steps.sum()))  # the row-space reduction (default prior)
+    nw = float(n_dofs * n_basis)
     flops = 2.0 * nw**3  # Cholesky and inverse of Sigma, the M-step
     for n, c in zip(steps, counts, strict=True):
         m = n * n_dofs
