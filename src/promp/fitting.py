@@ -482,7 +482,7 @@ def resolve_prior(
 class PreparedDemos:
     """Validated demonstrations on their phase grids.
 
-    Attributes
+    Parameters
     ----------
     positions : tuple of ndarray
         ``(n_steps_i, n_dofs)`` float64 copies of the demos.

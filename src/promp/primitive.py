@@ -283,29 +283,50 @@ class ProMP:
     ) -> ProMP:
         """Learn a ProMP from demonstrations of possibly different lengths and durations.
 
+        Each demo is mapped onto the phase ``z in [0, 1]`` by its own time span; the nominal
+        duration is the mean demo duration. The weight distribution is learned by EM (seed
+        eq. 3 with conjugate priors, :class:`promp.EMPrior`) or the two-stage estimate, from
+        statistics of the centred data (so positions far from zero lose no precision).
+
         Parameters
         ----------
-        demos : sequence of (n_steps_i, n_dofs) arrays, or a (n_demos, n_steps, n_dofs) array.
-        basis : the basis (its ``n_basis`` sets the weights per DoF).
-        times : one strictly increasing 1-D time array per demo (any start), or
-        dt : a common sampling period in seconds.
-        phases : optional explicit phase arrays ``z_i`` per demo (e.g. a learned, non-uniform
-            phase); overrides the linear time normalisation.
-        period : for a periodic basis: demos may span several periods of this length (phase
+        demos : sequence of array_like or array_like
+            ``(n_steps_i, n_dofs)`` arrays, one per demonstration, or one
+            ``(n_demos, n_steps, n_dofs)`` array.
+        basis : GaussianBasis or VonMisesBasis
+            The basis; its ``n_basis`` sets the weights per DoF.
+        times : sequence of array_like, optional
+            One strictly increasing time array per demo, in seconds (any start). Give
+            ``times`` or ``dt``.
+        dt : float, optional
+            A common sampling period in seconds.
+        phases : sequence of array_like, optional
+            Explicit phase arrays ``z_i`` per demo (e.g. a learned, non-uniform phase);
+            overrides the linear time normalisation.
+        period : float, optional
+            For a periodic basis: demos may span several periods of this length (phase
             ``(t - t_0) / period``); the primitive's duration is then one period.
-        method : "em" (default; EM with a Normal-inverse-Wishart-type prior, also estimates the
-            observation noise) or "two_stage" (ridge per demo, then sample mean/covariance).
-        dof_names : names kept in the model.
-        max_iter, tol : EM settings, see :func:`promp.learning.fit_em`.
-        prior_strength, prior_scale : shortcuts for ``prior=EMPrior(strength=..., scale=...)``
-            (defaults 1.0 and 0.1).
-        prior : the full EM prior, a :class:`promp.EMPrior` (not with the shortcuts; EM only).
-        ridge : relative ridge of the per-demo least squares.
-        callback : EM only: called as ``callback(iteration, log_posterior)`` each iteration
-            (for progress bars).
-
-        Each demo is mapped onto ``z in [0, 1]`` by its own time span; the nominal duration is
-        the mean demo duration.
+        method : {"em", "two_stage"}, default "em"
+            "em": EM with a Normal-inverse-Wishart-type prior, which also estimates the
+            observation noise; "two_stage": ridge per demo, then sample mean and covariance.
+        dof_names : sequence of str, optional
+            Names kept in the model.
+        max_iter : int, default 300
+            EM's most iterations.
+        tol : float, default 1e-7
+            EM stops when the relative change of its objective is at most ``tol``.
+        prior_strength : float, optional
+            Shortcut for ``prior=EMPrior(strength=...)`` (default 1.0).
+        prior_scale : float, optional
+            Shortcut for ``prior=EMPrior(scale=...)`` (default 0.1).
+        prior : EMPrior, optional
+            The full EM prior; not together with the shortcuts, and only with ``method="em"``.
+        ridge : float, default 1e-8
+            Relative ridge of the per-demo least squares (shrinking towards each DoF's mean
+            position).
+        callback : callable, optional
+            EM only: called as ``callback(iteration, log_posterior)`` each iteration (for
+            progress bars).
 
         Returns
         -------
@@ -315,9 +336,19 @@ class ProMP:
 
         Raises
         ------
-        ValueError, TypeError
-            For empty or non-finite demos, mismatched DoFs or time lengths, non-increasing
-            times, or a bad ``method``.
+        ValueError
+            Empty or non-finite demos, mismatched DoFs or time lengths, non-increasing times,
+            a bad ``method``, or a prior out of range or of the wrong size.
+        TypeError
+            Inputs of the wrong kind (e.g. ``prior`` not an EMPrior).
+
+        Warns
+        -----
+        PlausibilityWarning
+            A demonstration with fewer time steps than DoFs (probably transposed), or
+            ``n_basis`` larger than the shortest demonstration's number of samples.
+        ConvergenceWarning
+            EM reached ``max_iter`` before ``tol``.
 
         Examples
         --------

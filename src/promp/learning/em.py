@@ -54,7 +54,7 @@ class ConvergenceWarning(UserWarning):
 class EMParams:
     """The parameters EM iterates on.
 
-    Attributes
+    Parameters
     ----------
     mean : ndarray, shape (n_weights,)
         Weight mean, relative to ``stats.offset``.
@@ -73,7 +73,7 @@ class EMParams:
 class EStep:
     """The posteriors of the demos' weights under given parameters.
 
-    Attributes
+    Parameters
     ----------
     means : ndarray, shape (n_demos, n_weights)
         Posterior mean of each demo's weights (relative to ``stats.offset``).
@@ -135,12 +135,34 @@ class CovFactor:
         return self._inv
 
     def has_inverse(self) -> bool:
-        """Whether ``inv`` has been computed already."""
+        """Whether ``inv`` has been computed already.
+
+        Returns
+        -------
+        bool
+            True once ``inv`` was read.
+        """
         return self._inv is not None
 
 
 def chol_inverse(chol: FloatArray) -> FloatArray:
-    """``(L L^T)^-1`` from the lower Cholesky factor ``L`` (LAPACK potri), symmetric."""
+    """``(L L^T)^-1`` from the lower Cholesky factor ``L`` (LAPACK potri), symmetric.
+
+    Parameters
+    ----------
+    chol : ndarray, shape (n, n)
+        Lower-triangular factor with zeros above the diagonal.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The symmetric inverse.
+
+    Raises
+    ------
+    ValueError
+        A singular factor.
+    """
     inv, info = sla.lapack.dpotri(chol, lower=1)
     if info != 0:
         raise ValueError("EM: a covariance became singular")

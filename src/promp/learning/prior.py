@@ -190,7 +190,7 @@ def _same(a: Any, b: Any) -> bool:
 class ResolvedPrior:
     """An :class:`EMPrior` made concrete for one data set (in the statistics' coordinates).
 
-    Attributes
+    Parameters
     ----------
     nu0, kappa0, alpha0 : float
         Strengths of the covariance, mean and noise priors.

@@ -28,7 +28,7 @@ FloatArray = NDArray[np.float64]
 class RowSpace:
     """EM's problem restricted to the row space of the basis matrices.
 
-    Attributes
+    Parameters
     ----------
     basis : ndarray, shape (n_basis, rank)
         Orthonormal columns ``V`` spanning the rows of every phase grid's basis matrix.
@@ -48,15 +48,56 @@ class RowSpace:
         return int(self.basis.shape[1])
 
     def gamma0(self, prior: ResolvedPrior, n_demos: int) -> float:
-        """The complement's covariance scale at EM's start (the two-stage initialisation)."""
+        """The complement's covariance scale at EM's start (the two-stage initialisation).
+
+        Parameters
+        ----------
+        prior : ResolvedPrior
+            The prior.
+        n_demos : int
+            Number of demonstrations.
+
+        Returns
+        -------
+        float
+            ``gamma_0 = nu0 / (nu0 + n_demos - 1)``.
+        """
         return prior.nu0 / (prior.nu0 + max(n_demos - 1, 0))
 
     def next_gamma(self, gamma: float, prior: ResolvedPrior, n_demos: int) -> float:
-        """The complement's covariance scale after one M-step."""
+        """The complement's covariance scale after one M-step.
+
+        Parameters
+        ----------
+        gamma : float
+            The scale before.
+        prior : ResolvedPrior
+            The prior.
+        n_demos : int
+            Number of demonstrations.
+
+        Returns
+        -------
+        float
+            ``(nu0 + n_demos gamma) / (nu0 + n_demos)``.
+        """
         return (prior.nu0 + n_demos * gamma) / (prior.nu0 + n_demos)
 
     def log_prior(self, gamma: float, prior: ResolvedPrior) -> float:
-        """The covariance prior's log-density on the complement, ``Sigma_cc = gamma S0_cc``."""
+        """The covariance prior's log-density on the complement, ``Sigma_cc = gamma S0_cc``.
+
+        Parameters
+        ----------
+        gamma : float
+            The complement's covariance scale.
+        prior : ResolvedPrior
+            The (reduced) prior.
+
+        Returns
+        -------
+        float
+            ``-nu0/2 (log|Sigma_cc| + tr(S0_cc Sigma_cc^-1))``.
+        """
         s0 = self._s0_per_dof(prior)
         free = self.n_basis - self.rank
         return float(-0.5 * prior.nu0 * free * np.sum(np.log(gamma * s0) + 1.0 / gamma))
@@ -84,7 +125,9 @@ class RowSpace:
         Returns
         -------
         mean : ndarray, shape (n_dofs * n_basis,)
+            The full mean.
         cov : ndarray, shape (n_dofs * n_basis, n_dofs * n_basis)
+            The full covariance, symmetric.
         """
         d, r, k, v = self.stats.n_dofs, self.rank, self.n_basis, self.basis
         m = (mean.reshape(d, r) @ v.T).reshape(-1)

@@ -31,7 +31,7 @@ FloatArray = NDArray[np.float64]
 class DemoStatistics:
     """Sufficient statistics of a set of demonstrations, relative to ``offset``.
 
-    Attributes
+    Parameters
     ----------
     gram : ndarray, shape (n_groups, n_basis, n_basis)
         ``P^T P`` of each distinct phase grid.
@@ -100,7 +100,18 @@ class DemoStatistics:
 
 
 def flat(b: FloatArray) -> FloatArray:
-    """``(..., K, D)`` per-DoF blocks -> ``(..., D*K)`` weight order (DoF by DoF)."""
+    """``(..., K, D)`` per-DoF blocks -> ``(..., D*K)`` weight order (DoF by DoF).
+
+    Parameters
+    ----------
+    b : ndarray, shape (..., n_basis, n_dofs)
+        One column per DoF.
+
+    Returns
+    -------
+    ndarray, shape (..., n_dofs * n_basis)
+        The weights DoF by DoF.
+    """
     return np.swapaxes(b, -1, -2).reshape(b.shape[:-2] + (-1,))
 
 
@@ -127,6 +138,22 @@ def ridge_solve(
 
     With ``rhs = P^T (y - P w_ref)`` this is the ridge solution shrunk towards ``w_ref``,
     minus ``w_ref``.
+
+    Parameters
+    ----------
+    gram : ndarray, shape (n_groups, K, K)
+        ``P^T P`` per grid.
+    group : ndarray of int, shape (n_demos,)
+        The grid of each demo.
+    rhs : ndarray, shape (n_demos, K, D)
+        Right-hand sides.
+    ridge : float
+        Relative ridge.
+
+    Returns
+    -------
+    ndarray, shape (n_demos, K, D)
+        The solutions.
     """
     k = gram.shape[1]
     out = np.empty(rhs.shape)
@@ -204,6 +231,16 @@ def data_scale(stats: DemoStatistics) -> FloatArray:
     its largest value, else the data's), never absolute, so a fit does not depend on the
     units (demonstrations in micrometres give the fit in metres, scaled) nor on a common
     offset of the positions.
+
+    Parameters
+    ----------
+    stats : DemoStatistics
+        The statistics.
+
+    Returns
+    -------
+    ndarray, shape (n_dofs,)
+        The scale, > 0.
     """
     spread = np.sqrt(stats.y_var)
     ref = float(max(spread.max(), stats.y_absmax.max())) or 1.0  # 1.0: all data exactly zero

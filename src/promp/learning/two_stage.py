@@ -17,7 +17,7 @@ FloatArray = NDArray[np.float64]
 class FitResult:
     """What a learner returns.
 
-    Attributes
+    Parameters
     ----------
     weight_mean : ndarray, shape (n_weights,)
         Mean of the weights.
@@ -52,6 +52,18 @@ def centred_ridge_weights(stats: DemoStatistics, ridge: float) -> FloatArray:
 
     The ridge shrinks towards ``offset`` (each DoF's mean position), not towards zero, so that
     a constant offset of the data (a change of origin) does not change the estimate.
+
+    Parameters
+    ----------
+    stats : DemoStatistics
+        The statistics.
+    ridge : float
+        Relative ridge.
+
+    Returns
+    -------
+    ndarray, shape (n_demos, n_weights)
+        The weights of each demo, relative to ``stats.offset``.
     """
     return flat(ridge_solve(stats.gram, stats.group, stats.proj, ridge))
 
@@ -59,7 +71,24 @@ def centred_ridge_weights(stats: DemoStatistics, ridge: float) -> FloatArray:
 def two_stage_centred(
     stats: DemoStatistics, ridge: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Mean (relative to ``stats.offset``), covariance and noise of the two-stage estimate."""
+    """Mean (relative to ``stats.offset``), covariance and noise of the two-stage estimate.
+
+    Parameters
+    ----------
+    stats : DemoStatistics
+        The statistics.
+    ridge : float
+        Relative ridge.
+
+    Returns
+    -------
+    mean : ndarray, shape (n_weights,)
+        Mean weights relative to ``stats.offset``.
+    cov : ndarray, shape (n_weights, n_weights)
+        Sample covariance (ddof=1; zero for one demo).
+    noise : ndarray, shape (n_dofs,)
+        Mean squared residual per DoF, floored.
+    """
     w = centred_ridge_weights(stats, ridge)
     mu = w.mean(axis=0)
     cov = np.cov(w, rowvar=False, ddof=1) if stats.n_demos > 1 else np.zeros((w.shape[1],) * 2)
