@@ -626,3 +626,13 @@ def test_row_space_reduction_only_when_exact():
     red = rs(stats, promp.EMPrior())
     assert red.rank == 10 and red.stats.n_basis == 10
     assert_allclose(red.basis.T @ red.basis, np.eye(10), atol=1e-12)
+
+
+def test_singular_least_squares_is_a_clear_error():
+    t = np.linspace(0, 1, 5)
+    demos = [np.sin(t)[:, None] * a for a in (0.9, 1.1)]
+    with (
+        pytest.warns(promp.PlausibilityWarning),
+        pytest.raises(ValueError, match=r"give `ridge` > 0 or fewer basis functions"),
+    ):
+        ProMP.fit(demos, GaussianBasis(8), dt=t[1], method="two_stage", ridge=0.0)

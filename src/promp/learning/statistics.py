@@ -163,7 +163,13 @@ def ridge_solve(
             continue
         gm = gram[g]
         lam = ridge * max(float(np.trace(gm)) / k, 1e-300)
-        c = sla.cho_factor(gm + lam * np.eye(k), lower=True)
+        try:
+            c = sla.cho_factor(gm + lam * np.eye(k), lower=True)
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                "the least-squares problem of a demonstration is singular (more basis "
+                "functions than it constrains); give `ridge` > 0 or fewer basis functions"
+            ) from None
         sol = sla.cho_solve(c, np.moveaxis(rhs[idx], 0, 1).reshape(k, -1))
         out[idx] = np.moveaxis(sol.reshape(k, idx.size, -1), 1, 0)
     return out
