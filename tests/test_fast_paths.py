@@ -257,9 +257,9 @@ def test_features_flush_subnormals_without_changing_values():
     demos = np.sin(np.linspace(0, 3, 400))[None, :, None] + 0.1 * rng.standard_normal((4, 1, 1))
     m = ProMP.fit(demos, GaussianBasis(40, width=2e-4), dt=1 / 399, method="two_stage")
     p0 = raw[0]
-    w = np.linalg.solve(
-        p0.T @ p0 + 1e-8 * np.trace(p0.T @ p0) / 40 * np.eye(40), p0.T @ demos[..., 0].T
-    ).T
+    lam = 1e-8 * np.trace(p0.T @ p0) / 40
+    ref = lam * demos.mean()  # the ridge shrinks towards the DoF's mean position
+    w = np.linalg.solve(p0.T @ p0 + lam * np.eye(40), p0.T @ demos[..., 0].T + ref).T
     assert_allclose(m.weight_mean, w.mean(0), rtol=1e-8, atol=1e-8)
 
 
@@ -304,10 +304,10 @@ def test_em_objective_matches_dense_marginal_likelihood():
     )
     demos = demos + 0.01 * rng.standard_normal(demos.shape)
     p = ProMP.fit(demos, GaussianBasis(6), dt=t[1], max_iter=500, tol=1e-10)
-    assert p.fit_info["converged"]  # so the returned parameters are those of the last entry
+    assert p.fit_info.converged  # so the returned parameters are those of the last entry
     p0 = _raw_features(p, t)[0]
     psi = np.kron(np.eye(2), p0)  # DoF-major vec(Y) = [y_dof0 (40), y_dof1 (40)]
     cov = psi @ p.weight_cov @ psi.T + np.diag(np.repeat(p.observation_noise**2, len(t)))
     dense = sum(multivariate_normal(psi @ p.weight_mean, cov).logpdf(y.T.ravel()) for y in demos)
-    assert_allclose(p.fit_info["log_likelihood"], dense, rtol=1e-9)
+    assert_allclose(p.fit_info.log_likelihood, dense, rtol=1e-9)
     assert_allclose(sum(p.log_likelihood(y, t) for y in demos), dense, rtol=1e-9)

@@ -11,9 +11,10 @@ from .control import (
 )
 from .demonstrations import Demonstrations
 from .dmp import DMP, DMPController, DMPSimulation, simulate_dmp
+from .fitting import FitInfo
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
-from .learning import ConvergenceWarning
+from .learning import ConvergenceWarning, EMPrior
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product
 from .trajectory import TrajectoryDistribution, blend
@@ -33,6 +34,8 @@ __all__ = [
     "simulate_dmp",
     "ConditioningError",
     "ConvergenceWarning",
+    "EMPrior",
+    "FitInfo",
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",

@@ -31,15 +31,16 @@ from . import __version__
 from .basis import GaussianBasis, VonMisesBasis
 from .demos_io import Demonstrations, read_demos
 from .io import load
+from .learning import em_seconds_estimate
 from .primitive import ProMP, ViaPoint
 
 EXIT_OK = 0
 EXIT_ERROR = 2
 PROGRESS_MIN_DEMOS = 10
-"""``fit`` reports progress on stderr from this many demonstrations on."""
-
-"""Key of ``fit_info`` under which ``condition`` records its via-points (model files do not
-store ``ProMP.via_points``), so that ``info`` and ``plot`` can show them."""
+"""``fit`` reports reading progress on stderr from this many demonstrations on."""
+PROGRESS_MIN_SECONDS = 1.0
+"""``fit`` shows an EM progress bar when EM is expected to take longer than this, estimated
+from the problem size by :func:`promp.learning.em_seconds_estimate`."""
 
 _TIMES_HELP = """\
 times: --time-column NAME (or an index for .npy), or --dt DT; by default a column (or .npz
@@ -144,6 +145,16 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _nonnegative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
 def _numbers(text: str, option: str) -> list[float]:
     parts = text.split(",")
     if any(not p.strip() for p in parts):
@@ -177,7 +188,8 @@ def _parse_via(text: str) -> tuple[float, list[float], float | None]:
 
 
 # options whose value may start with '-' (a negative number): argparse would read it as an option
-_SIGNED_OPTIONS = ("--at", "--position", "--velocity", "--via", "--std", "--velocity-std")
+_SIGNED_OPTIONS: tuple[str, ...] = ("--at", "--position", "--velocity", "--via", "--std")
+_SIGNED_OPTIONS += ("--velocity-std", "--tol", "--prior-strength")  # negatives: reported as such
 _NEGATIVE = re.compile(r"^-(\d|\.\d)")
 
 
@@ -248,6 +260,16 @@ def build_parser() -> argparse.ArgumentParser:
         default="em",
         help="em: EM with a prior, also learns the observation noise (default); "
         "two_stage: least squares per demo, then mean and covariance",
+    )
+    p.add_argument("--max-iter", type=_positive_int, metavar="N", help="EM: most iterations (300)")
+    p.add_argument(
+        "--tol", type=_nonnegative_float, metavar="X", help="EM: relative tolerance (1e-7)"
+    )
+    p.add_argument(
+        "--prior-strength",
+        type=_positive_float,
+        metavar="S",
+        help="EM: pseudo-demonstrations of the covariance prior (1)",
     )
     p.set_defaults(func=_cmd_fit)
 
@@ -433,19 +455,24 @@ class _EMBar:
         self._bar.close()
 
 
-def _em_progress(enabled: bool) -> _EMBar | None:
+def _em_progress(enabled: bool, max_iter: int) -> _EMBar | None:
     if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return _EMBar(tqdm(desc="promp: EM", unit="it", file=sys.stderr, leave=False))
+    bar = tqdm(desc="promp: EM", total=max_iter, unit="it", file=sys.stderr, leave=False)
+    return _EMBar(bar)
 
 
 # --------------------------------------------------------------------------- commands
 def _cmd_fit(args: argparse.Namespace) -> int:
     _check_output(args.output)
+    em_only = (("--max-iter", args.max_iter), ("--tol", args.tol))
+    given = [k for k, v in em_only + (("--prior-strength", args.prior_strength),) if v is not None]
+    if args.method != "em" and given:
+        raise CLIError(f"{given[0]} is an EM setting; it needs --method em")
     many = len(args.demos) >= PROGRESS_MIN_DEMOS
     data = _read(args, args.demos, progress=many)
     if data.times is None:
@@ -454,13 +481,18 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             "--time-column NAME or --dt DT"
         )
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
-    if many:
+    max_iter = 300 if args.max_iter is None else args.max_iter
+    slow = args.method == "em" and (
+        em_seconds_estimate([len(y) for y in data.demos], data.n_dofs, args.n_basis, max_iter)
+        > PROGRESS_MIN_SECONDS
+    )
+    if many or slow:
         _status(
             f"fitting {data.n_demos} demonstrations ({data.n_dofs} DoFs, {args.n_basis} "
             f"{args.basis} basis functions, {args.method}) ..."
         )
     start = time.perf_counter()
-    bar = _em_progress(many and args.method == "em")
+    bar = _em_progress(slow, max_iter)
     try:
         model = ProMP.fit(
             list(data.demos),
@@ -469,18 +501,21 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             method=args.method,
             dof_names=data.dof_names,
             callback=bar,
+            max_iter=max_iter,
+            tol=1e-7 if args.tol is None else args.tol,
+            prior_strength=args.prior_strength,
         )
     finally:
         if bar is not None:
             bar.close()
-    if many:
+    if many or slow:
         _status(f"done in {time.perf_counter() - start:.1f} s")
     model.save(args.output)
-    info = model.fit_info or {}
-    how = str(info.get("method", args.method))
-    if how == "em":
-        how += f": {info.get('n_iter')} iterations, " + (
-            "converged" if info.get("converged") else "NOT converged"
+    info = model.fit_info
+    how = args.method if info is None or info.method is None else info.method
+    if info is not None and how == "em":
+        how += f": {info.n_iter} iterations, " + (
+            "converged" if info.converged else "NOT converged"
         )
     print(
         f"wrote {args.output}: {data.n_demos} demonstrations, {_dof_label(model)}, "
@@ -517,36 +552,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
             + (f", batched: {model.batch_shape[0]} targets" if model.batch_shape else ""),
         )
     )
-    if model.observation_noise is not None:
-        rows.append(
-            (
-                "noise std",
-                ", ".join(
-                    f"{n} {s:.4g}" for n, s in zip(names, model.observation_noise, strict=True)
-                ),
-            )
-        )
     info = model.fit_info
-    if info:
-        learner = str(info.get("method", "unknown"))
-        learner += {"em": " (EM with a prior)", "two_stage": " (two-stage estimate)"}.get(
-            learner, ""
+    if model.observation_noise is not None and (info is None or info.noise_std is None):
+        noise = ", ".join(
+            f"{n} {s:.4g}" for n, s in zip(names, model.observation_noise, strict=True)
         )
-        if info.get("n_demos") is not None:
-            learner += f", {info['n_demos']} demonstrations"
-        rows.append(("learner", learner))
-        if info.get("n_iter") is not None:
-            conv = info.get("converged")
-            rows.append(
-                (
-                    "iterations",
-                    f"{info['n_iter']}"
-                    + ("" if conv is None else " (converged)" if conv else " (not converged)"),
-                )
-            )
-        ll = info.get("log_likelihood")
-        if isinstance(ll, (int, float)):
-            rows.append(("log-likelihood", f"{ll:.6g}"))
+        rows.append(("noise std", noise))
+    if info is not None:
+        rows.extend(info.rows(names))
     else:
         rows.append(("learner", "unknown (no fit information in the file)"))
     for i, vp in enumerate(model.via_points):

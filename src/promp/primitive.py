@@ -34,7 +34,8 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
-from .learning import demo_statistics, fit_em, fit_two_stage
+from .fitting import FitInfo, check_fit_info, fit_info_from, prepare_demos, resolve_prior
+from .learning import EMPrior, demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
 
@@ -178,11 +179,12 @@ class ProMP:
     observation_noise: FloatArray | None = None
     dof_names: tuple[str, ...] | None = None
     via_points: tuple[ViaPoint, ...] = ()
-    fit_info: dict[str, Any] | None = field(default=None, repr=False)
+    fit_info: FitInfo | None = field(default=None, repr=False)
     _validate: InitVar[bool] = True
 
     def __post_init__(self, _validate: bool = True) -> None:
         basis = check_basis(self.basis)
+        object.__setattr__(self, "fit_info", check_fit_info(self.fit_info))
         if _validate:
             mean = check_array(self.weight_mean, "weight_mean", ndim=(1, 2))
         else:
@@ -273,45 +275,80 @@ class ProMP:
         dof_names: Sequence[str] | None = None,
         max_iter: int = 300,
         tol: float = 1e-7,
-        prior_strength: float = 1.0,
-        prior_scale: float = 0.1,
+        prior_strength: float | None = None,
+        prior_scale: float | None = None,
+        prior: EMPrior | None = None,
         ridge: float = 1e-8,
         callback: Callable[[int, float], None] | None = None,
     ) -> ProMP:
         """Learn a ProMP from demonstrations of possibly different lengths and durations.
 
+        Each demo is mapped onto the phase ``z in [0, 1]`` by its own time span; the nominal
+        duration is the mean demo duration. The weight distribution is learned by EM (seed
+        eq. 3 with conjugate priors, :class:`promp.EMPrior`) or the two-stage estimate, from
+        statistics of the centred data (so positions far from zero lose no precision).
+
         Parameters
         ----------
-        demos : sequence of (n_steps_i, n_dofs) arrays, or a (n_demos, n_steps, n_dofs) array.
-        basis : the basis (its ``n_basis`` sets the weights per DoF).
-        times : one strictly increasing 1-D time array per demo (any start), or
-        dt : a common sampling period in seconds.
-        phases : optional explicit phase arrays ``z_i`` per demo (e.g. a learned, non-uniform
-            phase); overrides the linear time normalisation.
-        period : for a periodic basis: demos may span several periods of this length (phase
+        demos : sequence of array_like or array_like
+            ``(n_steps_i, n_dofs)`` arrays, one per demonstration, or one
+            ``(n_demos, n_steps, n_dofs)`` array.
+        basis : GaussianBasis or VonMisesBasis
+            The basis; its ``n_basis`` sets the weights per DoF.
+        times : sequence of array_like, optional
+            One strictly increasing time array per demo, in seconds (any start). Give
+            ``times`` or ``dt``.
+        dt : float, optional
+            A common sampling period in seconds.
+        phases : sequence of array_like, optional
+            Explicit phase arrays ``z_i`` per demo (e.g. a learned, non-uniform phase);
+            overrides the linear time normalisation.
+        period : float, optional
+            For a periodic basis: demos may span several periods of this length (phase
             ``(t - t_0) / period``); the primitive's duration is then one period.
-        method : "em" (default; EM with a Normal-inverse-Wishart-type prior, also estimates the
-            observation noise) or "two_stage" (ridge per demo, then sample mean/covariance).
-        dof_names : names kept in the model.
-        max_iter, tol, prior_strength, prior_scale : EM settings, see
-            :func:`promp.learning.fit_em`.
-        ridge : relative ridge of the per-demo least squares.
-        callback : EM only: called as ``callback(iteration, log_posterior)`` each iteration
-            (for progress bars).
-
-        Each demo is mapped onto ``z in [0, 1]`` by its own time span; the nominal duration is
-        the mean demo duration.
+        method : {"em", "two_stage"}, default "em"
+            "em": EM with a Normal-inverse-Wishart-type prior, which also estimates the
+            observation noise; "two_stage": ridge per demo, then sample mean and covariance.
+        dof_names : sequence of str, optional
+            Names kept in the model.
+        max_iter : int, default 300
+            EM's most iterations.
+        tol : float, default 1e-7
+            EM stops when the relative change of its objective is at most ``tol``.
+        prior_strength : float, optional
+            Shortcut for ``prior=EMPrior(strength=...)`` (default 1.0).
+        prior_scale : float, optional
+            Shortcut for ``prior=EMPrior(scale=...)`` (default 0.1).
+        prior : EMPrior, optional
+            The full EM prior; not together with the shortcuts, and only with ``method="em"``.
+        ridge : float, default 1e-8
+            Relative ridge of the per-demo least squares (shrinking towards each DoF's mean
+            position).
+        callback : callable, optional
+            EM only: called as ``callback(iteration, log_posterior)`` each iteration (for
+            progress bars).
 
         Returns
         -------
         ProMP
-            With ``fit_info`` holding the learner, iterations, convergence and log-likelihood.
+            With ``fit_info`` (a :class:`promp.FitInfo`) holding the learner, iterations,
+            convergence, log-likelihood, noise estimate, prior and the demos' durations.
 
         Raises
         ------
-        ValueError, TypeError
-            For empty or non-finite demos, mismatched DoFs or time lengths, non-increasing
-            times, or a bad ``method``.
+        ValueError
+            Empty or non-finite demos, mismatched DoFs or time lengths, non-increasing times,
+            a bad ``method``, or a prior out of range or of the wrong size.
+        TypeError
+            Inputs of the wrong kind (e.g. ``prior`` not an EMPrior).
+
+        Warns
+        -----
+        PlausibilityWarning
+            A demonstration with fewer time steps than DoFs (probably transposed), or
+            ``n_basis`` larger than the shortest demonstration's number of samples.
+        ConvergenceWarning
+            EM reached ``max_iter`` before ``tol``.
 
         Examples
         --------
@@ -320,116 +357,39 @@ class ProMP:
         >>> times = [np.linspace(0, d, n) for d, n in ((1.0, 60), (1.2, 80), (0.9, 50))]
         >>> demos = [np.sin(np.pi * t / t[-1])[:, None] * rng.normal(1, 0.1) for t in times]
         >>> p = promp.ProMP.fit(demos, promp.GaussianBasis(6), times=times)
-        >>> round(p.duration, 3), p.fit_info["method"], p.fit_info["converged"]
+        >>> round(p.duration, 3), p.fit_info.method, p.fit_info.converged
         (1.033, 'em', True)
         >>> q = promp.ProMP.fit(demos, promp.GaussianBasis(6), times=times, method="two_stage")
-        >>> q.fit_info["method"]
+        >>> q.fit_info.method
         'two_stage'
         """
         basis = check_basis(basis)
-        ys = [
-            check_array(y, f"demos[{i}]", ndim=2)
-            for i, y in enumerate(check_sequence(demos, "demos"))
-        ]
-        n_dofs = ys[0].shape[1]
-        for i, y in enumerate(ys):
-            if y.shape[1] != n_dofs:
-                raise ValueError(
-                    f"`demos[{i}]` has {y.shape[1]} DoFs, expected {n_dofs} like demos[0]"
-                )
         if method not in ("em", "two_stage"):
             raise ValueError(f"`method` must be 'em' or 'two_stage', got {method!r}")
-        n = len(ys)
-        if phases is not None:
-            zs = [
-                check_times(z, f"phases[{i}]")
-                for i, z in enumerate(check_sequence(phases, "phases"))
-            ]
-            if len(zs) != n:
-                raise ValueError(f"`phases` must have {n} arrays (one per demo), got {len(zs)}")
-            spans = None
-        else:
-            if (times is None) == (dt is None):
-                raise ValueError("give exactly one of `times` (one array per demo) or `dt`")
-            if dt is not None:
-                step = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
-                ts = [np.arange(y.shape[0]) * step for y in ys]
-            else:
-                tl = check_sequence(times, "times")
-                if len(tl) != n:
-                    raise ValueError(f"`times` must have {n} arrays (one per demo), got {len(tl)}")
-                ts = [check_times(t, f"times[{i}]") for i, t in enumerate(tl)]
-            for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
-                if t.shape[0] != y.shape[0]:
-                    raise ValueError(
-                        f"`times[{i}]` has {t.shape[0]} entries but `demos[{i}]` has "
-                        f"{y.shape[0]} steps"
-                    )
-                if t.shape[0] < 2:
-                    raise ValueError(f"`demos[{i}]` needs at least 2 steps, got {t.shape[0]}")
-            spans = np.array([t[-1] - t[0] for t in ts])
-            if period is not None:
-                per = check_scalar(period, "period", low=0.0, low_inclusive=False)
-                if not basis.periodic:
-                    raise ValueError("`period` needs a periodic basis (VonMisesBasis)")
-                zs = [(t - t[0]) / per for t in ts]
-            else:
-                zs = [(t - t[0]) / (t[-1] - t[0]) for t in ts]
-        for i, (z, y) in enumerate(zip(zs, ys, strict=True)):
-            if z.shape[0] != y.shape[0]:
-                raise ValueError(f"`phases[{i}]` has {z.shape[0]} entries, demo has {y.shape[0]}")
-        if not basis.periodic:
-            for i, z in enumerate(zs):
-                if z[0] < -1e-9 or z[-1] > 1 + 1e-9:
-                    raise ValueError(f"`phases[{i}]` must lie in [0, 1] for a stroke basis")
-        # group demos that share a phase grid: they share P^T P
-        keys: dict[bytes, int] = {}
-        group = np.empty(n, dtype=np.intp)
-        grids: list[FloatArray] = []
-        for i, z in enumerate(zs):
-            # grids equal up to round-off (same length, other dt) share one basis matrix
-            key = np.round(z, 12).tobytes()
-            if key not in keys:
-                keys[key] = len(grids)
-                grids.append(_flush_tiny(basis(z)))
-            group[i] = keys[key]
-        stats = demo_statistics(grids, group, ys)
+        prep = prepare_demos(demos, basis, times=times, dt=dt, phases=phases, period=period)
+        n_weights = basis.n_basis * prep.n_dofs
+        em_prior = resolve_prior(prior, prior_strength, prior_scale, method, n_weights)
+        ridge = check_scalar(ridge, "ridge", low=0.0)
+        if method == "em":
+            max_iter = check_int(max_iter, "max_iter", low=1)
+            tol = check_scalar(tol, "tol", low=0.0)
+        grids = [_flush_tiny(basis(z)) for z in prep.grid_phases]
+        stats = demo_statistics(grids, prep.group, list(prep.positions))
         if method == "em":
             res = fit_em(
-                stats,
-                max_iter=check_int(max_iter, "max_iter", low=1),
-                tol=check_scalar(tol, "tol", low=0.0),
-                prior_strength=check_scalar(
-                    prior_strength, "prior_strength", low=0.0, low_inclusive=False
-                ),
-                prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0, low_inclusive=False),
-                ridge=check_scalar(ridge, "ridge", low=0.0),
-                callback=callback,
+                stats, prior=em_prior, max_iter=max_iter, tol=tol, ridge=ridge, callback=callback
             )
         else:
-            res = fit_two_stage(stats, ridge=check_scalar(ridge, "ridge", low=0.0))
-        if period is not None:
-            duration = float(period)
-        elif spans is not None:
-            duration = float(np.mean(spans))
-        else:
-            duration = 1.0
-        info = {
-            "method": res.method,
-            "n_demos": n,
-            "n_iter": res.n_iter,
-            "converged": res.converged,
-            "log_likelihood": float(res.log_likelihood[-1]) if res.log_likelihood.size else None,
-            "log_likelihood_history": res.log_likelihood.tolist(),
-        }
+            res = fit_two_stage(stats, ridge=ridge)
         return cls(
             basis=basis,
             weight_mean=res.weight_mean,
             weight_cov=res.weight_cov,
-            duration=duration,
+            duration=prep.duration,
             observation_noise=np.sqrt(res.noise_var),
             dof_names=None if dof_names is None else tuple(dof_names),
-            fit_info=info,
+            fit_info=fit_info_from(res, prep, em_prior),
+            _validate=False,  # symmetric PSD by construction (EM's factorised it)
         )
 
     # ---------------------------------------------------------------------- features
@@ -869,7 +829,7 @@ class ProMP:
             "weight_cov": self.weight_cov,
             "observation_noise": self.observation_noise,
             "dof_names": None if self.dof_names is None else list(self.dof_names),
-            "fit_info": self.fit_info,
+            "fit_info": None if self.fit_info is None else self.fit_info.to_dict(),
             "via_points": [
                 {
                     "t": v.t,
