@@ -20,10 +20,9 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.stats import multivariate_normal
 
 from promp import FeedbackController, GaussianBasis, ProMP, ViaPoint, simulate
-from promp.control import _noise_factors
+from promp._linalg import psd_factor, symmetrize_inplace
 from promp.gaussian import symmetrize
 from promp.plant import discrete_matrices
-from promp.primitive import _symmetrize_inplace
 
 DURATION = 2.0
 
@@ -233,7 +232,7 @@ def test_position_cov_matches_dense(n_steps):
 def test_tiled_symmetrize_equals_plain_entry_for_entry(m, block):
     a = np.random.default_rng(m).standard_normal((m, m))
     want = symmetrize(a)
-    got = _symmetrize_inplace(a.copy(), block=block)
+    got = symmetrize_inplace(a.copy(), block=block)
     assert_array_equal(got, want)
 
 
@@ -275,7 +274,7 @@ def test_simulate_equals_plain_recursion():
     d, n, dt = ctl.n_dofs, ctl.n_steps, ctl.dt
     w, v = np.linalg.eigh(ctl.initial_cov)
     y = ctl.initial_mean + gen.standard_normal((nr, 2 * d)) @ (v * np.sqrt(np.maximum(w, 0))).T
-    fac = _noise_factors(ctl.control_noise[:-1], dt)
+    fac = psd_factor(ctl.control_noise[:-1] / dt, rank_tol=0.0)
     eps = np.einsum("trd,ted->tre", gen.standard_normal((n - 1, nr, d)), fac)
     ad, bd = discrete_matrices(d, dt)
     states, controls = [y], []

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import frozen_copy as frozen_copy  # re-exported: the one home is _linalg
+
 FloatArray = NDArray[np.float64]
 
 
@@ -24,13 +26,6 @@ class PlausibilityWarning(UserWarning):
     mean, or a demonstration with fewer time steps than degrees of freedom (probably
     transposed). The computation goes on; the warning says what looked wrong.
     """
-
-
-def frozen_copy(a: ArrayLike) -> FloatArray:
-    """A read-only float64 copy: how values store the arrays they are given."""
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def _describe(x: Any) -> str:

@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import clip_psd, psd_factor, solve_psd, sqrt_factor, symmetrize, tri_solve
+from ._linalg import frozen_copy as _ro
 from ._validation import check_array, check_covariance, check_int, check_rng
-from ._validation import frozen_copy as _ro
-from .gaussian import symmetrize
 from .plant import continuous_matrices, discrete_matrices
 from .trajectory import TrajectoryDistribution
 
@@ -55,18 +55,6 @@ def uniform_dt(t: FloatArray, *, min_steps: int = 3, who: str = "the controller"
             "np.linspace(t0, t1, n)"
         )
     return dt
-
-
-def _clip_psd(a: FloatArray) -> FloatArray:
-    """Batched symmetric PSD projection (eigenvalues clipped at zero)."""
-    a = symmetrize(a)
-    try:  # already positive definite everywhere (the usual case): nothing to clip
-        np.linalg.cholesky(a)
-        return a
-    except np.linalg.LinAlgError:
-        pass
-    w, v = np.linalg.eigh(a)
-    return symmetrize((v * np.maximum(w, 0.0)[..., None, :]) @ np.swapaxes(v, -1, -2))
 
 
 def _regularizer(dist: TrajectoryDistribution, regularization: Any) -> FloatArray:
@@ -91,52 +79,7 @@ def _regularizer(dist: TrajectoryDistribution, regularization: Any) -> FloatArra
     return check_covariance(r, "regularization", s)
 
 
-def _tri_solve(lf: FloatArray, b: FloatArray, *, transpose: bool = False) -> FloatArray:
-    """Solve ``L X = B`` (or ``L^T X = B``) for a batch of small lower-triangular ``L``.
-
-    Substitution row by row, vectorised over the batch: for thousands of 14 x 14 systems this
-    is several times faster than a batched LU solve, which pays a LAPACK call per matrix.
-    """
-    m = lf.shape[-1]
-    x = np.empty(np.broadcast_shapes(lf.shape[:-2], b.shape[:-2]) + b.shape[-2:])
-    rows = range(m - 1, -1, -1) if transpose else range(m)
-    for i in rows:
-        if transpose:  # row i of L^T is column i of L, entries below the diagonal
-            acc = np.einsum("nj,njk->nk", lf[:, i + 1 :, i], x[:, i + 1 :])
-        else:
-            acc = np.einsum("nj,njk->nk", lf[:, i, :i], x[:, :i])
-        x[:, i] = (b[:, i] - acc) / lf[:, i, i, None]
-    return x
-
-
-def _cholesky(a: FloatArray, what: str) -> FloatArray:
-    try:
-        return np.asarray(np.linalg.cholesky(a), dtype=np.float64)
-    except np.linalg.LinAlgError:
-        bad = [i for i in range(a.shape[0]) if np.linalg.eigvalsh(a[i])[0] <= 0][:1]
-        raise ValueError(
-            f"{what} is singular at step {bad[0] if bad else '?'}; pass a larger "
-            "`regularization` (the variance of the robot's state measurement)"
-        ) from None
-
-
-def _solve_psd(a: FloatArray, b: FloatArray, what: str) -> FloatArray:
-    """``a^{-1} b`` for a batch of SPD matrices, by Cholesky."""
-    c = _cholesky(a, what)
-    return _tri_solve(c, _tri_solve(c, b), transpose=True)
-
-
-def _psd_sqrt_factor(a: FloatArray) -> FloatArray:
-    """A batch of factors ``X`` with ``X X^T = a`` for symmetric ``a``, negative parts clipped.
-
-    Cholesky where every matrix is positive definite (the usual case), else eigenvalues.
-    """
-    try:
-        return np.asarray(np.linalg.cholesky(a), dtype=np.float64)
-    except np.linalg.LinAlgError:
-        ev, vec = np.linalg.eigh(a)
-        return vec * np.sqrt(np.maximum(ev, 0.0))[..., None, :]
-
+_REMEDY = "pass a larger `regularization` (the variance of the robot's state measurement)"
 
 _NOT_FINITE = (
     "controller {name} is not finite; the distribution's covariance is too close to "
@@ -190,13 +133,13 @@ def _match_moments(
     s12 = s12_0 + jm[None] @ gr
     w = symmetrize(w_0 + gain_0 @ gr)
     jjt = np.asarray(np.linalg.cholesky(symmetrize(j @ jt)), dtype=np.float64)
-    g_par = np.swapaxes(jt @ _tri_solve(jjt, _tri_solve(jjt, s12), transpose=True), -1, -2)
+    g_par = np.swapaxes(jt @ tri_solve(jjt, tri_solve(jjt, s12), transpose=True), -1, -2)
     r = symmetrize(w - g_par @ np.swapaxes(g_par, -1, -2))
-    r_fac = _psd_sqrt_factor(r)  # any X with X X^T = R; the rotation is fitted below
+    r_fac = sqrt_factor(r)  # any X with X X^T = R; the rotation is fitted below
     us, _, vt = np.linalg.svd(np.swapaxes(r_fac, -1, -2) @ c)
     g = g_par + r_fac @ (us @ vt) @ np.swapaxes(q_perp, -1, -2)
     # G = g L^-1, i.e. L^T G^T = g^T
-    gain_g = np.swapaxes(_tri_solve(lf, np.swapaxes(g, -1, -2), transpose=True), -1, -2)
+    gain_g = np.swapaxes(tri_solve(lf, np.swapaxes(g, -1, -2), transpose=True), -1, -2)
     ev = np.linalg.eigvalsh(r) if warn else np.zeros((r.shape[0], 1))
     floor = 1e-6 * np.abs(np.trace(w, axis1=1, axis2=2))[:, None]
     short = ev[:, 0] < -floor[:, 0]
@@ -312,12 +255,12 @@ class FeedbackController:
         derived_noise = None
         if dist.cross_cov is not None:
             c = dist.cross_cov  # (n-1, 2D, 2D) = Cov(y_t, y_{t+1})
-            ft = _solve_psd(sig_r[:-1], c, "Sigma_t + regularization")  # F^T
+            ft = solve_psd(sig_r[:-1], c, "Sigma_t + regularization", _REMEDY)  # F^T
             f = np.swapaxes(ft, -1, -2)
             # Noise that makes the next covariance exact for the regularised gain:
             # Q = Sigma_{t+1} - F Sigma_t F^T >= Sigma_{t+1} - C^T Sigma_t^-1 C >= 0.
             q = sig[1:] - f @ sig[:-1] @ ft
-            derived_noise = _clip_psd(dt * (bd_pinv @ q @ np.swapaxes(bd_pinv, -1, -2)))
+            derived_noise = clip_psd(dt * (bd_pinv @ q @ np.swapaxes(bd_pinv, -1, -2)))
         elif method == "discrete":
             raise ValueError(
                 "the discrete design needs `dist.cross_cov` (Cov(y_t, y_t+1)); use a "
@@ -371,7 +314,7 @@ class FeedbackController:
             # B^+ (Cov(ydot, y) - A Sigma - B Sigma_u B^T / 2): the velocity rows
             m = rate.copy()
             m[:, :, d:] -= 0.5 * su
-            gain = np.swapaxes(_solve_psd(sig_r, np.swapaxes(m, -1, -2), "Sigma_t"), -1, -2)
+            gain = np.swapaxes(solve_psd(sig_r, np.swapaxes(m, -1, -2), "Sigma_t", _REMEDY), -1, -2)
             acl = a[None] + b[None] @ gain
             ff = dist.mean_dot[:, d:] - np.einsum("tij,tj->ti", acl, mu)[:, d:]
         for name, v in (("K", gain), ("k", ff)):
@@ -431,11 +374,6 @@ class Rollouts:
     controls: FloatArray
 
 
-def _noise_factors(su: FloatArray, dt: float) -> FloatArray:
-    w, v = np.linalg.eigh(symmetrize(su / dt))
-    return v * np.sqrt(np.maximum(w, 0.0))[..., None, :]
-
-
 _DIVERGES = (
     "the closed loop diverges ({what} overflow): the controller's gains are too large "
     "for its time step; derive it on a finer grid, with method='discrete', or with a "
@@ -483,8 +421,7 @@ def simulate(
     n, d, dt = controller.n_steps, controller.n_dofs, controller.dt
     s = 2 * d
     if initial_state is None:
-        w, v = np.linalg.eigh(controller.initial_cov)
-        fac = v * np.sqrt(np.maximum(w, 0.0))
+        fac = psd_factor(controller.initial_cov, rank_tol=0.0)
         y0 = controller.initial_mean + gen.standard_normal((nr, s)) @ fac.T
     else:
         y0 = check_array(initial_state, "initial_state", ndim=(1, 2))
@@ -494,7 +431,9 @@ def simulate(
             )
         y0 = np.broadcast_to(y0, (nr, s))
     ad, bd = discrete_matrices(d, dt)
-    fac_t = np.swapaxes(_noise_factors(controller.control_noise[:-1], dt), -1, -2)  # (n-1, D, D)
+    fac_t = np.swapaxes(
+        psd_factor(controller.control_noise[:-1] / dt, rank_tol=0.0), -1, -2
+    )  # (n-1, D, D)
     # Time-major storage, so each step writes contiguous rows; the noise is drawn step by step
     # into one buffer (the same stream as one (n-1, n_rollouts, D) draw, without two more
     # arrays of that size, whose page faults cost more than the arithmetic).

@@ -58,6 +58,8 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from . import plant
+from ._linalg import frozen_copy as _readonly
+from ._linalg import psd_factor
 from ._validation import (
     check_array,
     check_covariance,
@@ -71,12 +73,6 @@ FloatArray = NDArray[np.float64]
 
 DEFAULT_ALPHA_X = float(np.log(100.0))
 """``-ln(0.01)``: the phase decays to ``x(duration) = 0.01``, so the forcing term has faded."""
-
-
-def _readonly(a: FloatArray) -> FloatArray:
-    a = np.array(a, dtype=np.float64, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def _vector(x: ArrayLike, name: str, n: int) -> FloatArray:
@@ -524,8 +520,7 @@ def _noise_factor(control_noise: ArrayLike, n: int) -> FloatArray:
         c = np.full(n, float(c.reshape(-1)[0]))
     if c.ndim == 2:
         cov = check_covariance(c, "control_noise", n)
-        ev, vec = np.linalg.eigh(cov)
-        return vec * np.sqrt(np.clip(ev, 0.0, None))
+        return psd_factor(cov, rank_tol=0.0)
     if c.ndim == 1 and c.shape != (n,):
         raise ValueError(
             f"`control_noise` must be a scalar, shape ({n},) or ({n}, {n}), got {c.shape}"

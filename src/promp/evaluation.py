@@ -35,11 +35,12 @@ import sys
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import frozen_copy as _ro
 from ._validation import check_array, check_int, check_scalar, check_times
 from .basis import GaussianBasis
 from .datasets.lasa import lasa_names, load_lasa
@@ -63,12 +64,6 @@ IntArray = NDArray[np.intp]
 TIME_MAPPING = "linear onto [0, model.duration], as ProMP.fit maps each training demonstration"
 _METHODS = ("em", "two_stage")
 _LABELS = {"em": "EM", "two_stage": "two-stage"}
-
-
-def _ro(a: ArrayLike, dtype: Any = np.float64) -> NDArray[Any]:
-    out = np.array(a, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def map_times(times: ArrayLike, duration: float) -> FloatArray:

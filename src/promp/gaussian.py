@@ -18,6 +18,8 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from ._linalg import psd_factor, symmetrize
+
 FloatArray = NDArray[np.float64]
 
 
@@ -30,23 +32,6 @@ class Gaussian(NamedTuple):
 
 class ConditioningError(ValueError):
     """Exact observations that contradict each other or the prior's support."""
-
-
-def symmetrize(a: FloatArray) -> FloatArray:
-    """``(A + A^T) / 2`` over the last two axes."""
-    return 0.5 * (a + np.swapaxes(a, -1, -2))
-
-
-def psd_factor(cov: FloatArray, *, rank_tol: float = 1e-12) -> FloatArray:
-    """A factor ``L`` with ``L L^T = cov`` for a symmetric PSD matrix, also when singular.
-
-    Uses ``eigh`` and clips eigenvalues below ``rank_tol * max_eig`` to zero, so round-off
-    negatives of a rank-deficient covariance never turn into NaN.
-    """
-    w, v = np.linalg.eigh(symmetrize(cov))
-    top = float(w[-1]) if w.size else 0.0
-    w = np.where(w > rank_tol * max(top, 0.0), w, 0.0)
-    return v * np.sqrt(w)
 
 
 def _robust_pinv_solve(

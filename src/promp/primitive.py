@@ -22,6 +22,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._linalg import adopt as _adopt
+from ._linalg import frozen_copy as _ro
+from ._linalg import psd_factor, symmetrize_inplace
 from ._validation import (
     check_array,
     check_covariance,
@@ -32,42 +35,12 @@ from ._validation import (
     check_std,
     check_times,
 )
-from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
 from .learning import demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
 
 FloatArray = NDArray[np.float64]
-
-
-def _adopt(a: Any) -> FloatArray:
-    """An internal result for a new value: a frozen float64 array is shared, not copied.
-
-    Only for ``_validate=False``: our operations freeze the arrays they own (e.g. a batch of
-    posterior means) before handing them over; anything else is copied as usual.
-    """
-    if isinstance(a, np.ndarray) and a.dtype == np.float64 and not a.flags.writeable:
-        return a
-    return np.array(a, dtype=np.float64, copy=True)
-
-
-def _symmetrize_inplace(c: FloatArray, block: int = 256) -> FloatArray:
-    """``(C + C^T) / 2`` of a square matrix, written into ``c`` tile by tile, and returned.
-
-    Equal entry for entry to :func:`promp.gaussian.symmetrize`, without its two temporaries
-    of the full size and its cache-hostile full transpose (this matrix can hold 10^8 entries).
-    """
-    m = c.shape[0]
-    for i in range(0, m, block):
-        u = c[i : i + block, i : i + block]
-        u[...] = 0.5 * (u + u.T)
-        for j in range(i + block, m, block):
-            u, low = c[i : i + block, j : j + block], c[j : j + block, i : i + block]
-            avg = 0.5 * (u + low.T)
-            u[...] = avg
-            low[...] = avg.T
-    return c
 
 
 def _flush_tiny(a: FloatArray) -> FloatArray:
@@ -569,7 +542,7 @@ class ProMP:
         # A[d, k, s, e] = sum_l S[d, k, e, l] P[s, l]
         a4 = (self.weight_cov.reshape(d * k * d, k) @ p0.T).reshape(d, k, d, n)
         a2 = a4.transpose(1, 0, 3, 2).reshape(k, d * n * d)
-        return _symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
+        return symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
 
     def mean_positions(self, t: ArrayLike) -> FloatArray:
         """Mean positions ``(..., n_steps, n_dofs)``.
@@ -633,7 +606,7 @@ class ProMP:
     def _factor(self) -> FloatArray:
         cached = self.__dict__.get("_factor_cache")
         if cached is None:
-            cached = gaussian.psd_factor(self.weight_cov)
+            cached = psd_factor(self.weight_cov)
             object.__setattr__(self, "_factor_cache", cached)
         return cached
 

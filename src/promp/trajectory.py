@@ -16,18 +16,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import frozen_copy, symmetrize
 from ._validation import check_array, check_increasing
-from .gaussian import batched_product, symmetrize
+from .gaussian import batched_product
 
 FloatArray = NDArray[np.float64]
-
-
-def _frozen(a: FloatArray | None) -> FloatArray | None:
-    if a is None:
-        return None
-    a = np.array(a, dtype=np.float64, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,12 +90,12 @@ class TrajectoryDistribution:
                     raise ValueError(f"`{name}` must have shape {shape}, got {v.shape}")
                 if _validate and name == "observation_noise" and np.any(v < 0):
                     raise ValueError(f"`observation_noise` variances must be >= 0, got {v.min()!r}")
-                object.__setattr__(self, name, _frozen(v))
+                object.__setattr__(self, name, frozen_copy(v))
         if _validate:
             _check_step_covariances(cov)
-        object.__setattr__(self, "t", _frozen(t))
-        object.__setattr__(self, "mean", _frozen(mean))
-        object.__setattr__(self, "cov", _frozen(symmetrize(cov)))
+        object.__setattr__(self, "t", frozen_copy(t))
+        object.__setattr__(self, "mean", frozen_copy(mean))
+        object.__setattr__(self, "cov", frozen_copy(symmetrize(cov)))
 
     # ----------------------------------------------------------------- shapes and views
     @property

@@ -55,6 +55,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from promp import plant
+from promp._linalg import frozen_copy as _frozen
+from promp._linalg import psd_factor
 from promp._validation import (
     check_array,
     check_covariance,
@@ -91,12 +93,6 @@ def _as_sequence(x: Any, name: str, item_ndim: int) -> list[Any]:
             )
         return list(x)
     return check_sequence(x, name)
-
-
-def _frozen(x: ArrayLike) -> FloatArray:
-    arr = np.array(x, dtype=np.float64, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 def _frozen_tuple(xs: Sequence[ArrayLike]) -> tuple[FloatArray, ...]:
@@ -385,12 +381,6 @@ def _tracking_lqr(
     return gains, feedforward
 
 
-def _psd_sqrt(cov: FloatArray) -> FloatArray:
-    """``L`` with ``L L' = cov`` for a PSD (possibly singular) ``cov``."""
-    vals, vecs = np.linalg.eigh(cov)
-    return vecs * np.sqrt(np.clip(vals, 0.0, None))
-
-
 def _optimal_control_demos(
     *,
     n_dofs: int,
@@ -438,7 +428,7 @@ def _optimal_control_demos(
     u = np.empty((n_steps, n_demos, n_dofs))
     x[0, :, :n_dofs] = start + start_noise[:, :n_dofs] * start_std
     x[0, :, n_dofs:] = start_noise[:, n_dofs:] * start_velocity_std
-    noise_sqrt = _psd_sqrt(noise / dt)
+    noise_sqrt = psd_factor(noise / dt, rank_tol=0.0)
     for k in range(n_steps):
         u[k] = -x[k] @ gains[k].T - feedforward[which, k]
         x[k + 1] = plant.step(x[k], u[k] + step_noise[k] @ noise_sqrt.T, dt)

@@ -50,6 +50,8 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import frozen_copy as _readonly
+from promp._linalg import psd_factor
 from promp._validation import (
     check_array,
     check_covariance,
@@ -75,12 +77,6 @@ def _import_mujoco() -> Any:
     except ImportError as exc:
         raise ImportError(_INSTALL_HINT) from exc
     return mujoco
-
-
-def _readonly(x: ArrayLike) -> FloatArray:
-    x = np.array(x, dtype=np.float64, copy=True)
-    x.setflags(write=False)
-    return x
 
 
 def load_arm_model(path: str | Path | None = None) -> mujoco.MjModel:
@@ -557,8 +553,7 @@ class ArmSimulator:
             noise = np.zeros((n_steps, d))
         else:
             sigma_u = check_covariance(control_noise, "control_noise", d)
-            w, v = np.linalg.eigh(sigma_u / dt)
-            root = v * np.sqrt(np.clip(w, 0.0, None))
+            root = psd_factor(sigma_u / dt, rank_tol=0.0)
             noise = gen.standard_normal((n_steps, d)) @ root.T
 
         if acceleration_profile == "zoh":

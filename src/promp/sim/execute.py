@@ -38,11 +38,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import frozen_copy as _ro
+from promp._linalg import psd_factor, symmetrize
 from promp._validation import check_array, check_int, check_rng, check_scalar
-from promp._validation import frozen_copy as _ro
 from promp.control import FeedbackController, uniform_dt
 from promp.datasets.synthetic import Demonstrations
-from promp.gaussian import symmetrize
 from promp.sim.arm import ArmSimulator, Policy, Push
 from promp.trajectory import TrajectoryDistribution
 
@@ -132,8 +132,7 @@ def _matern32_paths(
     # exp(A dt) for A = [[0, 1], [-lam^2, -2 lam]] (a repeated eigenvalue -lam)
     f = e1 * np.array([[1.0 + lam * dt, dt], [-lam * lam * dt, 1.0 - lam * dt]])
     q = symmetrize(p_inf - f @ p_inf @ f.T)
-    w, v = np.linalg.eigh(q)
-    root_q = v * np.sqrt(np.maximum(w, 0.0))
+    root_q = psd_factor(q, rank_tol=0.0)
     x = gen.standard_normal((n, 2)) * np.sqrt(np.diag(p_inf))
     out = np.empty((n, n_steps, 2))
     for k in range(n_steps):  # a recursion in time; the demonstrations are vectorised
@@ -276,11 +275,6 @@ def _check_initial(initial_state: ArrayLike, n: int | None, s: int) -> FloatArra
     return y0
 
 
-def _psd_root(cov: FloatArray) -> FloatArray:
-    w, v = np.linalg.eigh(symmetrize(cov))
-    return v * np.sqrt(np.maximum(w, 0.0))[..., None, :]
-
-
 def _run_all(
     sim: ArmSimulator,
     t: FloatArray,
@@ -400,11 +394,11 @@ def execute_on_arm(
     if y0_given is None:
         y0 = (
             controller.initial_mean
-            + gen.standard_normal((nr, s)) @ _psd_root(controller.initial_cov).T
+            + gen.standard_normal((nr, s)) @ psd_factor(controller.initial_cov, rank_tol=0.0).T
         )
     else:
         y0 = np.broadcast_to(y0_given, (nr, s))
-    fac = _psd_root(controller.control_noise[:-1] / dt)  # (n-1, d, d)
+    fac = psd_factor(controller.control_noise[:-1] / dt, rank_tol=0.0)  # (n-1, d, d)
     eps = np.einsum("trd,ted->rte", gen.standard_normal((n - 1, nr, d)), fac)
     if not noise:
         eps = np.zeros_like(eps)

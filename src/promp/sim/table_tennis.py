@@ -64,13 +64,14 @@ import copy
 import importlib.resources
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import frozen_copy
+from promp._linalg import frozen_copy as _ro
 from promp._validation import check_array, check_int, check_scalar
-from promp._validation import frozen_copy as _ro
 from promp.sim.arm import ArmSimulator, _import_mujoco, load_arm_model
 
 if TYPE_CHECKING:
@@ -102,12 +103,6 @@ __all__ = [
     "simulate_ball",
     "solve_return",
 ]
-
-
-def _ro_any(a: NDArray[Any]) -> NDArray[Any]:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def _vectors(x: ArrayLike, name: str, size: int = 3) -> FloatArray:
@@ -444,11 +439,11 @@ def simulate_ball(
         t=_ro(h * np.arange(n + 1)),
         position=_ro(pos),
         velocity=_ro(vel),
-        hit_step=_ro_any(hit_step),
+        hit_step=frozen_copy(hit_step, None),
         landing=_ro(landing),
-        landing_step=_ro_any(landing_step),
-        net=_ro_any(net),
-        bounces=_ro_any(bounces),
+        landing_step=frozen_copy(landing_step, None),
+        net=frozen_copy(net, None),
+        bounces=frozen_copy(bounces, None),
         first_bounce=_ro(first_bounce),
     )
 
@@ -525,7 +520,11 @@ def predict_hit(
     v[~valid] = np.nan
     t = np.where(valid, step * model.dt, np.nan)
     return HitPrediction(
-        step=_ro_any(step), t=_ro(t), position=_ro(p), velocity=_ro(v), valid=_ro_any(valid)
+        step=frozen_copy(step, None),
+        t=_ro(t),
+        position=_ro(p),
+        velocity=_ro(v),
+        valid=frozen_copy(valid, None),
     )
 
 
@@ -1219,7 +1218,7 @@ class AnalyticalPlayer:
             racket_velocity=_ro(v_r),
             q=_ro(q),
             qd=_ro(qd),
-            valid=_ro_any(ok),
+            valid=frozen_copy(ok, None),
         )
 
     def _joint_velocity(self, q: FloatArray, v: FloatArray) -> FloatArray:
