@@ -18,7 +18,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from ._linalg import psd_factor, symmetrize
+from ._linalg import clip_psd, psd_factor, symmetrize
 
 FloatArray = NDArray[np.float64]
 
@@ -117,6 +117,7 @@ def condition(
     noise_cov: FloatArray,
     *,
     rcond: float = 1e-12,
+    cov_ht: FloatArray | None = None,
 ) -> Gaussian:
     """Posterior of ``x ~ N(mean, cov)`` after observing ``y = H x + e``, ``e ~ N(0, noise_cov)``.
 
@@ -128,6 +129,7 @@ def condition(
     y : (..., m) observations, broadcastable against ``mean``'s batch.
     noise_cov : (m, m) observation noise covariance (PSD; zero rows mean exact observations).
     rcond : relative cut-off below which the innovation covariance is treated as singular.
+    cov_ht : (n, m) ``cov @ h.T`` if the caller has it already (it is not computed again).
 
     Returns
     -------
@@ -154,7 +156,7 @@ def condition(
     (array([2., 0.]), array([[0., 0.],
            [0., 1.]]))
     """
-    ph = cov @ h.T  # (n, m)
+    ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
     s = symmetrize(h @ ph + noise_cov)
     # An observation's variance is round-off when it is tiny against |h_i|^2 max(diag Sigma),
     # the prior's scale, not against other observations' noise (a loose via-point must not
@@ -216,10 +218,36 @@ _NOT_PD = (
 
 
 def product(means: list[FloatArray], covs: list[FloatArray], exponents: FloatArray) -> Gaussian:
-    """Normalised product ``prod_i N(x | mu_i, Sigma_i)^{alpha_i}`` (information form).
+    """Normalised product ``prod_i N(x | mu_i, Sigma_i)^{alpha_i}`` (covariance form).
 
     Each factor with ``alpha_i > 0`` needs a full-rank covariance; factors with ``alpha_i = 0``
     are ignored. Means may be batched ``(..., n)``.
+
+    The factors ``N(mu_i, Sigma_i / alpha_i)`` are folded in pairwise without any inverse of a
+    covariance: with ``S = A + B = L L^T``, ``U = L^-1 A`` and ``V = L^-1 B``, the product of
+    ``N(a, A)`` and ``N(b, B)`` is ``N(V^T L^-1 a + U^T L^-1 b, U^T V)``. Only ``S`` is factored,
+    and it is at least as well conditioned as the better factor, so a factor that is (nearly)
+    exact in some directions (conditioned on via-points with a tiny std) keeps those values to
+    round-off of the prior's scale; the information form loses them to ``cond(Sigma_i) eps``.
+
+    Parameters
+    ----------
+    means : list of ndarray
+        ``(..., n)`` mean of each factor.
+    covs : list of ndarray
+        ``(n, n)`` covariance of each factor.
+    exponents : ndarray
+        ``(n_factors,)`` exponents ``alpha_i >= 0``, not all zero.
+
+    Returns
+    -------
+    Gaussian
+        The normalised product.
+
+    Raises
+    ------
+    ValueError
+        An active factor's covariance is singular (its Cholesky factorisation fails).
 
     References
     ----------
@@ -232,22 +260,38 @@ def product(means: list[FloatArray], covs: list[FloatArray], exponents: FloatArr
     >>> g.mean, g.cov
     (array([0.5]), array([[0.5]]))
     """
-    n = covs[0].shape[-1]
-    lam = np.zeros((n, n))
-    eta: FloatArray | float = 0.0
+    mean: FloatArray | None = None
+    cov = np.zeros((0, 0))
     for i, (m, c, a) in enumerate(zip(means, covs, exponents, strict=True)):
         if a == 0:
             continue
-        li, ei = precision_and_shift(m, c, f"primitives[{i}]")
-        lam = lam + a * li
-        eta = eta + a * ei
-    try:
-        c = sla.cho_factor(symmetrize(lam), lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        raise ValueError(_NOT_PD) from None
-    cov = symmetrize(sla.cho_solve(c, np.eye(n), check_finite=False))
-    mean = np.asarray(eta) @ cov
-    return Gaussian(mean, cov)
+        try:
+            sla.cho_factor(c, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                f"`primitives[{i}]` has a singular covariance, so its information form does not "
+                "exist; fit it with the EM learner (its prior keeps the covariance full rank) or "
+                "add variance"
+            ) from None
+        ci = c / a
+        if mean is None:
+            mean, cov = np.asarray(m, dtype=np.float64), ci
+            continue
+        try:
+            lf = np.linalg.cholesky(symmetrize(cov + ci))
+        except np.linalg.LinAlgError:
+            raise ValueError(_NOT_PD) from None
+        u = sla.solve_triangular(lf, cov, lower=True, check_finite=False)
+        v = sla.solve_triangular(lf, ci, lower=True, check_finite=False)
+        n = lf.shape[0]
+        shape = np.broadcast_shapes(mean.shape, np.shape(m))
+        wa = sla.solve_triangular(lf, mean.reshape(-1, n).T, lower=True, check_finite=False)
+        wb = sla.solve_triangular(lf, np.reshape(m, (-1, n)).T, lower=True, check_finite=False)
+        mean = (v.T @ wa + u.T @ wb).T.reshape(shape)  # (batch, n) -> (..., n)
+        cov = clip_psd(u.T @ v)
+    if mean is None:
+        raise ValueError("`exponents` must not all be zero")
+    return Gaussian(np.ascontiguousarray(mean), cov)
 
 
 def batched_product(

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import gaussian
+from . import conditioning, gaussian
 from ._linalg import adopt as _adopt
 from ._linalg import frozen_copy as _ro
 from ._linalg import psd_factor, symmetrize_inplace
@@ -36,75 +36,12 @@ from ._validation import (
     check_times,
 )
 from .basis import Basis, basis_from_dict, check_basis
+from .conditioning import ViaPoint, flush_tiny
 from .learning import demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
 
 FloatArray = NDArray[np.float64]
-
-
-def _flush_tiny(a: FloatArray) -> FloatArray:
-    """Set entries below ``1e-150 * max|a|`` to zero, in place, and return ``a``.
-
-    Far from its centre a basis function underflows into subnormal numbers, which make every
-    later BLAS product several times slower. Entries this small cannot change any sum that
-    also holds the matrix's large entries (a double keeps 16 digits), so results are unchanged.
-    """
-    if a.size:
-        m = np.abs(a)
-        np.putmask(a, m < 1e-150 * m.max(), 0.0)
-    return a
-
-
-@dataclass(frozen=True)
-class ViaPoint:
-    """A desired position and/or velocity at time ``t`` with a desired accuracy (seed eq. 8).
-
-    Parameters
-    ----------
-    t : float
-        Time in seconds.
-    position, velocity : array_like, optional
-        ``(n_selected,)`` targets for the selected DoFs, or ``(n_targets, n_selected)`` for many
-        targets at once (a batched result).
-    position_std, velocity_std : float or (n_selected,)
-        Desired accuracy (standard deviation); 0 means exact.
-    dofs : sequence of int or str, optional
-        Which DoFs the targets refer to (indices, or names when the primitive has
-        ``dof_names``). Default: all.
-
-    Examples
-    --------
-    >>> ViaPoint(0.5, position=[1.0], position_std=0.01).t
-    0.5
-    """
-
-    t: float
-    position: ArrayLike | None = None
-    velocity: ArrayLike | None = None
-    position_std: ArrayLike = 0.0
-    velocity_std: ArrayLike = 0.0
-    dofs: Sequence[int | str] | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", check_scalar(self.t, "t"))
-        if self.position is None and self.velocity is None:
-            raise ValueError("a via-point needs `position` and/or `velocity`")
-        for name in ("position", "velocity"):
-            v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, _ro(check_array(v, name, ndim=(0, 1, 2))))
-        for name in ("position_std", "velocity_std"):
-            s = check_array(getattr(self, name), name, ndim=(0, 1))
-            if np.any(s < 0):
-                raise ValueError(f"`{name}` must be >= 0, got {s.min()!r}")
-            if np.any(s > 1e150):  # its square, the variance, must be finite
-                raise ValueError(f"`{name}` must be <= 1e150, got {s.max()!r}")
-            object.__setattr__(self, name, _ro(s))
-        if self.dofs is not None:
-            if isinstance(self.dofs, (str, bytes, int, np.integer)):
-                object.__setattr__(self, "dofs", (self.dofs,))
-            object.__setattr__(self, "dofs", tuple(self.dofs))  # type: ignore[arg-type]
 
 
 def _same_phase(a: Phase, b: Phase) -> bool:
@@ -364,7 +301,7 @@ class ProMP:
             key = np.round(z, 12).tobytes()
             if key not in keys:
                 keys[key] = len(grids)
-                grids.append(_flush_tiny(basis(z)))
+                grids.append(flush_tiny(basis(z)))
             group[i] = keys[key]
         stats = demo_statistics(grids, group, ys)
         if method == "em":
@@ -407,16 +344,7 @@ class ProMP:
 
     # ---------------------------------------------------------------------- features
     def _check_t(self, t: ArrayLike, name: str = "t") -> FloatArray:
-        tt = np.atleast_1d(check_array(t, name, ndim=(0, 1)))
-        if not self.basis.periodic:
-            tol = 1e-9 * self._phase().duration
-            if tt.min() < -tol or tt.max() > self._phase().duration + tol:
-                raise ValueError(
-                    f"`{name}` must lie within [0, duration={self.duration:g}] for a stroke "
-                    f"basis, got range [{tt.min():g}, {tt.max():g}]"
-                )
-            tt = np.clip(tt, 0.0, self._phase().duration)
-        return tt
+        return conditioning.check_t(t, self.basis, self._phase(), name)
 
     def features(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Basis values and their first and second *time* derivatives, each ``(n, n_basis)``.
@@ -431,22 +359,11 @@ class ProMP:
         ((3, 4), True)
         """
         p0, p1, p2 = self._features(t, 2)
-        return p0, p1, p2
+        return p0.copy(), p1.copy(), p2.copy()
 
-    def _features(self, t: ArrayLike, order: int) -> list[FloatArray]:
-        """The first ``order + 1`` of :meth:`features` (each basis call costs a softmax)."""
-        tt = self._check_t(t)
-        ph = self._phase()
-        z = ph.z(tt)
-        out = [_flush_tiny(self.basis(z, 0))]
-        if order >= 1:
-            dz = ph.dz(tt)
-            b1 = self.basis(z, 1)
-            out.append(_flush_tiny(b1 * dz[:, None]))
-            if order >= 2:
-                ddz = ph.ddz(tt)
-                out.append(_flush_tiny(self.basis(z, 2) * (dz * dz)[:, None] + b1 * ddz[:, None]))
-        return out
+    def _features(self, t: ArrayLike, order: int) -> tuple[FloatArray, ...]:
+        """The first ``order + 1`` of :meth:`features`, read-only (cached per time grid)."""
+        return conditioning.features(self.basis, self._phase(), self._check_t(t), order)
 
     def _cov4(self) -> FloatArray:
         d, k = self.n_dofs, self.n_basis
@@ -482,7 +399,7 @@ class ProMP:
         """
         tt = check_times(t)
         tt = self._check_t(tt)
-        p0, p1, p2 = self.features(tt)
+        p0, p1, p2 = self._features(tt, 2)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
         b = np.stack([p0, p1], axis=1)  # (n, 2, K)
         db = np.stack([p1, p2], axis=1)
@@ -655,24 +572,7 @@ class ProMP:
 
     # ---------------------------------------------------------------------- operations
     def _dof_index(self, dofs: Sequence[int | str] | None, name: str) -> NDArray[np.intp]:
-        if dofs is None:
-            return np.arange(self.n_dofs)
-        out = []
-        for j in dofs:
-            if isinstance(j, str):
-                if self.dof_names is None or j not in self.dof_names:
-                    raise ValueError(f"`{name}`: unknown DoF name {j!r}; names: {self.dof_names}")
-                out.append(self.dof_names.index(j))
-            elif isinstance(j, (int, np.integer)) and not isinstance(j, bool):
-                if not -self.n_dofs <= j < self.n_dofs:
-                    raise ValueError(f"`{name}`: DoF index {j} out of range for {self.n_dofs}")
-                out.append(int(j) % self.n_dofs)
-            else:
-                raise TypeError(f"`{name}` entries must be int or str, got {type(j).__name__}")
-        idx = np.array(out, dtype=np.intp)
-        if idx.size == 0 or np.unique(idx).size != idx.size:
-            raise ValueError(f"`{name}` must name distinct DoFs, got {list(dofs)}")
-        return idx
+        return conditioning.dof_index(dofs, self.n_dofs, self.dof_names, name)
 
     def condition(
         self,
@@ -725,58 +625,77 @@ class ProMP:
         >>> np.round(q.trajectory([0.2]).position_mean[0, 0], 9)
         np.float64(1.0)
         """
-        if isinstance(via_points, ViaPoint):
-            via_points = [via_points]
-        vps = list(check_sequence(via_points, "via_points"))
-        rows, ys, var = [], [], []
-        batch: tuple[int, ...] = ()
-        d, k = self.n_dofs, self.n_basis
-        for i, vp in enumerate(vps):
-            if not isinstance(vp, ViaPoint):
-                raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-            p0, p1 = self._features(self._check_t(vp.t, f"via_points[{i}].t"), 1)
-            idx = self._dof_index(vp.dofs, f"via_points[{i}].dofs")
-            for kind, feat, target, std in (
-                ("position", p0[0], vp.position, vp.position_std),
-                ("velocity", p1[0], vp.velocity, vp.velocity_std),
-            ):
-                if target is None:
-                    continue
-                tgt = np.asarray(target)
-                if tgt.ndim == 0:
-                    tgt = tgt[None]
-                if tgt.shape[-1] != idx.size:
-                    raise ValueError(
-                        f"`via_points[{i}].{kind}` must have {idx.size} value(s) (one per "
-                        f"selected DoF), got shape {tgt.shape}"
-                    )
-                if tgt.ndim == 2:
-                    if batch and batch != tgt.shape[:1]:
-                        raise ValueError("batched targets must share one batch size")
-                    batch = tgt.shape[:1]
-                s = check_std(std, f"via_points[{i}].{kind}_std", idx.size)
-                h = np.zeros((idx.size, d, k))
-                h[np.arange(idx.size), idx, :] = feat
-                rows.append(h.reshape(idx.size, d * k))
-                ys.append(tgt)
-                var.append(s**2)
-        if batch and self.batch_shape and batch != self.batch_shape:
-            raise ValueError(
-                f"batched targets ({batch[0]}) must match the primitive's batch "
-                f"({self.batch_shape[0]})"
-            )
-        h_all = np.concatenate(rows, axis=0)
-        y_all = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-        noise = np.diag(np.concatenate(var))
-        try:
-            post = gaussian.condition(self.weight_mean, self.weight_cov, h_all, y_all, noise)
-        except gaussian.ConditioningError as exc:
-            raise gaussian.ConditioningError(f"`via_points`: {exc}") from None
-        post.mean.setflags(write=False)  # fresh arrays we own: the new value shares them
-        post.cov.setflags(write=False)
-        return self._new(
-            weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + tuple(vps)
+        obs, vps = conditioning.via_point_observations(
+            via_points, self.basis, self._phase(), self.n_dofs, self.dof_names, self.batch_shape
         )
+        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "via_points")
+        return self._new(
+            weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + vps
+        )
+
+    def condition_linear(
+        self, t: ArrayLike, matrix: ArrayLike, value: ArrayLike, cov: ArrayLike
+    ) -> ProMP:
+        """Condition on linear-Gaussian observations ``matrix @ [q_t, qd_t] ~ N(value, cov)``.
+
+        The primitive underneath via-points (a via-point is a unit row on one DoF's position or
+        velocity) and task-space conditioning (a row of a kinematic Jacobian): all times and
+        rows are solved together, in one PSD-safe update (seed eq. 8-11 with ``H = A Psi_t``).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Scalar, or shape ``(n_times,)``: times in seconds (within ``[0, duration]`` for a
+            stroke basis); a time may repeat.
+        matrix : array_like
+            Shape ``(n_obs, 2 * n_dofs)``, the same at every time, or ``(n_times, n_obs,
+            2 * n_dofs)``: rows over the state ``[q_1..q_D, qd_1..qd_D]``.
+        value : array_like
+            Shape ``(n_obs,)``, the same at every time, or ``(n_times, n_obs)``: the observed
+            values.
+        cov : array_like
+            Shape ``(n_obs, n_obs)`` or ``(n_times, n_obs, n_obs)``: symmetric PSD covariance
+            of the observation at each time; zero means exact. Observations at different
+            times are independent.
+
+        Returns
+        -------
+        ProMP
+            The posterior primitive (its ``via_points`` are unchanged: these observations are
+            not via-points).
+
+        Raises
+        ------
+        ValueError
+            Times outside the movement, non-finite values, wrong shapes, a ``cov`` that is not
+            symmetric PSD.
+        ConditioningError
+            Exact observations that contradict each other or the distribution's support.
+
+        Warns
+        -----
+        PlausibilityWarning
+            An observation more than 5 prior standard deviations from the primitive's mean.
+
+        See Also
+        --------
+        condition, condition_on
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(12),
+        ...                 weight_cov=np.eye(12), duration=1.0)
+        >>> a = np.array([[1.0, 1.0, 0.0, 0.0]])  # q_0 + q_1
+        >>> q = p.condition_linear(0.5, a, [1.0], np.zeros((1, 1)))
+        >>> round(float(q.trajectory([0.5]).position_mean[0].sum()), 9)
+        1.0
+        """
+        obs = conditioning.linear_observations(
+            t, matrix, value, cov, self.basis, self._phase(), self.n_dofs
+        )
+        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "condition_linear")
+        return self._new(weight_mean=post.mean, weight_cov=post.cov)
 
     def _new(self, **changes: Any) -> ProMP:
         return replace(self, _validate=False, **changes)
@@ -930,16 +849,12 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
         alpha = check_array(activations, "activations", shape=(len(ps),))
         if np.any(alpha < 0) or not np.any(alpha > 0):
             raise ValueError(f"`activations` must be >= 0 and not all zero, got {alpha}")
-    g = gaussian.product([p.weight_mean for p in ps], [p.weight_cov for p in ps], alpha)
-    noise = None
-    if all(p.observation_noise is not None for p in ps):
-        with np.errstate(divide="ignore"):  # a zero noise: infinite precision, zero noise
-            prec = sum(
-                a / p.observation_noise**2
-                for a, p in zip(alpha, ps, strict=True)  # type: ignore[operator, misc]
-                if a > 0
-            )
-            noise = np.sqrt(1.0 / prec)
+    g, noise = conditioning.product(
+        [p.weight_mean for p in ps],
+        [p.weight_cov for p in ps],
+        [p.observation_noise for p in ps],
+        alpha,
+    )
     return ps[0]._new(
         weight_mean=g.mean,
         weight_cov=g.cov,

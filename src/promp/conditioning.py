@@ -1,0 +1,431 @@
+"""Operations on weight distributions: observation rows, conditioning and products (seed eq. 8-12).
+
+Arrays, bases and phases in, arrays out: nothing here knows the :class:`~promp.ProMP` value
+(it imports this module, never the other way round). The value's methods
+(``condition``, ``condition_on``, ``condition_linear``) and :func:`promp.product` validate
+their own arguments, call down into these functions and wrap the result in a new value.
+
+Every conditioning reduces to one linear-Gaussian observation of the weights,
+``y = H w + e``, ``e ~ N(0, R)``, solved in one call of :func:`promp.gaussian.condition`. A row
+of ``H`` observes ``a^T [q_t, qd_t]`` for a vector ``a`` over the state at a time ``t``:
+
+    H_r = sum_d a_r[d] (e_d (x) psi_t) + a_r[D + d] (e_d (x) dpsi_t/dt)
+
+so via-points (``a`` a unit vector on a DoF's position or velocity) and general linear
+observations (:func:`linear_observations`) share one row builder, :func:`state_rows`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import gaussian
+from ._linalg import freeze, frozen_copy
+from ._validation import (
+    PlausibilityWarning,
+    check_array,
+    check_scalar,
+    check_sequence,
+    check_std,
+)
+from .basis import Basis
+from .phase import Phase
+
+FloatArray = NDArray[np.float64]
+
+PLAUSIBLE_STD = 5.0
+"""A via-point farther than this many prior standard deviations from the mean warns."""
+
+
+# ------------------------------------------------------------------------- via-points
+@dataclass(frozen=True)
+class ViaPoint:
+    """A desired position and/or velocity at time ``t`` with a desired accuracy (seed eq. 8).
+
+    Parameters
+    ----------
+    t : float
+        Time in seconds.
+    position : array_like, optional
+        Shape ``(n_selected,)``: targets for the selected DoFs, or ``(n_targets, n_selected)``
+        for many targets at once (a batched result).
+    velocity : array_like, optional
+        Velocity targets, shaped like ``position``.
+    position_std : float or array_like, default 0.0
+        Scalar or ``(n_selected,)``: desired accuracy (standard deviation); 0 means exact.
+    velocity_std : float or array_like, default 0.0
+        Scalar or ``(n_selected,)``: the same for the velocity.
+    dofs : sequence of int or str, optional
+        Which DoFs the targets refer to (indices, or names when the primitive has
+        ``dof_names``). Default: all.
+
+    Raises
+    ------
+    ValueError
+        Neither ``position`` nor ``velocity``, non-finite values, or a negative std.
+
+    Examples
+    --------
+    >>> ViaPoint(0.5, position=[1.0], position_std=0.01).t
+    0.5
+    """
+
+    t: float
+    position: ArrayLike | None = None
+    velocity: ArrayLike | None = None
+    position_std: ArrayLike = 0.0
+    velocity_std: ArrayLike = 0.0
+    dofs: Sequence[int | str] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", check_scalar(self.t, "t"))
+        if self.position is None and self.velocity is None:
+            raise ValueError("a via-point needs `position` and/or `velocity`")
+        for name in ("position", "velocity"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, freeze(check_array(v, name, ndim=(0, 1, 2))))
+        for name in ("position_std", "velocity_std"):
+            s = check_array(getattr(self, name), name, ndim=(0, 1))
+            if np.any(s < 0):
+                raise ValueError(f"`{name}` must be >= 0, got {s.min()!r}")
+            if np.any(s > 1e150):  # its square, the variance, must be finite
+                raise ValueError(f"`{name}` must be <= 1e150, got {s.max()!r}")
+            object.__setattr__(self, name, freeze(s))
+        if self.dofs is not None:
+            if isinstance(self.dofs, (str, bytes, int, np.integer)):
+                object.__setattr__(self, "dofs", (self.dofs,))
+            object.__setattr__(self, "dofs", tuple(self.dofs))  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------------- features
+def flush_tiny(a: FloatArray) -> FloatArray:
+    """Set entries below ``1e-150 * max|a|`` to zero, in place, and return ``a``.
+
+    Far from its centre a basis function underflows into subnormal numbers, which make every
+    later BLAS product several times slower. Entries this small cannot change any sum that
+    also holds the matrix's large entries (a double keeps 16 digits), so results are unchanged.
+    """
+    if a.size:
+        m = np.abs(a)
+        np.putmask(a, m < 1e-150 * m.max(), 0.0)
+    return a
+
+
+def check_t(t: ArrayLike, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
+    """Times as a 1-D float64 array, within ``[0, duration]`` for a stroke basis (clipped there)."""
+    tt = np.atleast_1d(check_array(t, name, ndim=(0, 1)))
+    if not basis.periodic:
+        dur = phase.duration
+        lo, hi = float(tt.min()), float(tt.max())
+        tol = 1e-9 * dur
+        if lo < -tol or hi > dur + tol:
+            raise ValueError(
+                f"`{name}` must lie within [0, duration={dur:g}] for a stroke "
+                f"basis, got range [{lo:g}, {hi:g}]"
+            )
+        if lo < 0.0 or hi > dur:
+            tt = np.clip(tt, 0.0, dur)
+    return tt
+
+
+_CACHE: OrderedDict[tuple[Any, ...], tuple[FloatArray, ...]] = OrderedDict()
+_CACHE_BYTES = [0]
+_CACHE_MAX_BYTES = 32 << 20  # all grids together
+_CACHE_MAX_ENTRY = 4 << 20  # a larger grid is computed each time (its cost dwarfs the basis')
+
+
+def _compute_features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> list[FloatArray]:
+    z = phase.z(tt)
+    out = [flush_tiny(basis(z, 0))]
+    if order >= 1:
+        dz = phase.dz(tt)
+        b1 = basis(z, 1)
+        out.append(flush_tiny(b1 * dz[:, None]))
+        if order >= 2:
+            ddz = phase.ddz(tt)
+            out.append(flush_tiny(basis(z, 2) * (dz * dz)[:, None] + b1 * ddz[:, None]))
+    return out
+
+
+def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[FloatArray, ...]:
+    """Basis values and their first ``order`` *time* derivatives at checked times ``tt``.
+
+    Each is ``(n_steps, n_basis)`` and read-only. Results are cached per (basis, phase, time
+    grid) in a small LRU (at most 32 MB in all), since the same grid is asked for again and
+    again (a controller loop, re-conditioning online); values are immutable, so a cached
+    entry can never go stale.
+    """
+    key = (basis, phase, order, tt.shape[0], tt.tobytes())
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        return hit
+    out = tuple(freeze(a) for a in _compute_features(basis, phase, tt, order))
+    size = sum(a.nbytes for a in out)
+    if size <= _CACHE_MAX_ENTRY:
+        _CACHE[key] = out
+        _CACHE_BYTES[0] += size
+        while _CACHE_BYTES[0] > _CACHE_MAX_BYTES:
+            _, old = _CACHE.popitem(last=False)
+            _CACHE_BYTES[0] -= sum(a.nbytes for a in old)
+    return out
+
+
+# ------------------------------------------------------------------------- observation rows
+class Observations(NamedTuple):
+    """A linear-Gaussian observation ``value = rows @ w + e``, ``e ~ N(0, noise)``.
+
+    ``rows (m, n_weights)``, ``value (..., m)`` (leading batch dimensions for many targets),
+    ``noise (m, m)``; ``labels`` names each row for messages (``"via_points[0] at t=0.5, DoF
+    1 position"``).
+    """
+
+    rows: FloatArray
+    value: FloatArray
+    noise: FloatArray
+    labels: tuple[str, ...]
+
+
+def state_rows(p0: FloatArray, p1: FloatArray, matrix: FloatArray) -> FloatArray:
+    """Weight-space rows ``(m, D * K)`` observing ``matrix[r] @ [q_t, qd_t]`` at row ``r``'s time.
+
+    ``p0``, ``p1`` are ``(m, K)``: basis values and time derivatives at each row's time;
+    ``matrix`` is ``(m, 2D)``.
+    """
+    m, k = p0.shape
+    d = matrix.shape[1] // 2
+    h = matrix[:, :d, None] * p0[:, None, :] + matrix[:, d:, None] * p1[:, None, :]
+    return h.reshape(m, d * k)
+
+
+def dof_index(
+    dofs: Sequence[int | str] | None, n_dofs: int, dof_names: tuple[str, ...] | None, name: str
+) -> NDArray[np.intp]:
+    """Indices of the named or numbered DoFs (all when ``dofs`` is None), checked distinct."""
+    if dofs is None:
+        return np.arange(n_dofs)
+    out = []
+    for j in dofs:
+        if isinstance(j, str):
+            if dof_names is None or j not in dof_names:
+                raise ValueError(f"`{name}`: unknown DoF name {j!r}; names: {dof_names}")
+            out.append(dof_names.index(j))
+        elif isinstance(j, (int, np.integer)) and not isinstance(j, bool):
+            if not -n_dofs <= j < n_dofs:
+                raise ValueError(f"`{name}`: DoF index {j} out of range for {n_dofs}")
+            out.append(int(j) % n_dofs)
+        else:
+            raise TypeError(f"`{name}` entries must be int or str, got {type(j).__name__}")
+    idx = np.array(out, dtype=np.intp)
+    if idx.size == 0 or np.unique(idx).size != idx.size:
+        raise ValueError(f"`{name}` must name distinct DoFs, got {list(dofs)}")
+    return idx
+
+
+def via_point_observations(
+    via_points: Any,
+    basis: Basis,
+    phase: Phase,
+    n_dofs: int,
+    dof_names: tuple[str, ...] | None,
+    batch_shape: tuple[int, ...],
+) -> tuple[Observations, tuple[ViaPoint, ...]]:
+    """Validate via-points and turn them into one :class:`Observations` (one row per target).
+
+    A via-point's targets are unit rows on the selected DoFs' positions or velocities of the
+    state at its time; all go through :func:`state_rows` in one call.
+    """
+    if isinstance(via_points, ViaPoint):
+        via_points = [via_points]
+    vps = tuple(check_sequence(via_points, "via_points"))
+    ts, mats, ys, var, labels = [], [], [], [], []
+    batch: tuple[int, ...] = ()
+    s = 2 * n_dofs
+    for i, vp in enumerate(vps):
+        if not isinstance(vp, ViaPoint):
+            raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
+        t = check_t(vp.t, basis, phase, f"via_points[{i}].t")[0]
+        idx = dof_index(vp.dofs, n_dofs, dof_names, f"via_points[{i}].dofs")
+        for kind, offset, target, std in (
+            ("position", 0, vp.position, vp.position_std),
+            ("velocity", n_dofs, vp.velocity, vp.velocity_std),
+        ):
+            if target is None:
+                continue
+            tgt = np.asarray(target)
+            if tgt.ndim == 0:
+                tgt = tgt[None]
+            if tgt.shape[-1] != idx.size:
+                raise ValueError(
+                    f"`via_points[{i}].{kind}` must have {idx.size} value(s) (one per "
+                    f"selected DoF), got shape {tgt.shape}"
+                )
+            if tgt.ndim == 2:
+                if batch and batch != tgt.shape[:1]:
+                    raise ValueError("batched targets must share one batch size")
+                batch = tgt.shape[:1]
+            sd = check_std(std, f"via_points[{i}].{kind}_std", idx.size)
+            a = np.zeros((idx.size, s))
+            a[np.arange(idx.size), offset + idx] = 1.0
+            mats.append(a)
+            ts.append(np.full(idx.size, t))
+            ys.append(tgt)
+            var.append(sd**2)
+            labels += [
+                f"via_points[{i}] at t={vp.t:g}, DoF {_dof_label(j, dof_names)} {kind}" for j in idx
+            ]
+    if batch and batch_shape and batch != batch_shape:
+        raise ValueError(
+            f"batched targets ({batch[0]}) must match the primitive's batch ({batch_shape[0]})"
+        )
+    tt = np.concatenate(ts)
+    p0, p1 = _row_features(basis, phase, tt)
+    rows = state_rows(p0, p1, np.concatenate(mats))
+    value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
+    return Observations(rows, value, np.diag(np.concatenate(var)), tuple(labels)), vps
+
+
+def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
+    return f"{int(j)} ({dof_names[j]!r})" if dof_names else str(int(j))
+
+
+def _row_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Features at each row's time: one basis call for the distinct times, then gathered."""
+    uniq, inv = np.unique(tt, return_inverse=True)
+    p0, p1 = features(basis, phase, uniq, 1)
+    if uniq.shape[0] == tt.shape[0] and np.array_equal(uniq, tt):
+        return p0, p1
+    return p0[inv], p1[inv]
+
+
+def linear_observations(
+    t: ArrayLike,
+    matrix: ArrayLike,
+    value: ArrayLike,
+    cov: ArrayLike,
+    basis: Basis,
+    phase: Phase,
+    n_dofs: int,
+) -> Observations:
+    """Validate ``matrix @ [q_t, qd_t] ~ N(value, cov)`` at one or more times; see
+    :meth:`promp.ProMP.condition_linear` for the shapes."""
+    tt = check_t(t, basis, phase, "t")
+    n_t, s = tt.shape[0], 2 * n_dofs
+    a = check_array(matrix, "matrix", ndim=(2, 3))
+    if a.shape[-1] != s:
+        raise ValueError(
+            f"`matrix` must have {s} columns (the state [q, qd] of {n_dofs} DoF(s)), got shape "
+            f"{a.shape}"
+        )
+    if a.ndim == 3 and a.shape[0] != n_t:
+        raise ValueError(
+            f"`matrix` of shape (n_times, n_obs, {s}) must have n_times = {n_t} (one per time), "
+            f"got shape {a.shape}"
+        )
+    n_obs = a.shape[-2]
+    if n_obs == 0:
+        raise ValueError(f"`matrix` must have at least one row, got shape {a.shape}")
+    a = np.broadcast_to(a, (n_t, n_obs, s))
+    y = check_array(value, "value", ndim=(1, 2))
+    if y.shape[-1] != n_obs or (y.ndim == 2 and y.shape[0] != n_t):
+        raise ValueError(
+            f"`value` must have shape ({n_obs},) or ({n_t}, {n_obs}) (one per row of `matrix` "
+            f"at each time), got {y.shape}"
+        )
+    y = np.broadcast_to(y, (n_t, n_obs))
+    c = check_array(cov, "cov", ndim=(2, 3))
+    if c.shape[-2:] != (n_obs, n_obs) or (c.ndim == 3 and c.shape[0] != n_t):
+        raise ValueError(
+            f"`cov` must have shape ({n_obs}, {n_obs}) or ({n_t}, {n_obs}, {n_obs}), got {c.shape}"
+        )
+    c = np.broadcast_to(c, (n_t, n_obs, n_obs))
+    scale = np.maximum(np.max(np.abs(c), axis=(1, 2)), 1e-300)
+    asym = np.max(np.abs(c - np.swapaxes(c, 1, 2)), axis=(1, 2))
+    if np.any(asym > 1e-8 * scale):
+        i = int(np.argmax(asym / scale))
+        raise ValueError(f"`cov` must be symmetric, got max |C - C^T| = {asym[i]:.3g} at time {i}")
+    c = 0.5 * (c + np.swapaxes(c, 1, 2))
+    ev = np.linalg.eigvalsh(c)[:, 0]
+    if np.any(ev < -1e-9 * scale):
+        i = int(np.argmin(ev / scale))
+        raise ValueError(
+            f"`cov` must be positive semi-definite, got smallest eigenvalue {ev[i]:.3g} at time {i}"
+        )
+    if np.max(np.diagonal(c, axis1=1, axis2=2)) > 1e300:
+        raise ValueError("`cov` must be <= 1e300 (its entries are variances)")
+    tr = np.repeat(tt, n_obs)
+    p0, p1 = _row_features(basis, phase, tr)
+    rows = state_rows(p0, p1, a.reshape(n_t * n_obs, s))
+    noise = np.zeros((n_t, n_obs, n_t, n_obs))
+    ii = np.arange(n_t)
+    noise[ii, :, ii, :] = c
+    labels = tuple(f"row {o} of `matrix` at t={ti:g}" for ti in tt for o in range(n_obs))
+    return Observations(rows, y.reshape(-1), noise.reshape(n_t * n_obs, -1), labels)
+
+
+# ------------------------------------------------------------------------- conditioning
+def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -> gaussian.Gaussian:
+    """Posterior of the weights after ``obs`` (one solve), read-only arrays; warns when implausible.
+
+    A row whose target lies more than :data:`PLAUSIBLE_STD` standard deviations from the
+    prior's prediction (prior variance plus the row's own noise) raises a
+    :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
+    """
+    ph = cov @ obs.rows.T  # (n, m), shared with the solve
+    try:
+        post = gaussian.condition(mean, cov, obs.rows, obs.value, obs.noise, cov_ht=ph)
+    except gaussian.ConditioningError as exc:
+        raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
+    _warn_implausible(mean, ph, obs)  # after the solve: an error, if any, says more
+    return gaussian.Gaussian(freeze(post.mean), freeze(post.cov))
+
+
+def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> None:
+    var = np.einsum("ij,ji->i", obs.rows, ph) + np.diagonal(obs.noise)
+    innov = np.abs(obs.value - mean @ obs.rows.T).reshape(-1, var.shape[0]).max(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = innov / np.sqrt(np.maximum(var, 0.0))
+    z = np.where(var > 0, z, 0.0)  # zero variance: the solve decides (an exact contradiction)
+    bad = np.flatnonzero(z > PLAUSIBLE_STD)
+    if bad.size:
+        i = int(bad[np.argmax(z[bad])])
+        more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
+        warnings.warn(
+            f"{obs.labels[i]} lies {z[i]:.3g} prior standard deviations from the primitive's "
+            f"mean (more than {PLAUSIBLE_STD:g}){more}; the result is valid but probably not what "
+            "was meant: check the units, the time and the DoF",
+            PlausibilityWarning,
+            stacklevel=4,
+        )
+
+
+# ------------------------------------------------------------------------- products
+def product(
+    means: Sequence[FloatArray],
+    covs: Sequence[FloatArray],
+    noises: Sequence[FloatArray | None],
+    alpha: FloatArray,
+) -> tuple[gaussian.Gaussian, FloatArray | None]:
+    """Weight product (covariance form, :func:`promp.gaussian.product`) and the combined noise.
+
+    The observation noise of the product combines as precisions,
+    ``sigma^-2 = sum_i alpha_i sigma_i^-2`` (None unless every factor has one).
+    """
+    g = gaussian.product(list(means), list(covs), alpha)
+    noise = None
+    if all(n is not None for n in noises):
+        with np.errstate(divide="ignore"):  # a zero noise: infinite precision, zero noise
+            prec = np.zeros_like(np.asarray(noises[0]))
+            for a, n in zip(alpha, noises, strict=True):
+                if a > 0:
+                    prec = prec + a / np.asarray(n) ** 2
+            noise = frozen_copy(np.sqrt(1.0 / prec))
+    return gaussian.Gaussian(freeze(g.mean), freeze(g.cov)), noise
