@@ -127,7 +127,7 @@ def test_file_is_versioned_json(tmp_path):
 def test_save_rejects_non_primitive(tmp_path):
     from promp.io import save_model
 
-    with pytest.raises(TypeError, match="`model` must be a ProMP, got dict"):
+    with pytest.raises(TypeError, match=r"`model` must be a ProMP.*, got dict"):
         save_model({"a": 1}, tmp_path / "x.json")
 
 
@@ -343,3 +343,75 @@ def test_load_does_not_follow_a_directory(tmp_path):
     os.mkdir(d)
     with pytest.raises(OSError):
         promp.load(d)
+
+
+# ---------------------------------------------------------------------------------- kinds
+class _Toy:
+    """A stand-in for another value type (a mixture, a contextual ProMP) plugging into io."""
+
+    def __init__(self, a):
+        self.a = np.asarray(a, dtype=float)
+
+    def to_dict(self):
+        return {"a": self.a}
+
+    @classmethod
+    def from_dict(cls, d):
+        if "a" not in d:
+            raise KeyError("a")
+        return cls(d["a"])
+
+
+def test_registered_kind_round_trips_and_is_named_in_the_file(tmp_path):
+    from promp.io import register_kind, registered_kinds, save_model
+
+    register_kind("toy-kind", _Toy)
+    try:
+        f = tmp_path / "toy.json"
+        save_model(_Toy([1.5, -2.0]), f)
+        assert json.loads(f.read_text())["kind"] == "toy-kind"
+        got = promp.load(f)
+        assert isinstance(got, _Toy) and np.array_equal(got.a, [1.5, -2.0])
+        with pytest.raises(ModelFileError, match="holds a _Toy, not a ProMP"):
+            ProMP.load(f)
+        assert registered_kinds()["toy-kind"] is _Toy
+    finally:
+        from promp.io import model as io_model
+
+        io_model._KINDS.pop("toy-kind", None)
+
+
+def test_promp_files_say_their_kind_and_old_files_without_kind_load(tmp_path):
+    p = _model(3)
+    f = tmp_path / "m.json"
+    p.save(f)
+    doc = json.loads(f.read_text())
+    assert doc["kind"] == "promp"
+    del doc["kind"]  # a file written before kinds existed
+    f.write_text(json.dumps(doc))
+    _assert_same(p, promp.load(f))
+    _assert_same(p, ProMP.load(f))
+
+
+@pytest.mark.parametrize("kind", ["no-such-kind", 3, None])
+def test_unknown_kind_is_a_model_file_error(tmp_path, kind):
+    doc = _doc(tmp_path)
+    doc["kind"] = kind
+    f = _write(tmp_path, json.dumps(doc))
+    with pytest.raises(ModelFileError, match="unknown model kind"):
+        promp.load(f)
+
+
+def test_register_kind_validates():
+    from promp.io import register_kind
+
+    with pytest.raises(TypeError, match="`kind` must be a str"):
+        register_kind(3, _Toy)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="`kind` must be lowercase"):
+        register_kind("Bad Kind", _Toy)
+    with pytest.raises(TypeError, match="`cls` must be a class with to_dict"):
+        register_kind("toy-kind", object)
+    with pytest.raises(TypeError, match="`cls` must be a class with to_dict"):
+        register_kind("toy-kind", _Toy([1.0]))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="already registered for ProMP"):
+        register_kind("promp", _Toy)

@@ -254,7 +254,7 @@ def test_a_valid_load_allocates_in_proportion_to_the_file(tmp_path: Path) -> Non
 def test_a_large_file_is_refused_before_reading(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import promp.io as pio
+    import promp.io.model as pio
 
     f = tmp_path / "big.json"
     f.write_bytes(b" " * 4096)

@@ -37,6 +37,8 @@ from ._validation import (
 )
 from .basis import Basis, basis_from_dict, check_basis
 from .conditioning import ViaPoint, flush_tiny
+from .io import ModelFileError, register_kind, save_model
+from .io import load as load_model
 from .learning import demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
@@ -778,6 +780,8 @@ class ProMP:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ProMP:
         """Inverse of :meth:`to_dict`."""
+        if not isinstance(d.get("basis"), dict) or not isinstance(d.get("phase"), dict):
+            raise TypeError("`basis` and `phase` must be objects")
         return cls(
             basis=basis_from_dict(d["basis"]),
             weight_mean=d["weight_mean"],
@@ -802,9 +806,29 @@ class ProMP:
         >>> bool(np.array_equal(promp.load(path).weight_cov, p.weight_cov))
         True
         """
-        from .io import save_model
-
         save_model(self, path)
+
+    @classmethod
+    def load(cls, path: str) -> ProMP:
+        """Read a model file written by :meth:`save` (see :func:`promp.load`).
+
+        Examples
+        --------
+        >>> import numpy as np, promp, tempfile, os
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(3), weight_mean=np.zeros(3),
+        ...                 weight_cov=np.eye(3), duration=1.0)
+        >>> path = os.path.join(tempfile.mkdtemp(), "model.json")
+        >>> p.save(path)
+        >>> promp.ProMP.load(path).n_weights
+        3
+        """
+        model = load_model(path)
+        if not isinstance(model, cls):
+            raise ModelFileError(
+                f"{str(path)!r} holds a {type(model).__name__}, not a {cls.__name__}; read it "
+                "with promp.load"
+            )
+        return model
 
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
@@ -862,3 +886,6 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
         via_points=tuple(v for p in ps for v in p.via_points),
         fit_info=None,
     )
+
+
+register_kind("promp", ProMP)
