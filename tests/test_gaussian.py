@@ -298,3 +298,24 @@ def test_psd_factor_reproduces_singular_covariance_without_nan():
 def test_precision_and_shift_singular_raises():
     with pytest.raises(ValueError, match="`p` has a singular covariance"):
         gaussian.precision_and_shift(np.zeros(2), np.zeros((2, 2)), "p")
+
+
+def test_logpdf_lowrank_matches_dense_and_rejects_a_non_pd_core():
+    rng = np.random.default_rng(21)
+    r, nv, u = rng.standard_normal(5), rng.uniform(0.1, 1.0, 5), rng.standard_normal((5, 2))
+    core = np.eye(2) + (u.T / nv) @ u
+    got = gaussian.logpdf_lowrank(
+        float(r @ (r / nv)), float(np.sum(np.log(nv))), core, (u.T / nv) @ r, 5
+    )
+    ref = multivariate_normal(np.zeros(5), np.diag(nv) + u @ u.T).logpdf(r)
+    assert_allclose(got, ref, rtol=1e-12)
+    with pytest.raises(ValueError, match="Woodbury core .* not positive definite"):
+        gaussian.logpdf_lowrank(0.0, 0.0, -np.eye(2), np.zeros(2), 5)
+
+
+def test_sample_with_a_given_factor_uses_it():
+    rng = np.random.default_rng(22)
+    f = rng.standard_normal((3, 2))
+    x = gaussian.sample(np.ones(3), f @ f.T, 4, np.random.default_rng(1), factor=f)
+    z = np.random.default_rng(1).standard_normal((4, 2))
+    assert_allclose(x, 1.0 + z @ f.T, rtol=0, atol=0)

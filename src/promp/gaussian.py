@@ -341,15 +341,58 @@ def batched_product(
 
 
 def sample(
-    mean: FloatArray, cov: FloatArray, n_samples: int, rng: np.random.Generator
+    mean: FloatArray,
+    cov: FloatArray,
+    n_samples: int,
+    rng: np.random.Generator,
+    *,
+    factor: FloatArray | None = None,
 ) -> FloatArray:
     """Draw ``(n_samples, n)`` (or ``(n_samples, ..., n)`` for a batched mean) samples.
 
-    The factor is eigenvalue-clipped, so singular covariances are fine.
+    The factor is eigenvalue-clipped (:func:`psd_factor`), so singular covariances are fine;
+    pass ``factor`` (any ``F`` with ``F F^T = cov``) when it is known already.
     """
-    factor = psd_factor(cov)
-    z = rng.standard_normal((n_samples,) + mean.shape)
-    return mean + z @ factor.T
+    f = psd_factor(cov) if factor is None else factor
+    z = rng.standard_normal((n_samples,) + mean.shape[:-1] + (f.shape[1],))
+    return mean + z @ f.T
+
+
+def logpdf_lowrank(
+    quad_noise: float, logdet_noise: float, core: FloatArray, b: FloatArray, m: int
+) -> float:
+    """``log N(r | 0, N + U U^T)`` from its Woodbury pieces, so structure can be kept outside.
+
+    Parameters
+    ----------
+    quad_noise : float
+        ``r^T N^-1 r``.
+    logdet_noise : float
+        ``log det N``.
+    core : ndarray
+        ``(k, k)``: ``I + U^T N^-1 U`` (symmetric positive definite).
+    b : ndarray
+        ``(k,)``: ``U^T N^-1 r``.
+    m : int
+        Dimension of ``r``.
+
+    Returns
+    -------
+    float
+        The log-density.
+
+    Raises
+    ------
+    ValueError
+        ``core`` is not positive definite (it cannot be, for a positive noise).
+    """
+    try:
+        c = sla.cho_factor(symmetrize(core), lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        raise ValueError("the Woodbury core I + U^T N^-1 U is not positive definite") from None
+    quad = float(quad_noise - b @ sla.cho_solve(c, b, check_finite=False))
+    logdet = float(logdet_noise + 2.0 * np.sum(np.log(np.diag(c[0]))))
+    return -0.5 * (quad + logdet + m * np.log(2.0 * np.pi))
 
 
 def logpdf_woodbury(
@@ -376,13 +419,13 @@ def logpdf_woodbury(
     """
     inv_n = 1.0 / noise_var
     ut = u.T * inv_n  # (r, m)
-    core = np.eye(u.shape[1]) + ut @ u
-    c = sla.cho_factor(symmetrize(core), lower=True, check_finite=False)
-    b = ut @ residual
-    quad = float(residual @ (inv_n * residual) - b @ sla.cho_solve(c, b, check_finite=False))
-    logdet = float(np.sum(np.log(noise_var)) + 2.0 * np.sum(np.log(np.diag(c[0]))))
-    m = residual.shape[0]
-    return -0.5 * (quad + logdet + m * np.log(2.0 * np.pi))
+    return logpdf_lowrank(
+        float(residual @ (inv_n * residual)),
+        float(np.sum(np.log(noise_var))),
+        np.eye(u.shape[1]) + ut @ u,
+        ut @ residual,
+        residual.shape[0],
+    )
 
 
 def logpdf(x: FloatArray, mean: FloatArray, cov: FloatArray) -> FloatArray:

@@ -512,8 +512,13 @@ class ProMP:
         p0 = self._features(check_times(t), 0)[0]
         n, d, k = p0.shape[0], self.n_dofs, self.n_basis
         factor = self._factor()
-        z = gen.standard_normal(self.batch_shape + (ns, factor.shape[1]))
-        w = self.weight_mean[..., None, :] + z @ factor.T  # (..., ns, nw)
+        if self.batch_shape:  # draws in (batch, sample) order: one stream, reshaped
+            nb = self.batch_shape[0]
+            zero = np.zeros(self.n_weights)
+            w = gaussian.sample(zero, self.weight_cov, nb * ns, gen, factor=factor)
+            w = w.reshape(nb, ns, -1) + self.weight_mean[:, None, :]
+        else:
+            w = gaussian.sample(self.weight_mean, self.weight_cov, ns, gen, factor=factor)
         # One GEMM (n_all * D, K) x (K, n) instead of n_all products with only D columns; the
         # result is the (..., ns, n, d) view of an (..., ns, d, n) array (one block per sample).
         out = (w.reshape(-1, k) @ p0.T).reshape(self.batch_shape + (ns, d, n))
@@ -556,21 +561,18 @@ class ProMP:
         tt = check_times(t)
         y = check_array(positions, "positions", shape=(tt.shape[0], self.n_dofs))
         p0 = self._features(tt, 0)[0]
-        d, k = self.n_dofs, self.n_basis
+        d, k, n = self.n_dofs, self.n_basis, tt.shape[0]
         var = self.observation_noise**2
         r = y - p0 @ self.weight_mean.reshape(d, k).T  # (n, d)
-        factor = self._factor()  # (nw, r)
-        g = p0.T @ p0
-        # L^T (diag(1/var) (x) G) L, and L^T vec(P^T r / var)
-        f3 = factor.reshape(d, k, -1)
-        gf = np.einsum("kl,dlr->dkr", g, f3) / var[:, None, None]
-        core = np.eye(factor.shape[1]) + np.einsum("dkr,dks->rs", f3, gf)
-        bvec = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
-        c = np.linalg.cholesky(gaussian.symmetrize(core))
-        sol = np.linalg.solve(c, bvec)
-        quad = float(np.sum(r * r / var) - sol @ sol)
-        logdet = float(tt.shape[0] * np.sum(np.log(var)) + 2 * np.sum(np.log(np.diag(c))))
-        return -0.5 * (quad + logdet + tt.shape[0] * d * np.log(2 * np.pi))
+        # Woodbury with U = Psi L (Psi = I_D (x) P), kept in per-DoF form: U^T N^-1 U =
+        # L^T (diag(1/var) (x) P^T P) L and U^T N^-1 r = L^T vec(P^T r / var)
+        f3 = self._factor().reshape(d, k, -1)
+        gf = np.einsum("kl,dlr->dkr", p0.T @ p0, f3) / var[:, None, None]
+        core = np.eye(f3.shape[2]) + np.einsum("dkr,dks->rs", f3, gf)
+        b = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
+        return gaussian.logpdf_lowrank(
+            float(np.sum(r * r / var)), float(n * np.sum(np.log(var))), core, b, n * d
+        )
 
     # ---------------------------------------------------------------------- operations
     def _dof_index(self, dofs: Sequence[int | str] | None, name: str) -> NDArray[np.intp]:
