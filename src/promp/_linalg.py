@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack
 
 FloatArray = NDArray[np.float64]
 
@@ -134,3 +135,29 @@ def solve_psd(a: FloatArray, b: FloatArray, what: str, remedy: str) -> FloatArra
     """``a^{-1} b`` for a batch ``(n, m, m)`` of SPD matrices, by Cholesky (:func:`cholesky`)."""
     c = cholesky(a, what, remedy)
     return tri_solve(c, tri_solve(c, b), transpose=True)
+
+
+def cholesky_lower(a: FloatArray) -> FloatArray | None:
+    """Lower Cholesky factor of one symmetric matrix by LAPACK ``potrf``, or None if not PD.
+
+    The call scipy's ``cho_factor`` makes, without its wrapper (which costs more than the
+    factorisation for the few rows of a via-point). Only the lower triangle is meaningful.
+    """
+    c, info = lapack.dpotrf(a, lower=1, clean=0)
+    return None if info != 0 else np.asarray(c)
+
+
+def tri_solve_lower(lf: FloatArray, b: FloatArray, *, transpose: bool = False) -> FloatArray:
+    """``L^-1 B`` (or ``L^-T B``) for one lower-triangular ``L`` by LAPACK ``trtrs``."""
+    x, info = lapack.dtrtrs(lf, b, lower=1, trans=1 if transpose else 0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"triangular solve failed (LAPACK info={info})")
+    return np.asarray(x)
+
+
+def eigvalsh_small(a: FloatArray) -> FloatArray:
+    """Ascending eigenvalues of one symmetric matrix (lower triangle) by LAPACK ``syevd``."""
+    w, _, info = lapack.dsyevd(a, compute_v=0, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"eigenvalues did not converge (LAPACK info={info})")
+    return np.asarray(w)

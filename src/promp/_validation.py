@@ -50,10 +50,11 @@ def check_array(
     if isinstance(x, (str, bytes, dict)) or x is None:
         raise TypeError(f"`{name}` must be an array of numbers, got {_describe(x)}")
     try:
+        a = np.asarray(x)
         # test for complex input before casting: the cast itself would warn (ComplexWarning)
-        is_complex = bool(np.iscomplexobj(x))
+        is_complex = a.dtype.kind == "c"
         if not is_complex:
-            arr = np.array(x, dtype=np.float64, copy=True, order="C")
+            arr = np.array(a, dtype=np.float64, copy=True, order="C")
     except (TypeError, ValueError) as exc:
         raise TypeError(
             f"`{name}` must be an array of real numbers, got {_describe(x)} ({exc})"
@@ -73,7 +74,7 @@ def check_array(
             raise ValueError(f"`{name}` must have shape {want}, got {arr.shape}")
     if not allow_empty and arr.size == 0:
         raise ValueError(f"`{name}` must not be empty, got shape {arr.shape}")
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not np.isfinite(arr).all():
         bad = int(np.count_nonzero(~np.isfinite(arr)))
         raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
     return arr

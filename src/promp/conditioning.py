@@ -17,6 +17,8 @@ observations (:func:`linear_observations`) share one row builder, :func:`state_r
 
 from __future__ import annotations
 
+import os
+import sys
 import warnings
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -33,7 +35,6 @@ from ._validation import (
     check_array,
     check_scalar,
     check_sequence,
-    check_std,
 )
 from .basis import Basis
 from .phase import Phase
@@ -45,6 +46,9 @@ PLAUSIBLE_STD = 5.0
 
 
 # ------------------------------------------------------------------------- via-points
+_ZERO = freeze(np.array(0.0))
+
+
 @dataclass(frozen=True)
 class ViaPoint:
     """A desired position and/or velocity at time ``t`` with a desired accuracy (seed eq. 8).
@@ -93,7 +97,11 @@ class ViaPoint:
             if v is not None:
                 object.__setattr__(self, name, freeze(check_array(v, name, ndim=(0, 1, 2))))
         for name in ("position_std", "velocity_std"):
-            s = check_array(getattr(self, name), name, ndim=(0, 1))
+            v = getattr(self, name)
+            if type(v) in (float, int) and 0.0 <= v <= 1e150:  # the usual case, no numpy
+                object.__setattr__(self, name, _ZERO if v == 0 else freeze(np.array(float(v))))
+                continue
+            s = check_array(v, name, ndim=(0, 1))
             if np.any(s < 0):
                 raise ValueError(f"`{name}` must be >= 0, got {s.min()!r}")
             if np.any(s > 1e150):  # its square, the variance, must be finite
@@ -191,7 +199,7 @@ class Observations(NamedTuple):
     rows: FloatArray
     value: FloatArray
     noise: FloatArray
-    labels: tuple[str, ...]
+    labels: Sequence[str]
 
 
 def state_rows(p0: FloatArray, p1: FloatArray, matrix: FloatArray) -> FloatArray:
@@ -252,7 +260,7 @@ def via_point_observations(
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
             raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-        t = check_t(vp.t, basis, phase, f"via_points[{i}].t")[0]
+        t = _check_time(vp.t, basis, phase, f"via_points[{i}].t")
         idx = dof_index(vp.dofs, n_dofs, dof_names, f"via_points[{i}].dofs")
         for kind, offset, target, std in (
             ("position", 0, vp.position, vp.position_std),
@@ -272,25 +280,77 @@ def via_point_observations(
                 if batch and batch != tgt.shape[:1]:
                     raise ValueError("batched targets must share one batch size")
                 batch = tgt.shape[:1]
-            sd = check_std(std, f"via_points[{i}].{kind}_std", idx.size)
+            sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
+            if sd.ndim == 0:
+                sd = np.full(idx.size, float(sd))
+            elif sd.shape != (idx.size,):
+                raise ValueError(
+                    f"`via_points[{i}].{kind}_std` must be a scalar or have length {idx.size}, "
+                    f"got shape {sd.shape}"
+                )
             a = np.zeros((idx.size, s))
             a[np.arange(idx.size), offset + idx] = 1.0
             mats.append(a)
             ts.append(np.full(idx.size, t))
             ys.append(tgt)
-            var.append(sd**2)
-            labels += [
-                f"via_points[{i}] at t={vp.t:g}, DoF {_dof_label(j, dof_names)} {kind}" for j in idx
-            ]
+            var.append(sd * sd)
+            labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
     if batch and batch_shape and batch != batch_shape:
         raise ValueError(
             f"batched targets ({batch[0]}) must match the primitive's batch ({batch_shape[0]})"
         )
-    tt = np.concatenate(ts)
+    one = len(ts) == 1
+    tt = ts[0] if one else np.concatenate(ts)
     p0, p1 = _row_features(basis, phase, tt)
-    rows = state_rows(p0, p1, np.concatenate(mats))
-    value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-    return Observations(rows, value, np.diag(np.concatenate(var)), tuple(labels)), vps
+    rows = state_rows(p0, p1, mats[0] if one else np.concatenate(mats))
+    if one and ys[0].ndim == len(batch) + 1:
+        value = ys[0]
+    else:
+        value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
+    noise = np.diag(var[0] if one else np.concatenate(var))
+    return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
+
+
+class _LazyLabels(Sequence[str]):
+    """Row names for messages, built only when a message needs one (not per call)."""
+
+    def __init__(self, parts: list[tuple[str, NDArray[np.intp], str]], names: Any) -> None:
+        self._parts, self._names = parts, names
+
+    def __getitem__(self, i: Any) -> Any:
+        out = [f"{a}{_dof_label(j, self._names)}{b}" for a, idx, b in self._parts for j in idx]
+        return out[i]
+
+    def __len__(self) -> int:
+        return sum(idx.size for _, idx, _ in self._parts)
+
+
+class _RowLabels(Sequence[str]):
+    """Names of the rows of :func:`linear_observations`, made on demand."""
+
+    def __init__(self, tt: FloatArray, n_obs: int) -> None:
+        self._tt, self._n = tt, n_obs
+
+    def __getitem__(self, i: Any) -> Any:
+        if not isinstance(i, (int, np.integer)):
+            return [self[j] for j in range(len(self))[i]]
+        return f"row {int(i) % self._n} of `matrix` at t={self._tt[int(i) // self._n]:g}"
+
+    def __len__(self) -> int:
+        return self._tt.shape[0] * self._n
+
+
+def _check_time(t: float, basis: Basis, phase: Phase, name: str) -> float:
+    """:func:`check_t` for one checked float, without arrays."""
+    if basis.periodic:
+        return t
+    dur = phase.duration
+    if t < -1e-9 * dur or t > dur + 1e-9 * dur:
+        raise ValueError(
+            f"`{name}` must lie within [0, duration={dur:g}] for a stroke basis, got range "
+            f"[{t:g}, {t:g}]"
+        )
+    return min(max(t, 0.0), dur)
 
 
 def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
@@ -299,6 +359,11 @@ def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
 
 def _row_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Features at each row's time: one basis call for the distinct times, then gathered."""
+    if tt[0] == tt[-1] and (tt.shape[0] < 3 or bool((tt == tt[0]).all())):  # one time
+        p0, p1 = features(basis, phase, tt[:1], 1)
+        if tt.shape[0] == 1:
+            return p0, p1
+        return np.repeat(p0, tt.shape[0], axis=0), np.repeat(p1, tt.shape[0], axis=0)
     uniq, inv = np.unique(tt, return_inverse=True)
     p0, p1 = features(basis, phase, uniq, 1)
     if uniq.shape[0] == tt.shape[0] and np.array_equal(uniq, tt):
@@ -367,7 +432,7 @@ def linear_observations(
     noise = np.zeros((n_t, n_obs, n_t, n_obs))
     ii = np.arange(n_t)
     noise[ii, :, ii, :] = c
-    labels = tuple(f"row {o} of `matrix` at t={ti:g}" for ti in tt for o in range(n_obs))
+    labels = _RowLabels(tt, n_obs)
     return Observations(rows, y.reshape(-1), noise.reshape(n_t * n_obs, -1), labels)
 
 
@@ -403,8 +468,17 @@ def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> No
             f"mean (more than {PLAUSIBLE_STD:g}){more}; the result is valid but probably not what "
             "was meant: check the units, the time and the DoF",
             PlausibilityWarning,
-            stacklevel=4,
+            stacklevel=_user_stacklevel(),
         )
+
+
+def _user_stacklevel() -> int:
+    """The ``stacklevel`` of the first frame outside the promp package (the user's call)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    return level
 
 
 # ------------------------------------------------------------------------- products

@@ -18,7 +18,14 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from ._linalg import clip_psd, psd_factor, symmetrize
+from ._linalg import (
+    cholesky_lower,
+    clip_psd,
+    eigvalsh_small,
+    psd_factor,
+    symmetrize,
+    tri_solve_lower,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -60,8 +67,12 @@ def _robust_pinv_solve(
     diag = np.diag(s)
     if ref is None:
         ref = np.full(m, float(np.max(np.abs(diag))) if m else 0.0)
-    noise = np.zeros((m, m)) if noise is None else noise
     live = diag > rcond * np.maximum(ref, 1e-300)
+    if m and live.all():  # the usual case: all rows observe something, S positive definite
+        fast = _cholesky_solve(s, rhs, diag, ref, rcond)
+        if fast is not None:
+            return fast
+    noise = np.zeros((m, m)) if noise is None else noise
     idx = np.flatnonzero(live)
     d = np.sqrt(diag[idx])
     ss = s[np.ix_(idx, idx)] / np.outer(d, d)
@@ -107,6 +118,28 @@ def _robust_pinv_solve(
         _, sv, vt = np.linalg.svd(null[noisy])
         null = null @ vt[int(np.sum(sv > 1e-6)) :].T
     return x, null, root, ill
+
+
+def _cholesky_solve(
+    s: FloatArray, rhs: FloatArray, diag: FloatArray, ref: FloatArray, rcond: float
+) -> tuple[FloatArray, FloatArray, FloatArray, bool] | None:
+    """:func:`_robust_pinv_solve` where every row is live and the Jacobi-scaled ``S`` has a
+    Cholesky factor with pivots above ``rcond``; None otherwise (the caller takes the robust
+    path). The same LAPACK calls as that path (``potrf``, ``trtrs``, ``syevd``), made directly:
+    for the few rows of a via-point the wrappers' overhead is most of the cost."""
+    d = np.sqrt(diag)
+    ss = s / np.outer(d, d)
+    lf = cholesky_lower(ss)
+    if lf is None or np.abs(np.diagonal(lf)).min() ** 2 <= rcond:
+        return None
+    rs = rhs / d[:, None]
+    root = tri_solve_lower(lf, rs)
+    x = tri_solve_lower(lf, root, transpose=True) / d[:, None]
+    with np.errstate(over="ignore", divide="ignore"):  # a loose row's huge ratio is fine
+        rel = diag / ref
+    # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i rel_i (m x m: cheap)
+    ill = bool(eigvalsh_small(ss)[0] * rel.min() < 1e-6)
+    return x, np.zeros((s.shape[0], 0)), root, ill
 
 
 def condition(

@@ -15,7 +15,7 @@ Conventions (said once, used everywhere):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import InitVar, dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -702,7 +702,26 @@ class ProMP:
         return self._new(weight_mean=post.mean, weight_cov=post.cov)
 
     def _new(self, **changes: Any) -> ProMP:
-        return replace(self, _validate=False, **changes)
+        """A new value from results of promp's own operations: the lean path.
+
+        Nothing is validated again and frozen arrays are shared, not copied (every operation
+        hands over fresh arrays it has frozen, or arrays of this value); the cached weight
+        factor is kept when the covariance is.
+        """
+        new = object.__new__(type(self))
+        vals = {name: getattr(self, name) for name in _FIELDS}
+        vals.update(changes)
+        vals["duration"] = float(vals["phase"].duration)
+        vals["weight_mean"] = _adopt(vals["weight_mean"])
+        vals["weight_cov"] = _adopt(vals["weight_cov"])
+        if vals["observation_noise"] is not None:
+            vals["observation_noise"] = _adopt(vals["observation_noise"])
+        for name, v in vals.items():
+            object.__setattr__(new, name, v)
+        cached = self.__dict__.get("_factor_cache")
+        if cached is not None and vals["weight_cov"] is self.weight_cov:
+            object.__setattr__(new, "_factor_cache", cached)
+        return new
 
     def retimed(self, duration: float) -> ProMP:
         """The same primitive executed over ``duration`` seconds (speed scaled).
@@ -831,6 +850,9 @@ class ProMP:
                 "with promp.load"
             )
         return model
+
+
+_FIELDS = tuple(f.name for f in fields(ProMP))
 
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
