@@ -129,7 +129,11 @@ def flush_tiny(a: FloatArray) -> FloatArray:
 
 def check_t(t: ArrayLike, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
     """Times as a 1-D float64 array, within ``[0, duration]`` for a stroke basis (clipped there)."""
-    tt = np.atleast_1d(check_array(t, name, ndim=(0, 1)))
+    return within_movement(np.atleast_1d(check_array(t, name, ndim=(0, 1))), basis, phase, name)
+
+
+def within_movement(tt: FloatArray, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
+    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there)."""
     if not basis.periodic:
         dur = phase.duration
         lo, hi = float(tt.min()), float(tt.max())
@@ -163,20 +167,13 @@ def _compute_features(basis: Basis, phase: Phase, tt: FloatArray, order: int) ->
     return out
 
 
-def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[FloatArray, ...]:
-    """Basis values and their first ``order`` *time* derivatives at checked times ``tt``.
-
-    Each is ``(n_steps, n_basis)`` and read-only. Results are cached per (basis, phase, time
-    grid) in a small LRU (at most 32 MB in all), since the same grid is asked for again and
-    again (a controller loop, re-conditioning online); values are immutable, so a cached
-    entry can never go stale.
-    """
-    key = (basis, phase, order, tt.shape[0], tt.tobytes())
+def _cached(key: tuple[Any, ...], make: Any) -> tuple[FloatArray, ...]:
+    """``make()`` (a tuple of arrays, frozen here) memoised under ``key`` in the LRU."""
     hit = _CACHE.get(key)
     if hit is not None:
         _CACHE.move_to_end(key)
         return hit
-    out = tuple(freeze(a) for a in _compute_features(basis, phase, tt, order))
+    out = tuple(freeze(a) for a in make())
     size = sum(a.nbytes for a in out)
     if size <= _CACHE_MAX_ENTRY:
         _CACHE[key] = out
@@ -185,6 +182,33 @@ def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[Fl
             _, old = _CACHE.popitem(last=False)
             _CACHE_BYTES[0] -= sum(a.nbytes for a in old)
     return out
+
+
+def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[FloatArray, ...]:
+    """Basis values and their first ``order`` *time* derivatives at checked times ``tt``.
+
+    Each is ``(n_steps, n_basis)`` and read-only. Results are cached per (basis, phase, time
+    grid) in a small LRU (at most 32 MB in all), since the same grid is asked for again and
+    again (a controller loop, re-conditioning online); values are immutable, so a cached
+    entry can never go stale.
+    """
+    key = ("features", basis, phase, order, tt.shape[0], tt.tobytes())
+    return _cached(key, lambda: _compute_features(basis, phase, tt, order))
+
+
+def state_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``B = [psi; dpsi/dt]`` and ``dB/dt`` per step, each ``(n_steps, 2, n_basis)``, cached.
+
+    ``B_t`` maps one DoF's weights to its ``[q_t, qd_t]``; the trajectory moments contract it
+    with the weight distribution.
+    """
+
+    def make() -> tuple[FloatArray, FloatArray]:
+        p0, p1, p2 = features(basis, phase, tt, 2)
+        return np.stack([p0, p1], axis=1), np.stack([p1, p2], axis=1)
+
+    b, db = _cached(("state", basis, phase, tt.shape[0], tt.tobytes()), make)
+    return b, db
 
 
 # ------------------------------------------------------------------------- observation rows
@@ -254,9 +278,10 @@ def via_point_observations(
     if isinstance(via_points, ViaPoint):
         via_points = [via_points]
     vps = tuple(check_sequence(via_points, "via_points"))
-    ts, mats, ys, var, labels = [], [], [], [], []
+    ts: list[float] = []
+    mats: list[NDArray[np.intp]] = []
+    ys, var, labels = [], [], []
     batch: tuple[int, ...] = ()
-    s = 2 * n_dofs
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
             raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
@@ -282,16 +307,14 @@ def via_point_observations(
                 batch = tgt.shape[:1]
             sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
             if sd.ndim == 0:
-                sd = np.full(idx.size, float(sd))
+                sd = sd.reshape(1).repeat(idx.size)
             elif sd.shape != (idx.size,):
                 raise ValueError(
                     f"`via_points[{i}].{kind}_std` must be a scalar or have length {idx.size}, "
                     f"got shape {sd.shape}"
                 )
-            a = np.zeros((idx.size, s))
-            a[np.arange(idx.size), offset + idx] = 1.0
-            mats.append(a)
-            ts.append(np.full(idx.size, t))
+            mats.append(offset + idx)
+            ts.append(t)
             ys.append(tgt)
             var.append(sd * sd)
             labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
@@ -299,15 +322,16 @@ def via_point_observations(
         raise ValueError(
             f"batched targets ({batch[0]}) must match the primitive's batch ({batch_shape[0]})"
         )
+    key = ("via rows", basis, phase, n_dofs, tuple(ts), tuple(c.tobytes() for c in mats))
+    (rows,) = _cached(key, lambda: (_unit_rows(basis, phase, n_dofs, ts, mats),))
     one = len(ts) == 1
-    tt = ts[0] if one else np.concatenate(ts)
-    p0, p1 = _row_features(basis, phase, tt)
-    rows = state_rows(p0, p1, mats[0] if one else np.concatenate(mats))
     if one and ys[0].ndim == len(batch) + 1:
         value = ys[0]
     else:
         value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-    noise = np.diag(var[0] if one else np.concatenate(var))
+    v = var[0] if one else np.concatenate(var)
+    noise = np.zeros((v.shape[0], v.shape[0]))
+    noise.flat[:: v.shape[0] + 1] = v
     return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
 
 
@@ -351,6 +375,18 @@ def _check_time(t: float, basis: Basis, phase: Phase, name: str) -> float:
             f"[{t:g}, {t:g}]"
         )
     return min(max(t, 0.0), dur)
+
+
+def _unit_rows(
+    basis: Basis, phase: Phase, n_dofs: int, ts: list[float], cols: list[NDArray[np.intp]]
+) -> FloatArray:
+    """Rows observing state components ``cols[i]`` at times ``ts[i]``, via :func:`state_rows`."""
+    m = sum(c.size for c in cols)
+    a = np.zeros((m, 2 * n_dofs))
+    a[np.arange(m), np.concatenate(cols)] = 1.0
+    tt = np.concatenate([np.full(c.size, t) for t, c in zip(ts, cols, strict=True)])
+    p0, p1 = _row_features(basis, phase, tt)
+    return state_rows(p0, p1, a)
 
 
 def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
@@ -454,11 +490,13 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
 
 
 def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> None:
-    var = np.einsum("ij,ji->i", obs.rows, ph) + np.diagonal(obs.noise)
-    innov = np.abs(obs.value - mean @ obs.rows.T).reshape(-1, var.shape[0]).max(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = innov / np.sqrt(np.maximum(var, 0.0))
-    z = np.where(var > 0, z, 0.0)  # zero variance: the solve decides (an exact contradiction)
+    m = obs.rows.shape[0]
+    var = (obs.rows * ph.T).sum(axis=1) + obs.noise.diagonal()
+    innov = np.abs(obs.value - mean @ obs.rows.T).reshape(-1, m).max(axis=0)
+    z = np.zeros(m)  # zero variance: the solve decides (an exact contradiction or none)
+    np.divide(innov, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)
+    if not (z > PLAUSIBLE_STD).any():
+        return
     bad = np.flatnonzero(z > PLAUSIBLE_STD)
     if bad.size:
         i = int(bad[np.argmax(z[bad])])

@@ -64,7 +64,7 @@ def _robust_pinv_solve(
     directions are left to the noise, which is the limit of ``S^-1`` as the noise shrinks.
     """
     m = s.shape[0]
-    diag = np.diag(s)
+    diag = s.diagonal()
     if ref is None:
         ref = np.full(m, float(np.max(np.abs(diag))) if m else 0.0)
     live = diag > rcond * np.maximum(ref, 1e-300)
@@ -128,9 +128,9 @@ def _cholesky_solve(
     path). The same LAPACK calls as that path (``potrf``, ``trtrs``, ``syevd``), made directly:
     for the few rows of a via-point the wrappers' overhead is most of the cost."""
     d = np.sqrt(diag)
-    ss = s / np.outer(d, d)
+    ss = s / (d[:, None] * d)
     lf = cholesky_lower(ss)
-    if lf is None or np.abs(np.diagonal(lf)).min() ** 2 <= rcond:
+    if lf is None or np.abs(lf.diagonal()).min() ** 2 <= rcond:
         return None
     rs = rhs / d[:, None]
     root = tri_solve_lower(lf, rs)
@@ -190,17 +190,19 @@ def condition(
            [0., 1.]]))
     """
     ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
-    s = symmetrize(h @ ph + noise_cov)
+    hp = h @ ph
+    s = hp + noise_cov
+    s = 0.5 * (s + s.T)
     # An observation's variance is round-off when it is tiny against |h_i|^2 max(diag Sigma),
     # the prior's scale, not against other observations' noise (a loose via-point must not
     # make an exact one look singular); or when it breaks Cauchy-Schwarz, |Sigma h|^2 <=
     # lambda_max h Sigma h^T, as only the round-off left by earlier exact via-points does.
-    top = float(np.max(np.abs(np.diag(cov)), initial=0.0))
-    ref = np.einsum("ij,ij->i", h, h) * top
-    broken = np.einsum("ji,ji->i", ph, ph) > 4.0 * cov.shape[0] * top * np.maximum(
-        np.einsum("ij,ji->i", h, ph), 0.0
-    )
-    ref = np.where(broken, np.inf, ref)
+    # (Array methods and ufuncs only: this runs on every via-point, often with a few rows.)
+    top = float(np.abs(cov.diagonal()).max()) if cov.shape[0] else 0.0
+    ref = (h * h).sum(axis=1) * top
+    broken = (ph * ph).sum(axis=0) > 4.0 * cov.shape[0] * top * np.maximum(hp.diagonal(), 0.0)
+    if broken.any():
+        ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma
     gain = gain_t.T  # (n, m)
     innov = y - mean @ h.T  # (..., m)
@@ -219,7 +221,7 @@ def condition(
     # is PSD to round-off of Sigma even when the gain is huge (an expanded Joseph form is not).
     new_cov = root.T @ root
     np.subtract(cov, new_cov, out=new_cov)
-    new_cov = symmetrize(new_cov)
+    new_cov = 0.5 * (new_cov + new_cov.T)
     if ill:  # observations of what earlier exact ones (all but) pinned down: few digits survive,
         # so project onto the PSD cone (O(n^3), only then)
         w, v = np.linalg.eigh(new_cov)

@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import conditioning, gaussian
 from ._linalg import adopt as _adopt
+from ._linalg import freeze, psd_factor, symmetrize_inplace
 from ._linalg import frozen_copy as _ro
-from ._linalg import psd_factor, symmetrize_inplace
 from ._validation import (
     check_array,
     check_covariance,
@@ -399,12 +399,9 @@ class ProMP:
         >>> d.mean.shape, d.cov.shape, d.position_mean[0]
         ((4, 4), (4, 4, 4), array([1., 1.]))
         """
-        tt = check_times(t)
-        tt = self._check_t(tt)
-        p0, p1, p2 = self._features(tt, 2)
+        tt = freeze(conditioning.within_movement(check_times(t), self.basis, self._phase()))
+        b, db = conditioning.state_features(self.basis, self._phase(), tt)  # (n, 2, K)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
-        b = np.stack([p0, p1], axis=1)  # (n, 2, K)
-        db = np.stack([p1, p2], axis=1)
         s4 = self._cov4()
         # T1[t, a, d, e, l] = sum_k B[t, a, k] S[d, k, e, l]
         t1 = (b.reshape(2 * n, k) @ s4.transpose(1, 0, 2, 3).reshape(k, d * d * k)).reshape(
@@ -417,8 +414,8 @@ class ProMP:
             return out.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
 
         cov = contract(t1, b)
-        x = contract(t1, db)  # B S dB^T
-        cov_dot = x + np.swapaxes(x, 1, 2)
+        x = freeze(contract(t1, db))  # B S dB^T
+        cov_dot = x + x.transpose(0, 2, 1)
         cross = contract(t1[:-1], b[1:]) if n > 1 else np.zeros((0, 2 * d, 2 * d))
         m3 = self._mean3()
         mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
@@ -426,18 +423,20 @@ class ProMP:
         noise = None
         if self.observation_noise is not None:
             var = self.observation_noise**2
-            dz = np.median(self._phase().dz(tt))
+            ph = self._phase()
+            dz = 1.0 / ph.duration if type(ph) is LinearPhase else np.median(ph.dz(tt))
             # velocity noise of a finite difference at the basis' resolution
-            noise = np.concatenate([var, var * (dz * self.n_basis) ** 2])
+            noise = freeze(np.concatenate([var, var * (dz * self.n_basis) ** 2]))
+        # fresh arrays of ours, frozen: the distribution shares them (the lean path)
         return TrajectoryDistribution(
             tt,
-            mean,
-            cov,
-            cross,
-            mean_dot,
-            cov_dot,
+            freeze(mean),
+            freeze(cov),
+            freeze(cross),
+            freeze(mean_dot),
+            freeze(cov_dot),
             noise,
-            rate_cov=np.swapaxes(x, 1, 2),
+            rate_cov=x.transpose(0, 2, 1),
             _validate=False,
         )
 
@@ -716,11 +715,10 @@ class ProMP:
         vals["weight_cov"] = _adopt(vals["weight_cov"])
         if vals["observation_noise"] is not None:
             vals["observation_noise"] = _adopt(vals["observation_noise"])
-        for name, v in vals.items():
-            object.__setattr__(new, name, v)
         cached = self.__dict__.get("_factor_cache")
         if cached is not None and vals["weight_cov"] is self.weight_cov:
-            object.__setattr__(new, "_factor_cache", cached)
+            vals["_factor_cache"] = cached
+        new.__dict__.update(vals)  # a frozen dataclass: its fields live in __dict__
         return new
 
     def retimed(self, duration: float) -> ProMP:

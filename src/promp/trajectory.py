@@ -16,11 +16,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._linalg import frozen_copy, symmetrize
+from ._linalg import freeze, symmetrize
 from ._validation import check_array, check_increasing
 from .gaussian import batched_product
 
 FloatArray = NDArray[np.float64]
+
+
+def _is_frozen(v: Any) -> bool:
+    return isinstance(v, np.ndarray) and v.dtype == np.float64 and not v.flags.writeable
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,16 +69,30 @@ class TrajectoryDistribution:
     _validate: InitVar[bool] = True
 
     def __post_init__(self, _validate: bool = True) -> None:
-        t = check_array(self.t, "t", ndim=1)
-        if _validate:  # results of ProMP.trajectory and blend are valid by construction
+        # With _validate=False (results of ProMP.trajectory and blend, valid by construction),
+        # frozen float64 arrays are promp's own fresh results: shared as they are, not checked
+        # or copied again (the lean per-call path); anything else is checked and copied.
+        def take(v: Any, name: str, **kw: Any) -> FloatArray:
+            if not _validate and _is_frozen(v):
+                return v  # type: ignore[no-any-return]
+            return freeze(check_array(v, name, **kw))
+
+        t = take(self.t, "t", ndim=1)
+        if t.ndim != 1:
+            raise ValueError(f"`t` must be 1-dimensional, got shape {t.shape}")
+        if _validate:
             check_increasing(t, "t")
         n = t.shape[0]
-        cov = check_array(self.cov, "cov", ndim=3)
-        if cov.shape[0] != n or cov.shape[1] != cov.shape[2] or cov.shape[1] % 2:
+        cov = (
+            self.cov
+            if not _validate and _is_frozen(self.cov)
+            else check_array(self.cov, "cov", ndim=3)
+        )
+        if cov.ndim != 3 or cov.shape[0] != n or cov.shape[1] != cov.shape[2] or cov.shape[1] % 2:
             raise ValueError(f"`cov` must have shape ({n}, 2D, 2D), got {cov.shape}")
         s = cov.shape[1]
-        mean = check_array(self.mean, "mean", ndim=(2, 3))
-        if mean.shape[-2:] != (n, s):
+        mean = take(self.mean, "mean", ndim=(2, 3))
+        if mean.ndim not in (2, 3) or mean.shape[-2:] != (n, s):
             raise ValueError(f"`mean` must have shape (..., {n}, {s}), got {mean.shape}")
         for name, shape in (
             ("cross_cov", (n - 1, s, s)),
@@ -85,17 +103,17 @@ class TrajectoryDistribution:
         ):
             v = getattr(self, name)
             if v is not None:
-                v = check_array(v, name, allow_empty=True)
+                v = take(v, name, allow_empty=True)
                 if v.shape != shape:
                     raise ValueError(f"`{name}` must have shape {shape}, got {v.shape}")
                 if _validate and name == "observation_noise" and np.any(v < 0):
                     raise ValueError(f"`observation_noise` variances must be >= 0, got {v.min()!r}")
-                object.__setattr__(self, name, frozen_copy(v))
+                object.__setattr__(self, name, v)
         if _validate:
             _check_step_covariances(cov)
-        object.__setattr__(self, "t", frozen_copy(t))
-        object.__setattr__(self, "mean", frozen_copy(mean))
-        object.__setattr__(self, "cov", frozen_copy(symmetrize(cov)))
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "cov", freeze(symmetrize(cov)))
 
     # ----------------------------------------------------------------- shapes and views
     @property
