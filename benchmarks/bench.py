@@ -49,6 +49,8 @@ import time
 from pathlib import Path
 
 SIZES = {
+    # tiny: the per-call cost of online use (re-conditioning on each observation, issue 14)
+    "tiny": {"N": 20, "D": 2, "T": 100, "K": 10},
     "small": {"N": 20, "D": 1, "T": 100, "K": 20},
     "medium": {"N": 50, "D": 7, "T": 500, "K": 25},
     "large": {"N": 200, "D": 7, "T": 1000, "K": 50},
@@ -82,7 +84,9 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--threads", default="both", choices=["1", "default", "both"])
     ap.add_argument(
-        "--sizes", default="small,medium,large", help="comma-separated subset of " + ",".join(SIZES)
+        "--sizes",
+        default="tiny,small,medium,large",
+        help="comma-separated subset of " + ",".join(SIZES),
     )
     ap.add_argument(
         "--max-mem-gb",
@@ -724,6 +728,26 @@ def _headline(runs: dict) -> list[str]:
     return out
 
 
+def _tiny_targets(runs: dict) -> list[str]:
+    th, size = "1", "tiny"
+    if size not in runs.get(th, {}).get("sizes", {}):
+        return ["- The tiny size was not measured with 1 thread in this run."]
+    out = []
+    for op, what in (
+        ("cond1", "condition x1"),
+        ("traj", "per-step mean+cov (promp) vs mean+variance (mprim)"),
+        ("sample", f"sample x{N_SAMPLES}"),
+    ):
+        a, b = _time(runs, th, size, "promp", op), _time(runs, th, size, "mprim", op)
+        if a and b:
+            ok = "**met**" if b >= a else "**not met**"
+            out.append(
+                f"- {what} at least as fast as movement_primitives: {fmt_t(a)} vs {fmt_t(b)} "
+                f"= {b / a:.2g}x: {ok}"
+            )
+    return out
+
+
 def _bounds(runs: dict) -> list[str]:
     k, d, n = SIZES["large"]["K"], SIZES["large"]["D"], SIZES["large"]["T"]
     nw = d * k
@@ -863,6 +887,7 @@ def render(runs: dict, sizes: list[str]) -> str:
         lines += ["", "Notes (1 thread run):" if "1" in th_list else "Notes:", ""]
         lines += [f"- {n}" for n in runs[th_list[0]]["sizes"].get(size, {}).get("notes", [])]
         lines.append("")
+    lines += ["## Targets (tiny size, 1 thread)", ""] + _tiny_targets(runs) + [""]
     lines += ["## Targets (large size, 1 thread)", ""] + _headline(runs) + [""]
     lines += ["## Physical bounds", ""] + _bounds(runs) + [""]
     return "\n".join(lines)

@@ -480,21 +480,21 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
     prior's prediction (prior variance plus the row's own noise) raises a
     :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
     """
-    ph = cov @ obs.rows.T  # (n, m), shared with the solve
     try:
-        post = gaussian.condition(mean, cov, obs.rows, obs.value, obs.noise, cov_ht=ph)
+        post, innov, var = gaussian.condition_with_innovation(
+            mean, cov, obs.rows, obs.value, obs.noise
+        )
     except gaussian.ConditioningError as exc:
         raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
-    _warn_implausible(mean, ph, obs)  # after the solve: an error, if any, says more
+    _warn_implausible(innov, var, obs.labels)  # after the solve: an error, if any, says more
     return gaussian.Gaussian(freeze(post.mean), freeze(post.cov))
 
 
-def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> None:
-    m = obs.rows.shape[0]
-    var = (obs.rows * ph.T).sum(axis=1) + obs.noise.diagonal()
-    innov = np.abs(obs.value - mean @ obs.rows.T).reshape(-1, m).max(axis=0)
+def _warn_implausible(innov: FloatArray, var: FloatArray, labels: Sequence[str]) -> None:
+    m = var.shape[0]
+    dev = np.abs(innov).reshape(-1, m).max(axis=0)
     z = np.zeros(m)  # zero variance: the solve decides (an exact contradiction or none)
-    np.divide(innov, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)
+    np.divide(dev, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)
     if not (z > PLAUSIBLE_STD).any():
         return
     bad = np.flatnonzero(z > PLAUSIBLE_STD)
@@ -502,7 +502,7 @@ def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> No
         i = int(bad[np.argmax(z[bad])])
         more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
         warnings.warn(
-            f"{obs.labels[i]} lies {z[i]:.3g} prior standard deviations from the primitive's "
+            f"{labels[i]} lies {z[i]:.3g} prior standard deviations from the primitive's "
             f"mean (more than {PLAUSIBLE_STD:g}){more}; the result is valid but probably not what "
             "was meant: check the units, the time and the DoF",
             PlausibilityWarning,

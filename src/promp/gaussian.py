@@ -189,6 +189,23 @@ def condition(
     (array([2., 0.]), array([[0., 0.],
            [0., 1.]]))
     """
+    post, _, _ = condition_with_innovation(mean, cov, h, y, noise_cov, rcond=rcond, cov_ht=cov_ht)
+    return post
+
+
+def condition_with_innovation(
+    mean: FloatArray,
+    cov: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    noise_cov: FloatArray,
+    *,
+    rcond: float = 1e-12,
+    cov_ht: FloatArray | None = None,
+) -> tuple[Gaussian, FloatArray, FloatArray]:
+    """:func:`condition`, also returning the innovation ``y - H mean (..., m)`` and its
+    variance ``diag(H cov H^T + noise_cov) (m,)`` (for plausibility checks, at no extra cost).
+    """
     ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
     hp = h @ ph
     s = hp + noise_cov
@@ -226,7 +243,7 @@ def condition(
         # so project onto the PSD cone (O(n^3), only then)
         w, v = np.linalg.eigh(new_cov)
         new_cov = symmetrize((v * np.maximum(w, 0.0)) @ v.T)
-    return Gaussian(new_mean, new_cov)
+    return Gaussian(new_mean, new_cov), innov, s.diagonal().copy()
 
 
 def precision_and_shift(
