@@ -33,6 +33,11 @@ def _t(t: ArrayLike) -> FloatArray:
 class LinearPhase:
     """Constant-speed phase ``z = t / duration``.
 
+    Parameters
+    ----------
+    duration : float
+        Duration in seconds, > 0.
+
     Examples
     --------
     >>> LinearPhase(2.0).z([0.0, 1.0, 2.0])
@@ -55,7 +60,18 @@ class LinearPhase:
         return np.zeros(_t(t).shape)
 
     def retimed(self, duration: float) -> LinearPhase:
-        """The same phase executed over ``duration`` seconds."""
+        """The same phase executed over ``duration`` seconds.
+
+        Parameters
+        ----------
+        duration : float
+            The new duration in seconds, > 0.
+
+        Returns
+        -------
+        LinearPhase
+            The retimed phase.
+        """
         return LinearPhase(duration)
 
     def to_dict(self) -> dict[str, Any]:
@@ -71,8 +87,11 @@ class SpeedProfilePhase:
 
     Parameters
     ----------
-    times : (n,) strictly increasing sample times, starting at 0; the last is the duration.
-    speeds : (n,) relative phase speeds > 0 (any scale; only the profile matters).
+    times : array_like
+        Shape ``(n,)``: strictly increasing sample times, starting at 0; the last is the
+        duration.
+    speeds : array_like
+        Shape ``(n,)``: relative phase speeds > 0 (any scale; only the profile matters).
 
     Examples
     --------
@@ -114,6 +133,20 @@ class SpeedProfilePhase:
 
         The observed phase is smoothed by a monotone PCHIP fit on ``n_knots`` evenly spaced
         knots; its derivative there gives the speed samples.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n,)``: strictly increasing times of the phase samples.
+        z : array_like
+            Shape ``(n,)``: the observed phase, strictly increasing (rescaled onto [0, 1]).
+        n_knots : int, default 20
+            Number of evenly spaced speed samples.
+
+        Returns
+        -------
+        SpeedProfilePhase
+            The estimated phase, with ``duration = t[-1] - t[0]``.
 
         Examples
         --------
@@ -171,7 +204,18 @@ class SpeedProfilePhase:
         return np.asarray(self._speed(r, 1), dtype=float) / self._total
 
     def retimed(self, duration: float) -> SpeedProfilePhase:
-        """The same speed profile stretched to ``duration`` seconds."""
+        """The same speed profile stretched to ``duration`` seconds.
+
+        Parameters
+        ----------
+        duration : float
+            The new duration in seconds, > 0.
+
+        Returns
+        -------
+        SpeedProfilePhase
+            The stretched phase.
+        """
         d = check_scalar(duration, "duration", low=0.0, low_inclusive=False)
         return SpeedProfilePhase(self.times * (d / self.duration), self.speeds)
 

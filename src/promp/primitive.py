@@ -60,14 +60,27 @@ class ProMP:
     Parameters
     ----------
     basis : GaussianBasis or VonMisesBasis
-    weight_mean : (n_weights,) or batched (n_batch, n_weights), ``n_weights = n_dofs * n_basis``.
-    weight_cov : (n_weights, n_weights) symmetric PSD.
+        The basis functions over the phase (``n_basis`` per DoF).
+    weight_mean : array_like
+        Shape ``(n_weights,)``, or ``(n_batch, n_weights)`` for a batch sharing one covariance;
+        ``n_weights = n_dofs * n_basis``, ordered DoF by DoF.
+    weight_cov : array_like
+        Shape ``(n_weights, n_weights)``: symmetric positive semi-definite.
     duration : float, optional
         Nominal duration in seconds (a linear phase). Give ``phase`` instead for a non-linear
         speed profile.
     phase : LinearPhase or SpeedProfilePhase, optional
-    observation_noise : (n_dofs,) standard deviations of the position observation noise, optional.
-    dof_names : names of the DoFs, optional.
+        The phase ``z(t)``; overrides ``duration``.
+    observation_noise : array_like, optional
+        Shape ``(n_dofs,)``: standard deviations of the position observation noise.
+    dof_names : sequence of str, optional
+        Names of the DoFs, distinct.
+    via_points : tuple of ViaPoint, default ()
+        The via-points this primitive was conditioned on (kept for plots and model files).
+    fit_info : dict, optional
+        What the learner reported (method, iterations, convergence, log-likelihood).
+    _validate : bool, default True
+        Internal: False for results of promp's own operations (no re-validation).
 
     Examples
     --------
@@ -349,7 +362,18 @@ class ProMP:
         return conditioning.check_t(t, self.basis, self._phase(), name)
 
     def features(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Basis values and their first and second *time* derivatives, each ``(n, n_basis)``.
+        """Basis values and their first and second *time* derivatives.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        psi, dpsi, ddpsi : ndarray
+            Each ``(n_steps, n_basis)``: ``psi(z(t))``, ``d psi / dt`` and ``d^2 psi / dt^2``.
 
         Examples
         --------
@@ -383,12 +407,15 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times in seconds, strictly increasing (within ``[0, duration]`` unless
-            the basis is periodic).
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
 
         Returns
         -------
         TrajectoryDistribution
+            Mean ``(..., n_steps, 2 n_dofs)`` and covariance ``(n_steps, 2 n_dofs, 2 n_dofs)``
+            of ``[q, qd]`` per step, with the cross-covariance and time derivatives.
 
         Examples
         --------
@@ -446,6 +473,17 @@ class ProMP:
         Time-major order: index ``i * n_dofs + d`` is DoF ``d`` at ``t[i]``. Memory grows as
         ``(n_steps * n_dofs)^2``; it exists only on this request.
 
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(n_steps * n_dofs, n_steps * n_dofs)``, exactly symmetric.
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -463,7 +501,18 @@ class ProMP:
         return symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
 
     def mean_positions(self, t: ArrayLike) -> FloatArray:
-        """Mean positions ``(..., n_steps, n_dofs)``.
+        """Mean positions at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(..., n_steps, n_dofs)`` (a leading batch dimension when batched).
 
         Examples
         --------
@@ -489,14 +538,21 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times.
-        n_samples : number of trajectories.
-        rng : Generator, int seed or None.
-        with_noise : add the observation noise.
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+        n_samples : int
+            Number of trajectories, >= 1.
+        rng : numpy.random.Generator or int or None, optional
+            Source of randomness (``numpy.random.default_rng``).
+        with_noise : bool, default False
+            Add the observation noise.
 
         Returns
         -------
-        (n_samples, n_steps, n_dofs), or (n_batch, n_samples, n_steps, n_dofs) when batched.
+        ndarray
+            Shape ``(n_samples, n_steps, n_dofs)``, or ``(n_batch, n_samples, n_steps,
+            n_dofs)`` when batched.
 
         Examples
         --------
@@ -541,8 +597,16 @@ class ProMP:
 
         Parameters
         ----------
-        positions : (n_steps, n_dofs)
-        t : (n_steps,) times of the observations.
+        positions : array_like
+            Shape ``(n_steps, n_dofs)``: the observed positions.
+        t : array_like
+            Shape ``(n_steps,)``: times of the observations in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        float
+            ``log p(positions)`` under the primitive and its observation noise.
 
         Examples
         --------
@@ -592,6 +656,31 @@ class ProMP:
         ``position`` of shape ``(n_targets, n_selected)`` conditions on many targets at once and
         returns a batched primitive (one gain, one matrix product). See :class:`ViaPoint`.
 
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        position : array_like, optional
+            Shape ``(n_selected,)`` or ``(n_targets, n_selected)``: desired positions.
+        velocity : array_like, optional
+            Desired velocities, shaped like ``position``.
+        position_std : float or array_like, default 0.0
+            Desired accuracy of the positions (0: exact).
+        velocity_std : float or array_like, default 0.0
+            Desired accuracy of the velocities (0: exact).
+        dofs : sequence of int or str, optional
+            The DoFs the targets refer to (default: all).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive (batched for many targets).
+
+        Warns
+        -----
+        PlausibilityWarning
+            A target more than 5 prior standard deviations from the primitive's mean.
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -611,6 +700,16 @@ class ProMP:
 
     def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
         """Condition on several via-points in one joint solve.
+
+        Parameters
+        ----------
+        via_points : sequence of ViaPoint
+            The via-points (a single ViaPoint is accepted too).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive; its ``via_points`` gain these.
 
         Raises
         ------
@@ -682,7 +781,8 @@ class ProMP:
 
         See Also
         --------
-        condition, condition_on
+        condition : A position and/or velocity at one time.
+        condition_on : Several via-points.
 
         Examples
         --------
@@ -724,6 +824,16 @@ class ProMP:
     def retimed(self, duration: float) -> ProMP:
         """The same primitive executed over ``duration`` seconds (speed scaled).
 
+        Parameters
+        ----------
+        duration : float
+            The new duration in seconds, > 0.
+
+        Returns
+        -------
+        ProMP
+            The retimed primitive (via-point times scaled with it).
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -741,6 +851,17 @@ class ProMP:
     def with_phase(self, phase: Phase) -> ProMP:
         """The same primitive executed with another phase (e.g. a non-linear speed profile).
 
+        Parameters
+        ----------
+        phase : LinearPhase or SpeedProfilePhase
+            The new phase.
+
+        Returns
+        -------
+        ProMP
+            The primitive on the new phase (its via-points are dropped: their times refer to
+            the old one).
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -755,6 +876,16 @@ class ProMP:
 
     def unbatched(self, index: int) -> ProMP:
         """Member ``index`` of a batched primitive.
+
+        Parameters
+        ----------
+        index : int
+            In ``[-n_batch, n_batch)``.
+
+        Returns
+        -------
+        ProMP
+            The unbatched member.
 
         Examples
         --------
@@ -774,7 +905,13 @@ class ProMP:
 
     # ---------------------------------------------------------------------- files
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`."""
+        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`.
+
+        Returns
+        -------
+        dict
+            Basis, phase, weights, noise, names, fit info and via-points.
+        """
         return {
             "basis": self.basis.to_dict(),
             "phase": self._phase().to_dict(),
@@ -798,7 +935,18 @@ class ProMP:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ProMP:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            As :meth:`to_dict` returns it (arrays may be lists).
+
+        Returns
+        -------
+        ProMP
+            The validated primitive.
+        """
         if not isinstance(d.get("basis"), dict) or not isinstance(d.get("phase"), dict):
             raise TypeError("`basis` and `phase` must be objects")
         return cls(
@@ -815,6 +963,11 @@ class ProMP:
     def save(self, path: str) -> None:
         """Write a versioned model file (JSON, no pickle); see :func:`promp.load`.
 
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Where to write.
+
         Examples
         --------
         >>> import numpy as np, promp, tempfile, os
@@ -830,6 +983,21 @@ class ProMP:
     @classmethod
     def load(cls, path: str) -> ProMP:
         """Read a model file written by :meth:`save` (see :func:`promp.load`).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The model file.
+
+        Returns
+        -------
+        ProMP
+            The primitive.
+
+        Raises
+        ------
+        ModelFileError
+            Not a model file of this kind, corrupt or hostile content.
 
         Examples
         --------
@@ -859,10 +1027,21 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
     All primitives need the same basis, phase and DoFs, and full-rank covariances (the EM
     learner guarantees this).
 
+    The product is formed in covariance form, without inverses of the factors' covariances
+    (:func:`promp.gaussian.product`), so a factor conditioned to high accuracy keeps its
+    via-points.
+
     Parameters
     ----------
-    primitives : sequence of ProMP.
-    activations : (n_primitives,) exponents >= 0, not all zero (default ones).
+    primitives : sequence of ProMP
+        Unbatched primitives with the same basis, phase and DoFs.
+    activations : array_like, optional
+        Shape ``(n_primitives,)``: exponents >= 0, not all zero (default ones).
+
+    Returns
+    -------
+    ProMP
+        The product, with the via-points of all factors.
 
     Examples
     --------

@@ -31,17 +31,30 @@ def _is_frozen(v: Any) -> bool:
 class TrajectoryDistribution:
     """Per-step Gaussian state distribution of a movement.
 
-    Attributes
+    Parameters
     ----------
-    t : (n_steps,) times in seconds.
-    mean : (n_steps, 2D) or batched (n_batch, n_steps, 2D); state order [q, qd].
-    cov : (n_steps, 2D, 2D) joint position/velocity covariance across all DoFs (seed eq. 5).
-    cross_cov : (n_steps - 1, 2D, 2D) or None; ``Cov(y_t, y_{t+1})``.
-    mean_dot, cov_dot : time derivatives of ``mean`` and ``cov``, or None.
-    rate_cov : (n_steps, 2D, 2D) or None; ``Cov(dy_t/dt, y_t)`` (so ``cov_dot = R + R^T``).
-        Known for primitives; a blend carries only ``cov_dot``.
-    observation_noise : (2D,) or None; variances of the observation noise on [q, qd], used by
-        the controller to regularise near-singular covariances.
+    t : array_like
+        Shape ``(n_steps,)``: times in seconds, strictly increasing.
+    mean : array_like
+        Shape ``(n_steps, 2D)`` or batched ``(n_batch, n_steps, 2D)``; state order [q, qd].
+    cov : array_like
+        Shape ``(n_steps, 2D, 2D)``: joint position/velocity covariance across all DoFs (seed
+        eq. 5), symmetric PSD at every step.
+    cross_cov : array_like, optional
+        Shape ``(n_steps - 1, 2D, 2D)``: ``Cov(y_t, y_{t+1})``.
+    mean_dot : array_like, optional
+        Time derivative of ``mean``, shaped like it.
+    cov_dot : array_like, optional
+        Shape ``(n_steps, 2D, 2D)``: time derivative of ``cov``.
+    observation_noise : array_like, optional
+        Shape ``(2D,)``: variances of the observation noise on [q, qd], used by the controller
+        to regularise near-singular covariances.
+    rate_cov : array_like, optional
+        Shape ``(n_steps, 2D, 2D)``: ``Cov(dy_t/dt, y_t)`` (so ``cov_dot = R + R^T``). Known
+        for primitives; a blend carries only ``cov_dot``.
+    _validate : bool, default True
+        Internal: False for results of promp's own operations, whose frozen arrays are shared
+        without checks.
 
     Raises
     ------
@@ -130,12 +143,12 @@ class TrajectoryDistribution:
 
     @property
     def position_mean(self) -> FloatArray:
-        """(..., n_steps, D)"""
+        """Mean positions, ``(..., n_steps, D)``."""
         return self.mean[..., : self.n_dofs]
 
     @property
     def velocity_mean(self) -> FloatArray:
-        """(..., n_steps, D)"""
+        """Mean velocities, ``(..., n_steps, D)``."""
         return self.mean[..., self.n_dofs :]
 
     def _std(self, sl: slice) -> FloatArray:
@@ -144,12 +157,12 @@ class TrajectoryDistribution:
 
     @property
     def position_std(self) -> FloatArray:
-        """(n_steps, D)"""
+        """Position standard deviations, ``(n_steps, D)``."""
         return self._std(slice(0, self.n_dofs))
 
     @property
     def velocity_std(self) -> FloatArray:
-        """(n_steps, D)"""
+        """Velocity standard deviations, ``(n_steps, D)``."""
         return self._std(slice(self.n_dofs, None))
 
     @property

@@ -21,7 +21,18 @@ class ModelFileError(ValueError):
 
 
 def encode(x: Any) -> Any:
-    """JSON-ready form of plain data: arrays as base64 of little-endian float64, bit-exact."""
+    """JSON-ready form of plain data: arrays as base64 of little-endian float64, bit-exact.
+
+    Parameters
+    ----------
+    x : object
+        Dicts, lists, tuples, numbers, strings, None and float64 arrays, nested.
+
+    Returns
+    -------
+    object
+        The same structure with arrays and non-finite floats replaced by tagged dicts.
+    """
     if isinstance(x, np.ndarray):
         a = np.require(x, dtype="<f8", requirements="C")  # keeps 0-d arrays 0-d
         return {
@@ -42,10 +53,26 @@ def encode(x: Any) -> Any:
 
 
 def decode(x: Any, where: str, budget: list[int]) -> Any:
-    """Inverse of :func:`encode`, checking every array entry; ``budget[0]`` bytes may be decoded.
+    """Inverse of :func:`encode`, checking every array entry.
 
-    ``where`` names the entry in messages. Raises :class:`ModelFileError` for malformed
-    entries, sizes the data cannot hold, or arrays beyond the budget.
+    Parameters
+    ----------
+    x : object
+        Parsed JSON.
+    where : str
+        Name of the entry, for messages (e.g. ``"model"``).
+    budget : list of int
+        ``budget[0]`` is how many array bytes may still be decoded; decreased in place.
+
+    Returns
+    -------
+    object
+        The data, with float64 arrays rebuilt.
+
+    Raises
+    ------
+    ModelFileError
+        Malformed entries, sizes the data cannot hold, or arrays beyond the budget.
     """
     if isinstance(x, dict):
         if x.get("__array__") is True:
