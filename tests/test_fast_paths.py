@@ -310,3 +310,40 @@ def test_em_objective_matches_dense_marginal_likelihood():
     dense = sum(multivariate_normal(psi @ p.weight_mean, cov).logpdf(y.T.ravel()) for y in demos)
     assert_allclose(p.fit_info["log_likelihood"], dense, rtol=1e-9)
     assert_allclose(sum(p.log_likelihood(y, t) for y in demos), dense, rtol=1e-9)
+
+
+def test_feature_cache_is_bounded_and_cannot_be_corrupted():
+    from promp import conditioning
+
+    p = ProMP(basis=GaussianBasis(6), weight_mean=np.zeros(6), weight_cov=np.eye(6), duration=1.0)
+    t = np.linspace(0, 1, 50)
+    psi, _, _ = p.features(t)
+    psi[:] = 123.0  # the caller's copy: the cache must not see this
+    again, _, _ = p.features(t)
+    assert_allclose(again.sum(axis=1), 1.0, rtol=1e-12)
+    cached = conditioning.features(p.basis, p.phase, t, 0)[0]
+    assert not cached.flags.writeable
+    for n in range(200, 260):  # many distinct grids: the LRU stays within its byte budget
+        conditioning.features(p.basis, p.phase, np.linspace(0, 1, n), 2)
+    assert conditioning._CACHE_BYTES[0] <= conditioning._CACHE_MAX_BYTES
+
+
+def test_lean_results_share_frozen_arrays_and_match_a_validated_rebuild():
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((8, 8))
+    p = ProMP(
+        basis=GaussianBasis(4), weight_mean=rng.standard_normal(8), weight_cov=a @ a.T, duration=2.0
+    )
+    q = p.condition(1.0, position=[0.1, 0.2], position_std=0.05)
+    assert not q.weight_mean.flags.writeable and not q.weight_cov.flags.writeable
+    rebuilt = ProMP(
+        basis=q.basis, weight_mean=q.weight_mean, weight_cov=q.weight_cov, duration=q.duration
+    )
+    t = np.linspace(0, 2, 7)
+    d1, d2 = q.trajectory(t), rebuilt.trajectory(t)
+    for name in ("mean", "cov", "cross_cov", "mean_dot", "cov_dot", "rate_cov"):
+        assert_array_equal(getattr(d1, name), getattr(d2, name))
+        assert not getattr(d1, name).flags.writeable
+    r = q.retimed(3.0)  # the covariance is kept: so is the cached factor, and sampling agrees
+    assert r.weight_cov is q.weight_cov
+    assert_array_equal(r.sample([0.0, 3.0], 3, rng=1), q.sample([0.0, 2.0], 3, rng=1))
