@@ -15,124 +15,35 @@ Conventions (said once, used everywhere):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import InitVar, dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import gaussian
+from . import conditioning, gaussian
+from ._linalg import adopt as _adopt
+from ._linalg import freeze, psd_factor, symmetrize_inplace
+from ._linalg import frozen_copy as _ro
 from ._validation import (
     check_array,
     check_covariance,
     check_int,
     check_rng,
     check_scalar,
-    check_sequence,
     check_std,
     check_times,
 )
-from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
+from .conditioning import ViaPoint, flush_tiny
 from .fitting import FitInfo, check_fit_info, fit_info_from, prepare_demos, resolve_prior
+from .io import ModelFileError, register_kind, save_model
+from .io import load as load_model
 from .learning import EMPrior, demo_statistics, fit_em, fit_two_stage
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .trajectory import TrajectoryDistribution
 
 FloatArray = NDArray[np.float64]
-
-
-def _adopt(a: Any) -> FloatArray:
-    """An internal result for a new value: a frozen float64 array is shared, not copied.
-
-    Only for ``_validate=False``: our operations freeze the arrays they own (e.g. a batch of
-    posterior means) before handing them over; anything else is copied as usual.
-    """
-    if isinstance(a, np.ndarray) and a.dtype == np.float64 and not a.flags.writeable:
-        return a
-    return np.array(a, dtype=np.float64, copy=True)
-
-
-def _symmetrize_inplace(c: FloatArray, block: int = 256) -> FloatArray:
-    """``(C + C^T) / 2`` of a square matrix, written into ``c`` tile by tile, and returned.
-
-    Equal entry for entry to :func:`promp.gaussian.symmetrize`, without its two temporaries
-    of the full size and its cache-hostile full transpose (this matrix can hold 10^8 entries).
-    """
-    m = c.shape[0]
-    for i in range(0, m, block):
-        u = c[i : i + block, i : i + block]
-        u[...] = 0.5 * (u + u.T)
-        for j in range(i + block, m, block):
-            u, low = c[i : i + block, j : j + block], c[j : j + block, i : i + block]
-            avg = 0.5 * (u + low.T)
-            u[...] = avg
-            low[...] = avg.T
-    return c
-
-
-def _flush_tiny(a: FloatArray) -> FloatArray:
-    """Set entries below ``1e-150 * max|a|`` to zero, in place, and return ``a``.
-
-    Far from its centre a basis function underflows into subnormal numbers, which make every
-    later BLAS product several times slower. Entries this small cannot change any sum that
-    also holds the matrix's large entries (a double keeps 16 digits), so results are unchanged.
-    """
-    if a.size:
-        m = np.abs(a)
-        np.putmask(a, m < 1e-150 * m.max(), 0.0)
-    return a
-
-
-@dataclass(frozen=True)
-class ViaPoint:
-    """A desired position and/or velocity at time ``t`` with a desired accuracy (seed eq. 8).
-
-    Parameters
-    ----------
-    t : float
-        Time in seconds.
-    position, velocity : array_like, optional
-        ``(n_selected,)`` targets for the selected DoFs, or ``(n_targets, n_selected)`` for many
-        targets at once (a batched result).
-    position_std, velocity_std : float or (n_selected,)
-        Desired accuracy (standard deviation); 0 means exact.
-    dofs : sequence of int or str, optional
-        Which DoFs the targets refer to (indices, or names when the primitive has
-        ``dof_names``). Default: all.
-
-    Examples
-    --------
-    >>> ViaPoint(0.5, position=[1.0], position_std=0.01).t
-    0.5
-    """
-
-    t: float
-    position: ArrayLike | None = None
-    velocity: ArrayLike | None = None
-    position_std: ArrayLike = 0.0
-    velocity_std: ArrayLike = 0.0
-    dofs: Sequence[int | str] | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", check_scalar(self.t, "t"))
-        if self.position is None and self.velocity is None:
-            raise ValueError("a via-point needs `position` and/or `velocity`")
-        for name in ("position", "velocity"):
-            v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, _ro(check_array(v, name, ndim=(0, 1, 2))))
-        for name in ("position_std", "velocity_std"):
-            s = check_array(getattr(self, name), name, ndim=(0, 1))
-            if np.any(s < 0):
-                raise ValueError(f"`{name}` must be >= 0, got {s.min()!r}")
-            if np.any(s > 1e150):  # its square, the variance, must be finite
-                raise ValueError(f"`{name}` must be <= 1e150, got {s.max()!r}")
-            object.__setattr__(self, name, _ro(s))
-        if self.dofs is not None:
-            if isinstance(self.dofs, (str, bytes, int, np.integer)):
-                object.__setattr__(self, "dofs", (self.dofs,))
-            object.__setattr__(self, "dofs", tuple(self.dofs))  # type: ignore[arg-type]
 
 
 def _same_phase(a: Phase, b: Phase) -> bool:
@@ -149,14 +60,27 @@ class ProMP:
     Parameters
     ----------
     basis : GaussianBasis or VonMisesBasis
-    weight_mean : (n_weights,) or batched (n_batch, n_weights), ``n_weights = n_dofs * n_basis``.
-    weight_cov : (n_weights, n_weights) symmetric PSD.
+        The basis functions over the phase (``n_basis`` per DoF).
+    weight_mean : array_like
+        Shape ``(n_weights,)``, or ``(n_batch, n_weights)`` for a batch sharing one covariance;
+        ``n_weights = n_dofs * n_basis``, ordered DoF by DoF.
+    weight_cov : array_like
+        Shape ``(n_weights, n_weights)``: symmetric positive semi-definite.
     duration : float, optional
         Nominal duration in seconds (a linear phase). Give ``phase`` instead for a non-linear
         speed profile.
     phase : LinearPhase or SpeedProfilePhase, optional
-    observation_noise : (n_dofs,) standard deviations of the position observation noise, optional.
-    dof_names : names of the DoFs, optional.
+        The phase ``z(t)``; overrides ``duration``.
+    observation_noise : array_like, optional
+        Shape ``(n_dofs,)``: standard deviations of the position observation noise.
+    dof_names : sequence of str, optional
+        Names of the DoFs, distinct.
+    via_points : tuple of ViaPoint, default ()
+        The via-points this primitive was conditioned on (kept for plots and model files).
+    fit_info : dict, optional
+        What the learner reported (method, iterations, convergence, log-likelihood).
+    _validate : bool, default True
+        Internal: False for results of promp's own operations (no re-validation).
 
     Examples
     --------
@@ -373,7 +297,7 @@ class ProMP:
         if method == "em":
             max_iter = check_int(max_iter, "max_iter", low=1)
             tol = check_scalar(tol, "tol", low=0.0)
-        grids = [_flush_tiny(basis(z)) for z in prep.grid_phases]
+        grids = [flush_tiny(basis(z)) for z in prep.grid_phases]
         stats = demo_statistics(grids, prep.group, list(prep.positions))
         if method == "em":
             res = fit_em(
@@ -394,19 +318,21 @@ class ProMP:
 
     # ---------------------------------------------------------------------- features
     def _check_t(self, t: ArrayLike, name: str = "t") -> FloatArray:
-        tt = np.atleast_1d(check_array(t, name, ndim=(0, 1)))
-        if not self.basis.periodic:
-            tol = 1e-9 * self._phase().duration
-            if tt.min() < -tol or tt.max() > self._phase().duration + tol:
-                raise ValueError(
-                    f"`{name}` must lie within [0, duration={self.duration:g}] for a stroke "
-                    f"basis, got range [{tt.min():g}, {tt.max():g}]"
-                )
-            tt = np.clip(tt, 0.0, self._phase().duration)
-        return tt
+        return conditioning.check_t(t, self.basis, self._phase(), name)
 
     def features(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Basis values and their first and second *time* derivatives, each ``(n, n_basis)``.
+        """Basis values and their first and second *time* derivatives.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        psi, dpsi, ddpsi : ndarray
+            Each ``(n_steps, n_basis)``: ``psi(z(t))``, ``d psi / dt`` and ``d^2 psi / dt^2``.
 
         Examples
         --------
@@ -418,22 +344,11 @@ class ProMP:
         ((3, 4), True)
         """
         p0, p1, p2 = self._features(t, 2)
-        return p0, p1, p2
+        return p0.copy(), p1.copy(), p2.copy()
 
-    def _features(self, t: ArrayLike, order: int) -> list[FloatArray]:
-        """The first ``order + 1`` of :meth:`features` (each basis call costs a softmax)."""
-        tt = self._check_t(t)
-        ph = self._phase()
-        z = ph.z(tt)
-        out = [_flush_tiny(self.basis(z, 0))]
-        if order >= 1:
-            dz = ph.dz(tt)
-            b1 = self.basis(z, 1)
-            out.append(_flush_tiny(b1 * dz[:, None]))
-            if order >= 2:
-                ddz = ph.ddz(tt)
-                out.append(_flush_tiny(self.basis(z, 2) * (dz * dz)[:, None] + b1 * ddz[:, None]))
-        return out
+    def _features(self, t: ArrayLike, order: int) -> tuple[FloatArray, ...]:
+        """The first ``order + 1`` of :meth:`features`, read-only (cached per time grid)."""
+        return conditioning.features(self.basis, self._phase(), self._check_t(t), order)
 
     def _cov4(self) -> FloatArray:
         d, k = self.n_dofs, self.n_basis
@@ -451,12 +366,15 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times in seconds, strictly increasing (within ``[0, duration]`` unless
-            the basis is periodic).
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
 
         Returns
         -------
         TrajectoryDistribution
+            Mean ``(..., n_steps, 2 n_dofs)`` and covariance ``(n_steps, 2 n_dofs, 2 n_dofs)``
+            of ``[q, qd]`` per step, with the cross-covariance and time derivatives.
 
         Examples
         --------
@@ -467,12 +385,9 @@ class ProMP:
         >>> d.mean.shape, d.cov.shape, d.position_mean[0]
         ((4, 4), (4, 4, 4), array([1., 1.]))
         """
-        tt = check_times(t)
-        tt = self._check_t(tt)
-        p0, p1, p2 = self.features(tt)
+        tt = freeze(conditioning.within_movement(check_times(t), self.basis, self._phase()))
+        b, db = conditioning.state_features(self.basis, self._phase(), tt)  # (n, 2, K)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
-        b = np.stack([p0, p1], axis=1)  # (n, 2, K)
-        db = np.stack([p1, p2], axis=1)
         s4 = self._cov4()
         # T1[t, a, d, e, l] = sum_k B[t, a, k] S[d, k, e, l]
         t1 = (b.reshape(2 * n, k) @ s4.transpose(1, 0, 2, 3).reshape(k, d * d * k)).reshape(
@@ -485,8 +400,8 @@ class ProMP:
             return out.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
 
         cov = contract(t1, b)
-        x = contract(t1, db)  # B S dB^T
-        cov_dot = x + np.swapaxes(x, 1, 2)
+        x = freeze(contract(t1, db))  # B S dB^T
+        cov_dot = x + x.transpose(0, 2, 1)
         cross = contract(t1[:-1], b[1:]) if n > 1 else np.zeros((0, 2 * d, 2 * d))
         m3 = self._mean3()
         mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
@@ -494,18 +409,20 @@ class ProMP:
         noise = None
         if self.observation_noise is not None:
             var = self.observation_noise**2
-            dz = np.median(self._phase().dz(tt))
+            ph = self._phase()
+            dz = 1.0 / ph.duration if type(ph) is LinearPhase else np.median(ph.dz(tt))
             # velocity noise of a finite difference at the basis' resolution
-            noise = np.concatenate([var, var * (dz * self.n_basis) ** 2])
+            noise = freeze(np.concatenate([var, var * (dz * self.n_basis) ** 2]))
+        # fresh arrays of ours, frozen: the distribution shares them (the lean path)
         return TrajectoryDistribution(
             tt,
-            mean,
-            cov,
-            cross,
-            mean_dot,
-            cov_dot,
+            freeze(mean),
+            freeze(cov),
+            freeze(cross),
+            freeze(mean_dot),
+            freeze(cov_dot),
             noise,
-            rate_cov=np.swapaxes(x, 1, 2),
+            rate_cov=x.transpose(0, 2, 1),
             _validate=False,
         )
 
@@ -514,6 +431,17 @@ class ProMP:
 
         Time-major order: index ``i * n_dofs + d`` is DoF ``d`` at ``t[i]``. Memory grows as
         ``(n_steps * n_dofs)^2``; it exists only on this request.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(n_steps * n_dofs, n_steps * n_dofs)``, exactly symmetric.
 
         Examples
         --------
@@ -529,10 +457,21 @@ class ProMP:
         # A[d, k, s, e] = sum_l S[d, k, e, l] P[s, l]
         a4 = (self.weight_cov.reshape(d * k * d, k) @ p0.T).reshape(d, k, d, n)
         a2 = a4.transpose(1, 0, 3, 2).reshape(k, d * n * d)
-        return _symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
+        return symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
 
     def mean_positions(self, t: ArrayLike) -> FloatArray:
-        """Mean positions ``(..., n_steps, n_dofs)``.
+        """Mean positions at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(..., n_steps, n_dofs)`` (a leading batch dimension when batched).
 
         Examples
         --------
@@ -558,14 +497,21 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times.
-        n_samples : number of trajectories.
-        rng : Generator, int seed or None.
-        with_noise : add the observation noise.
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+        n_samples : int
+            Number of trajectories, >= 1.
+        rng : numpy.random.Generator or int or None, optional
+            Source of randomness (``numpy.random.default_rng``).
+        with_noise : bool, default False
+            Add the observation noise.
 
         Returns
         -------
-        (n_samples, n_steps, n_dofs), or (n_batch, n_samples, n_steps, n_dofs) when batched.
+        ndarray
+            Shape ``(n_samples, n_steps, n_dofs)``, or ``(n_batch, n_samples, n_steps,
+            n_dofs)`` when batched.
 
         Examples
         --------
@@ -580,8 +526,13 @@ class ProMP:
         p0 = self._features(check_times(t), 0)[0]
         n, d, k = p0.shape[0], self.n_dofs, self.n_basis
         factor = self._factor()
-        z = gen.standard_normal(self.batch_shape + (ns, factor.shape[1]))
-        w = self.weight_mean[..., None, :] + z @ factor.T  # (..., ns, nw)
+        if self.batch_shape:  # draws in (batch, sample) order: one stream, reshaped
+            nb = self.batch_shape[0]
+            zero = np.zeros(self.n_weights)
+            w = gaussian.sample(zero, self.weight_cov, nb * ns, gen, factor=factor)
+            w = w.reshape(nb, ns, -1) + self.weight_mean[:, None, :]
+        else:
+            w = gaussian.sample(self.weight_mean, self.weight_cov, ns, gen, factor=factor)
         # One GEMM (n_all * D, K) x (K, n) instead of n_all products with only D columns; the
         # result is the (..., ns, n, d) view of an (..., ns, d, n) array (one block per sample).
         out = (w.reshape(-1, k) @ p0.T).reshape(self.batch_shape + (ns, d, n))
@@ -593,7 +544,7 @@ class ProMP:
     def _factor(self) -> FloatArray:
         cached = self.__dict__.get("_factor_cache")
         if cached is None:
-            cached = gaussian.psd_factor(self.weight_cov)
+            cached = psd_factor(self.weight_cov)
             object.__setattr__(self, "_factor_cache", cached)
         return cached
 
@@ -605,8 +556,16 @@ class ProMP:
 
         Parameters
         ----------
-        positions : (n_steps, n_dofs)
-        t : (n_steps,) times of the observations.
+        positions : array_like
+            Shape ``(n_steps, n_dofs)``: the observed positions.
+        t : array_like
+            Shape ``(n_steps,)``: times of the observations in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        float
+            ``log p(positions)`` under the primitive and its observation noise.
 
         Examples
         --------
@@ -624,42 +583,22 @@ class ProMP:
         tt = check_times(t)
         y = check_array(positions, "positions", shape=(tt.shape[0], self.n_dofs))
         p0 = self._features(tt, 0)[0]
-        d, k = self.n_dofs, self.n_basis
+        d, k, n = self.n_dofs, self.n_basis, tt.shape[0]
         var = self.observation_noise**2
         r = y - p0 @ self.weight_mean.reshape(d, k).T  # (n, d)
-        factor = self._factor()  # (nw, r)
-        g = p0.T @ p0
-        # L^T (diag(1/var) (x) G) L, and L^T vec(P^T r / var)
-        f3 = factor.reshape(d, k, -1)
-        gf = np.einsum("kl,dlr->dkr", g, f3) / var[:, None, None]
-        core = np.eye(factor.shape[1]) + np.einsum("dkr,dks->rs", f3, gf)
-        bvec = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
-        c = np.linalg.cholesky(gaussian.symmetrize(core))
-        sol = np.linalg.solve(c, bvec)
-        quad = float(np.sum(r * r / var) - sol @ sol)
-        logdet = float(tt.shape[0] * np.sum(np.log(var)) + 2 * np.sum(np.log(np.diag(c))))
-        return -0.5 * (quad + logdet + tt.shape[0] * d * np.log(2 * np.pi))
+        # Woodbury with U = Psi L (Psi = I_D (x) P), kept in per-DoF form: U^T N^-1 U =
+        # L^T (diag(1/var) (x) P^T P) L and U^T N^-1 r = L^T vec(P^T r / var)
+        f3 = self._factor().reshape(d, k, -1)
+        gf = np.einsum("kl,dlr->dkr", p0.T @ p0, f3) / var[:, None, None]
+        core = np.eye(f3.shape[2]) + np.einsum("dkr,dks->rs", f3, gf)
+        b = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
+        return gaussian.logpdf_lowrank(
+            float(np.sum(r * r / var)), float(n * np.sum(np.log(var))), core, b, n * d
+        )
 
     # ---------------------------------------------------------------------- operations
     def _dof_index(self, dofs: Sequence[int | str] | None, name: str) -> NDArray[np.intp]:
-        if dofs is None:
-            return np.arange(self.n_dofs)
-        out = []
-        for j in dofs:
-            if isinstance(j, str):
-                if self.dof_names is None or j not in self.dof_names:
-                    raise ValueError(f"`{name}`: unknown DoF name {j!r}; names: {self.dof_names}")
-                out.append(self.dof_names.index(j))
-            elif isinstance(j, (int, np.integer)) and not isinstance(j, bool):
-                if not -self.n_dofs <= j < self.n_dofs:
-                    raise ValueError(f"`{name}`: DoF index {j} out of range for {self.n_dofs}")
-                out.append(int(j) % self.n_dofs)
-            else:
-                raise TypeError(f"`{name}` entries must be int or str, got {type(j).__name__}")
-        idx = np.array(out, dtype=np.intp)
-        if idx.size == 0 or np.unique(idx).size != idx.size:
-            raise ValueError(f"`{name}` must name distinct DoFs, got {list(dofs)}")
-        return idx
+        return conditioning.dof_index(dofs, self.n_dofs, self.dof_names, name)
 
     def condition(
         self,
@@ -675,6 +614,31 @@ class ProMP:
 
         ``position`` of shape ``(n_targets, n_selected)`` conditions on many targets at once and
         returns a batched primitive (one gain, one matrix product). See :class:`ViaPoint`.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        position : array_like, optional
+            Shape ``(n_selected,)`` or ``(n_targets, n_selected)``: desired positions.
+        velocity : array_like, optional
+            Desired velocities, shaped like ``position``.
+        position_std : float or array_like, default 0.0
+            Desired accuracy of the positions (0: exact).
+        velocity_std : float or array_like, default 0.0
+            Desired accuracy of the velocities (0: exact).
+        dofs : sequence of int or str, optional
+            The DoFs the targets refer to (default: all).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive (batched for many targets).
+
+        Warns
+        -----
+        PlausibilityWarning
+            A target more than 5 prior standard deviations from the primitive's mean.
 
         Examples
         --------
@@ -696,6 +660,16 @@ class ProMP:
     def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
         """Condition on several via-points in one joint solve.
 
+        Parameters
+        ----------
+        via_points : sequence of ViaPoint
+            The via-points (a single ViaPoint is accepted too).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive; its ``via_points`` gain these.
+
         Raises
         ------
         ValueError
@@ -712,64 +686,112 @@ class ProMP:
         >>> np.round(q.trajectory([0.2]).position_mean[0, 0], 9)
         np.float64(1.0)
         """
-        if isinstance(via_points, ViaPoint):
-            via_points = [via_points]
-        vps = list(check_sequence(via_points, "via_points"))
-        rows, ys, var = [], [], []
-        batch: tuple[int, ...] = ()
-        d, k = self.n_dofs, self.n_basis
-        for i, vp in enumerate(vps):
-            if not isinstance(vp, ViaPoint):
-                raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-            p0, p1 = self._features(self._check_t(vp.t, f"via_points[{i}].t"), 1)
-            idx = self._dof_index(vp.dofs, f"via_points[{i}].dofs")
-            for kind, feat, target, std in (
-                ("position", p0[0], vp.position, vp.position_std),
-                ("velocity", p1[0], vp.velocity, vp.velocity_std),
-            ):
-                if target is None:
-                    continue
-                tgt = np.asarray(target)
-                if tgt.ndim == 0:
-                    tgt = tgt[None]
-                if tgt.shape[-1] != idx.size:
-                    raise ValueError(
-                        f"`via_points[{i}].{kind}` must have {idx.size} value(s) (one per "
-                        f"selected DoF), got shape {tgt.shape}"
-                    )
-                if tgt.ndim == 2:
-                    if batch and batch != tgt.shape[:1]:
-                        raise ValueError("batched targets must share one batch size")
-                    batch = tgt.shape[:1]
-                s = check_std(std, f"via_points[{i}].{kind}_std", idx.size)
-                h = np.zeros((idx.size, d, k))
-                h[np.arange(idx.size), idx, :] = feat
-                rows.append(h.reshape(idx.size, d * k))
-                ys.append(tgt)
-                var.append(s**2)
-        if batch and self.batch_shape and batch != self.batch_shape:
-            raise ValueError(
-                f"batched targets ({batch[0]}) must match the primitive's batch "
-                f"({self.batch_shape[0]})"
-            )
-        h_all = np.concatenate(rows, axis=0)
-        y_all = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-        noise = np.diag(np.concatenate(var))
-        try:
-            post = gaussian.condition(self.weight_mean, self.weight_cov, h_all, y_all, noise)
-        except gaussian.ConditioningError as exc:
-            raise gaussian.ConditioningError(f"`via_points`: {exc}") from None
-        post.mean.setflags(write=False)  # fresh arrays we own: the new value shares them
-        post.cov.setflags(write=False)
+        obs, vps = conditioning.via_point_observations(
+            via_points, self.basis, self._phase(), self.n_dofs, self.dof_names, self.batch_shape
+        )
+        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "via_points")
         return self._new(
-            weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + tuple(vps)
+            weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + vps
         )
 
+    def condition_linear(
+        self, t: ArrayLike, matrix: ArrayLike, value: ArrayLike, cov: ArrayLike
+    ) -> ProMP:
+        """Condition on linear-Gaussian observations ``matrix @ [q_t, qd_t] ~ N(value, cov)``.
+
+        The primitive underneath via-points (a via-point is a unit row on one DoF's position or
+        velocity) and task-space conditioning (a row of a kinematic Jacobian): all times and
+        rows are solved together, in one PSD-safe update (seed eq. 8-11 with ``H = A Psi_t``).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Scalar, or shape ``(n_times,)``: times in seconds (within ``[0, duration]`` for a
+            stroke basis); a time may repeat.
+        matrix : array_like
+            Shape ``(n_obs, 2 * n_dofs)``, the same at every time, or ``(n_times, n_obs,
+            2 * n_dofs)``: rows over the state ``[q_1..q_D, qd_1..qd_D]``.
+        value : array_like
+            Shape ``(n_obs,)``, the same at every time, or ``(n_times, n_obs)``: the observed
+            values.
+        cov : array_like
+            Shape ``(n_obs, n_obs)`` or ``(n_times, n_obs, n_obs)``: symmetric PSD covariance
+            of the observation at each time; zero means exact. Observations at different
+            times are independent.
+
+        Returns
+        -------
+        ProMP
+            The posterior primitive (its ``via_points`` are unchanged: these observations are
+            not via-points).
+
+        Raises
+        ------
+        ValueError
+            Times outside the movement, non-finite values, wrong shapes, a ``cov`` that is not
+            symmetric PSD.
+        ConditioningError
+            Exact observations that contradict each other or the distribution's support.
+
+        Warns
+        -----
+        PlausibilityWarning
+            An observation more than 5 prior standard deviations from the primitive's mean.
+
+        See Also
+        --------
+        condition : A position and/or velocity at one time.
+        condition_on : Several via-points.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(12),
+        ...                 weight_cov=np.eye(12), duration=1.0)
+        >>> a = np.array([[1.0, 1.0, 0.0, 0.0]])  # q_0 + q_1
+        >>> q = p.condition_linear(0.5, a, [1.0], np.zeros((1, 1)))
+        >>> round(float(q.trajectory([0.5]).position_mean[0].sum()), 9)
+        1.0
+        """
+        obs = conditioning.linear_observations(
+            t, matrix, value, cov, self.basis, self._phase(), self.n_dofs
+        )
+        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "condition_linear")
+        return self._new(weight_mean=post.mean, weight_cov=post.cov)
+
     def _new(self, **changes: Any) -> ProMP:
-        return replace(self, _validate=False, **changes)
+        """A new value from results of promp's own operations: the lean path.
+
+        Nothing is validated again and frozen arrays are shared, not copied (every operation
+        hands over fresh arrays it has frozen, or arrays of this value); the cached weight
+        factor is kept when the covariance is.
+        """
+        new = object.__new__(type(self))
+        vals = {name: getattr(self, name) for name in _FIELDS}
+        vals.update(changes)
+        vals["duration"] = float(vals["phase"].duration)
+        vals["weight_mean"] = _adopt(vals["weight_mean"])
+        vals["weight_cov"] = _adopt(vals["weight_cov"])
+        if vals["observation_noise"] is not None:
+            vals["observation_noise"] = _adopt(vals["observation_noise"])
+        cached = self.__dict__.get("_factor_cache")
+        if cached is not None and vals["weight_cov"] is self.weight_cov:
+            vals["_factor_cache"] = cached
+        new.__dict__.update(vals)  # a frozen dataclass: its fields live in __dict__
+        return new
 
     def retimed(self, duration: float) -> ProMP:
         """The same primitive executed over ``duration`` seconds (speed scaled).
+
+        Parameters
+        ----------
+        duration : float
+            The new duration in seconds, > 0.
+
+        Returns
+        -------
+        ProMP
+            The retimed primitive (via-point times scaled with it).
 
         Examples
         --------
@@ -788,6 +810,17 @@ class ProMP:
     def with_phase(self, phase: Phase) -> ProMP:
         """The same primitive executed with another phase (e.g. a non-linear speed profile).
 
+        Parameters
+        ----------
+        phase : LinearPhase or SpeedProfilePhase
+            The new phase.
+
+        Returns
+        -------
+        ProMP
+            The primitive on the new phase (its via-points are dropped: their times refer to
+            the old one).
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -802,6 +835,16 @@ class ProMP:
 
     def unbatched(self, index: int) -> ProMP:
         """Member ``index`` of a batched primitive.
+
+        Parameters
+        ----------
+        index : int
+            In ``[-n_batch, n_batch)``.
+
+        Returns
+        -------
+        ProMP
+            The unbatched member.
 
         Examples
         --------
@@ -821,7 +864,13 @@ class ProMP:
 
     # ---------------------------------------------------------------------- files
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`."""
+        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`.
+
+        Returns
+        -------
+        dict
+            Basis, phase, weights, noise, names, fit info and via-points.
+        """
         return {
             "basis": self.basis.to_dict(),
             "phase": self._phase().to_dict(),
@@ -845,7 +894,20 @@ class ProMP:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ProMP:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            As :meth:`to_dict` returns it (arrays may be lists).
+
+        Returns
+        -------
+        ProMP
+            The validated primitive.
+        """
+        if not isinstance(d.get("basis"), dict) or not isinstance(d.get("phase"), dict):
+            raise TypeError("`basis` and `phase` must be objects")
         return cls(
             basis=basis_from_dict(d["basis"]),
             weight_mean=d["weight_mean"],
@@ -860,6 +922,11 @@ class ProMP:
     def save(self, path: str) -> None:
         """Write a versioned model file (JSON, no pickle); see :func:`promp.load`.
 
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Where to write.
+
         Examples
         --------
         >>> import numpy as np, promp, tempfile, os
@@ -870,9 +937,47 @@ class ProMP:
         >>> bool(np.array_equal(promp.load(path).weight_cov, p.weight_cov))
         True
         """
-        from .io import save_model
-
         save_model(self, path)
+
+    @classmethod
+    def load(cls, path: str) -> ProMP:
+        """Read a model file written by :meth:`save` (see :func:`promp.load`).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The model file.
+
+        Returns
+        -------
+        ProMP
+            The primitive.
+
+        Raises
+        ------
+        ModelFileError
+            Not a model file of this kind, corrupt or hostile content.
+
+        Examples
+        --------
+        >>> import numpy as np, promp, tempfile, os
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(3), weight_mean=np.zeros(3),
+        ...                 weight_cov=np.eye(3), duration=1.0)
+        >>> path = os.path.join(tempfile.mkdtemp(), "model.json")
+        >>> p.save(path)
+        >>> promp.ProMP.load(path).n_weights
+        3
+        """
+        model = load_model(path)
+        if not isinstance(model, cls):
+            raise ModelFileError(
+                f"{str(path)!r} holds a {type(model).__name__}, not a {cls.__name__}; read it "
+                "with promp.load"
+            )
+        return model
+
+
+_FIELDS = tuple(f.name for f in fields(ProMP))
 
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
@@ -881,10 +986,21 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
     All primitives need the same basis, phase and DoFs, and full-rank covariances (the EM
     learner guarantees this).
 
+    The product is formed in covariance form, without inverses of the factors' covariances
+    (:func:`promp.gaussian.product`), so a factor conditioned to high accuracy keeps its
+    via-points.
+
     Parameters
     ----------
-    primitives : sequence of ProMP.
-    activations : (n_primitives,) exponents >= 0, not all zero (default ones).
+    primitives : sequence of ProMP
+        Unbatched primitives with the same basis, phase and DoFs.
+    activations : array_like, optional
+        Shape ``(n_primitives,)``: exponents >= 0, not all zero (default ones).
+
+    Returns
+    -------
+    ProMP
+        The product, with the via-points of all factors.
 
     Examples
     --------
@@ -917,16 +1033,12 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
         alpha = check_array(activations, "activations", shape=(len(ps),))
         if np.any(alpha < 0) or not np.any(alpha > 0):
             raise ValueError(f"`activations` must be >= 0 and not all zero, got {alpha}")
-    g = gaussian.product([p.weight_mean for p in ps], [p.weight_cov for p in ps], alpha)
-    noise = None
-    if all(p.observation_noise is not None for p in ps):
-        with np.errstate(divide="ignore"):  # a zero noise: infinite precision, zero noise
-            prec = sum(
-                a / p.observation_noise**2
-                for a, p in zip(alpha, ps, strict=True)  # type: ignore[operator, misc]
-                if a > 0
-            )
-            noise = np.sqrt(1.0 / prec)
+    g, noise = conditioning.product(
+        [p.weight_mean for p in ps],
+        [p.weight_cov for p in ps],
+        [p.observation_noise for p in ps],
+        alpha,
+    )
     return ps[0]._new(
         weight_mean=g.mean,
         weight_cov=g.cov,
@@ -934,3 +1046,6 @@ def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -
         via_points=tuple(v for p in ps for v in p.via_points),
         fit_info=None,
     )
+
+
+register_kind("promp", ProMP)

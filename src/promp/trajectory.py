@@ -16,35 +16,45 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import freeze, symmetrize
 from ._validation import check_array, check_increasing
-from .gaussian import batched_product, symmetrize
+from .gaussian import batched_product
 
 FloatArray = NDArray[np.float64]
 
 
-def _frozen(a: FloatArray | None) -> FloatArray | None:
-    if a is None:
-        return None
-    a = np.array(a, dtype=np.float64, copy=True)
-    a.setflags(write=False)
-    return a
+def _is_frozen(v: Any) -> bool:
+    return isinstance(v, np.ndarray) and v.dtype == np.float64 and not v.flags.writeable
 
 
 @dataclass(frozen=True, eq=False)
 class TrajectoryDistribution:
     """Per-step Gaussian state distribution of a movement.
 
-    Attributes
+    Parameters
     ----------
-    t : (n_steps,) times in seconds.
-    mean : (n_steps, 2D) or batched (n_batch, n_steps, 2D); state order [q, qd].
-    cov : (n_steps, 2D, 2D) joint position/velocity covariance across all DoFs (seed eq. 5).
-    cross_cov : (n_steps - 1, 2D, 2D) or None; ``Cov(y_t, y_{t+1})``.
-    mean_dot, cov_dot : time derivatives of ``mean`` and ``cov``, or None.
-    rate_cov : (n_steps, 2D, 2D) or None; ``Cov(dy_t/dt, y_t)`` (so ``cov_dot = R + R^T``).
-        Known for primitives; a blend carries only ``cov_dot``.
-    observation_noise : (2D,) or None; variances of the observation noise on [q, qd], used by
-        the controller to regularise near-singular covariances.
+    t : array_like
+        Shape ``(n_steps,)``: times in seconds, strictly increasing.
+    mean : array_like
+        Shape ``(n_steps, 2D)`` or batched ``(n_batch, n_steps, 2D)``; state order [q, qd].
+    cov : array_like
+        Shape ``(n_steps, 2D, 2D)``: joint position/velocity covariance across all DoFs (seed
+        eq. 5), symmetric PSD at every step.
+    cross_cov : array_like, optional
+        Shape ``(n_steps - 1, 2D, 2D)``: ``Cov(y_t, y_{t+1})``.
+    mean_dot : array_like, optional
+        Time derivative of ``mean``, shaped like it.
+    cov_dot : array_like, optional
+        Shape ``(n_steps, 2D, 2D)``: time derivative of ``cov``.
+    observation_noise : array_like, optional
+        Shape ``(2D,)``: variances of the observation noise on [q, qd], used by the controller
+        to regularise near-singular covariances.
+    rate_cov : array_like, optional
+        Shape ``(n_steps, 2D, 2D)``: ``Cov(dy_t/dt, y_t)`` (so ``cov_dot = R + R^T``). Known
+        for primitives; a blend carries only ``cov_dot``.
+    _validate : bool, default True
+        Internal: False for results of promp's own operations, whose frozen arrays are shared
+        without checks.
 
     Raises
     ------
@@ -72,16 +82,30 @@ class TrajectoryDistribution:
     _validate: InitVar[bool] = True
 
     def __post_init__(self, _validate: bool = True) -> None:
-        t = check_array(self.t, "t", ndim=1)
-        if _validate:  # results of ProMP.trajectory and blend are valid by construction
+        # With _validate=False (results of ProMP.trajectory and blend, valid by construction),
+        # frozen float64 arrays are promp's own fresh results: shared as they are, not checked
+        # or copied again (the lean per-call path); anything else is checked and copied.
+        def take(v: Any, name: str, **kw: Any) -> FloatArray:
+            if not _validate and _is_frozen(v):
+                return v  # type: ignore[no-any-return]
+            return freeze(check_array(v, name, **kw))
+
+        t = take(self.t, "t", ndim=1)
+        if t.ndim != 1:
+            raise ValueError(f"`t` must be 1-dimensional, got shape {t.shape}")
+        if _validate:
             check_increasing(t, "t")
         n = t.shape[0]
-        cov = check_array(self.cov, "cov", ndim=3)
-        if cov.shape[0] != n or cov.shape[1] != cov.shape[2] or cov.shape[1] % 2:
+        cov = (
+            self.cov
+            if not _validate and _is_frozen(self.cov)
+            else check_array(self.cov, "cov", ndim=3)
+        )
+        if cov.ndim != 3 or cov.shape[0] != n or cov.shape[1] != cov.shape[2] or cov.shape[1] % 2:
             raise ValueError(f"`cov` must have shape ({n}, 2D, 2D), got {cov.shape}")
         s = cov.shape[1]
-        mean = check_array(self.mean, "mean", ndim=(2, 3))
-        if mean.shape[-2:] != (n, s):
+        mean = take(self.mean, "mean", ndim=(2, 3))
+        if mean.ndim not in (2, 3) or mean.shape[-2:] != (n, s):
             raise ValueError(f"`mean` must have shape (..., {n}, {s}), got {mean.shape}")
         for name, shape in (
             ("cross_cov", (n - 1, s, s)),
@@ -92,17 +116,17 @@ class TrajectoryDistribution:
         ):
             v = getattr(self, name)
             if v is not None:
-                v = check_array(v, name, allow_empty=True)
+                v = take(v, name, allow_empty=True)
                 if v.shape != shape:
                     raise ValueError(f"`{name}` must have shape {shape}, got {v.shape}")
                 if _validate and name == "observation_noise" and np.any(v < 0):
                     raise ValueError(f"`observation_noise` variances must be >= 0, got {v.min()!r}")
-                object.__setattr__(self, name, _frozen(v))
+                object.__setattr__(self, name, v)
         if _validate:
             _check_step_covariances(cov)
-        object.__setattr__(self, "t", _frozen(t))
-        object.__setattr__(self, "mean", _frozen(mean))
-        object.__setattr__(self, "cov", _frozen(symmetrize(cov)))
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "cov", freeze(symmetrize(cov)))
 
     # ----------------------------------------------------------------- shapes and views
     @property
@@ -119,12 +143,12 @@ class TrajectoryDistribution:
 
     @property
     def position_mean(self) -> FloatArray:
-        """(..., n_steps, D)"""
+        """Mean positions, ``(..., n_steps, D)``."""
         return self.mean[..., : self.n_dofs]
 
     @property
     def velocity_mean(self) -> FloatArray:
-        """(..., n_steps, D)"""
+        """Mean velocities, ``(..., n_steps, D)``."""
         return self.mean[..., self.n_dofs :]
 
     def _std(self, sl: slice) -> FloatArray:
@@ -133,12 +157,12 @@ class TrajectoryDistribution:
 
     @property
     def position_std(self) -> FloatArray:
-        """(n_steps, D)"""
+        """Position standard deviations, ``(n_steps, D)``."""
         return self._std(slice(0, self.n_dofs))
 
     @property
     def velocity_std(self) -> FloatArray:
-        """(n_steps, D)"""
+        """Velocity standard deviations, ``(n_steps, D)``."""
         return self._std(slice(self.n_dofs, None))
 
     @property

@@ -107,7 +107,7 @@ class CovFactor:
 
     def __init__(self, cov: FloatArray) -> None:
         try:
-            self.chol = np.linalg.cholesky(cov)
+            self.chol: FloatArray = np.linalg.cholesky(cov)  # type: ignore[assignment]
         except np.linalg.LinAlgError:
             raise ValueError(
                 "EM: the weight covariance became singular; increase `prior_strength` or "
@@ -428,9 +428,9 @@ def log_prior(params: EMParams, prior: ResolvedPrior, factor: CovFactor | None =
     factor = CovFactor(params.cov) if factor is None else factor
     if prior.s0 is None and not factor.has_inverse():
         li = factor.inv_chol  # diag(Sigma^-1) from L^-1: a third of the inverse's cost
-        tr = float(np.einsum("ij,ij->j", li, li) @ prior.s0_diag)
+        tr = float(np.einsum("ij,ij->j", li, li) @ prior.s0_diag)  # type: ignore[operator]
     elif prior.s0 is None:
-        tr = float(np.diag(factor.inv) @ prior.s0_diag)
+        tr = float(np.diag(factor.inv) @ prior.s0_diag)  # type: ignore[operator]
     else:
         tr = float(np.sum(factor.inv * prior.s0))
     lp = -0.5 * prior.nu0 * (factor.logdet + tr)
