@@ -12,9 +12,12 @@ from .control import (
 from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
+from .kinematics import Kinematics, PlanarArm
 from .learning import ConvergenceWarning
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product
+from .orientation import OrientationProMP, OrientationTrajectory
+from .task_space import TaskConditioning, TaskTrajectory
 from .trajectory import TrajectoryDistribution, blend
 
 __version__ = "0.1.0"
@@ -30,9 +33,15 @@ __all__ = [
     "simulate_dmp",
     "ConditioningError",
     "ConvergenceWarning",
+    "Kinematics",
+    "PlanarArm",
+    "TaskConditioning",
+    "TaskTrajectory",
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",
+    "OrientationProMP",
+    "OrientationTrajectory",
     "PlausibilityWarning",
     "ProMP",
     "SpeedProfilePhase",

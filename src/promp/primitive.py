@@ -914,6 +914,127 @@ class ProMP:
 
         save_model(self, path)
 
+    # ---------------------------------------------------------------------- task space
+    def condition_task(
+        self,
+        t: ArrayLike,
+        kinematics: Any,
+        *,
+        position: ArrayLike | None = None,
+        orientation: ArrayLike | None = None,
+        position_std: ArrayLike = 0.0,
+        orientation_std: ArrayLike = 0.0,
+        max_iter: int = 20,
+        tol: float = 1e-10,
+        via_points: Sequence[ViaPoint] = (),
+    ) -> ProMP:
+        """Condition on end-effector positions and/or orientations at times ``t``.
+
+        Iterated linearisation of the kinematics around the posterior mean (Gauss-Newton /
+        iterated EKF); redundancy is resolved by the primitive's own distribution. The result's
+        :attr:`task_conditioning` reports iterations, convergence and errors. See
+        :func:`promp.task_space.condition_task` for the parameters, warnings and errors.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (n_via,)
+            Times (s), strictly increasing.
+        kinematics : Kinematics
+            The robot's forward kinematics (e.g. :class:`promp.sim.MujocoKinematics`).
+        position : array_like, shape (3,) or (n_via, 3), optional
+            Desired end-effector positions (m).
+        orientation : array_like, shape (4,) or (n_via, 4), optional
+            Desired orientations, quaternions ``[w, x, y, z]``.
+        position_std : float or array_like, shape (n_via,), default 0
+            Desired accuracy (m); 0 means exact.
+        orientation_std : float or array_like, shape (n_via,), default 0
+            Desired accuracy (rad, tangent space); 0 means exact.
+        max_iter : int, default 20
+            Most iterations.
+        tol : float, default 1e-10
+            Convergence tolerance on the change of the mean posture.
+        via_points : sequence of ViaPoint, optional
+            Joint-space via-points conditioned on in the same posterior.
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> arm = promp.PlanarArm([1.0, 1.0])
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(5), weight_mean=np.full(10, 0.6),
+        ...                 weight_cov=0.1 * np.eye(10), duration=1.0)
+        >>> q = p.condition_task(0.5, arm, position=[1.1, 1.5, 0.0])
+        >>> pos, _ = arm.forward(q.mean_positions([0.5])[0])
+        >>> np.round(pos, 9), q.task_conditioning.converged
+        (array([1.1, 1.5, 0. ]), True)
+        """
+        from .task_space import condition_task
+
+        res = condition_task(
+            self,
+            t,
+            kinematics,
+            position=position,
+            orientation=orientation,
+            position_std=position_std,
+            orientation_std=orientation_std,
+            max_iter=max_iter,
+            tol=tol,
+            via_points=via_points,
+        )
+        out = self._new(
+            weight_mean=res.weight_mean,
+            weight_cov=res.weight_cov,
+            via_points=self.via_points + tuple(via_points),
+        )
+        object.__setattr__(out, "_task_conditioning", res)
+        return out
+
+    @property
+    def task_conditioning(self) -> Any:
+        """The :class:`promp.task_space.TaskConditioning` report that made this primitive.
+
+        ``None`` unless the primitive is the result of :meth:`condition_task` (later
+        operations return new primitives without it).
+        """
+        return self.__dict__.get("_task_conditioning")
+
+    def task_trajectory(self, t: ArrayLike, kinematics: Any, method: str = "linearized") -> Any:
+        """Per-step mean and covariance of the end-effector pose.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Times (s), strictly increasing.
+        kinematics : Kinematics
+            The robot's forward kinematics.
+        method : {"linearized", "unscented"}, default "linearized"
+            First-order propagation, or the unscented transform with ``2 n_dofs`` sigma
+            points; see :func:`promp.task_space.task_trajectory`.
+
+        Returns
+        -------
+        TaskTrajectory
+            Mean positions ``(n_steps, 3)``, quaternions ``(n_steps, 4)`` and covariances
+            ``(n_steps, 6, 6)`` of ``[position, rotation vector]``.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(4), weight_mean=np.zeros(8),
+        ...                 weight_cov=0.01 * np.eye(8), duration=1.0)
+        >>> tr = p.task_trajectory([0.0, 1.0], promp.PlanarArm([1.0, 1.0]), method="unscented")
+        >>> tr.position.shape, tr.orientation.shape, tr.cov.shape
+        ((2, 3), (2, 4), (2, 6, 6))
+        """
+        from .task_space import task_trajectory
+
+        return task_trajectory(self, t, kinematics, method)  # type: ignore[arg-type]
+
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
     """Co-activate primitives: ``p(w) ~ prod_i p_i(w)^{alpha_i}`` (seed eq. 12).

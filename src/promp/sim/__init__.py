@@ -14,6 +14,7 @@ from promp.sim.arm import (
     double_integrator_step_equivalent,
     load_arm_model,
 )
+from promp.sim.kinematics import MujocoKinematics
 from promp.sim.execute import (
     ArmRollouts,
     arm_demonstrations,
@@ -27,6 +28,7 @@ __all__ = [
     "ArmRollouts",
     "ArmRun",
     "ArmSimulator",
+    "MujocoKinematics",
     "Push",
     "double_integrator_step_equivalent",
     "arm_demonstrations",

@@ -1,0 +1,155 @@
+"""Forward kinematics of an MJCF model's site: :class:`promp.Kinematics` through MuJoCo.
+
+``mj_kinematics`` gives the site's position and orientation, ``mj_comPos`` then ``mj_jacSite``
+its Jacobian (the linear rows over the world-frame angular rows). MuJoCo evaluates one posture
+at a time, so a batch is a loop over postures on a private ``MjData``.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from promp._validation import check_array
+from promp.sim.arm import _import_mujoco
+
+if TYPE_CHECKING:
+    import mujoco
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["MujocoKinematics"]
+
+
+class MujocoKinematics:
+    """The :class:`promp.Kinematics` protocol for a site of any MuJoCo model.
+
+    Implements ``forward(q) -> (position, quaternion)`` and ``jacobian(q) -> (6, n_dofs)`` for
+    the site named ``site`` (quaternions ``[w, x, y, z]``, MuJoCo's order), vectorised over a
+    batch of postures. A plain class because it owns MuJoCo state (a private copy of the model
+    and an ``MjData``); not thread-safe.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A model with only hinge and slide joints (``nq == nv``); it is copied.
+    site : str
+        Name of the site (e.g. ``"ee"`` of the package's 7-DoF arm).
+
+    Raises
+    ------
+    ImportError
+        If MuJoCo is not installed.
+    TypeError
+        If ``model`` is not a ``mujoco.MjModel`` or ``site`` not a string.
+    ValueError
+        If the model has ball or free joints, or has no site named ``site``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from promp.sim import MujocoKinematics, load_arm_model
+    >>> kin = MujocoKinematics(load_arm_model(), "ee")
+    >>> pos, quat = kin.forward(np.zeros(7))
+    >>> np.round(pos, 12), quat
+    (array([0.  , 0.  , 1.13]), array([1., 0., 0., 0.]))
+    >>> kin.jacobian(np.zeros((5, 7))).shape
+    (5, 6, 7)
+    """
+
+    def __init__(self, model: mujoco.MjModel, site: str) -> None:
+        mj = _import_mujoco()
+        if not isinstance(model, mj.MjModel):
+            raise TypeError(f"`model` must be a mujoco.MjModel, got {type(model).__name__}")
+        if not isinstance(site, str):
+            raise TypeError(f"`site` must be a site name (str), got {type(site).__name__}")
+        if model.nq != model.nv:
+            raise ValueError(
+                "`model` must have only hinge and slide joints (nq == nv), "
+                f"got nq={model.nq}, nv={model.nv}"
+            )
+        sid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_SITE, site)
+        if sid < 0:
+            names = [mj.mj_id2name(model, mj.mjtObj.mjOBJ_SITE, i) for i in range(model.nsite)]
+            raise ValueError(f"`site`: the model has no site {site!r}; its sites: {names}")
+        self._mj: Any = mj
+        self._model = copy.copy(model)
+        self._data = mj.MjData(self._model)
+        self._site = site
+        self._sid = int(sid)
+        self._n_dofs = int(model.nv)
+
+    @property
+    def n_dofs(self) -> int:
+        """Number of joints (``model.nv``)."""
+        return self._n_dofs
+
+    @property
+    def site(self) -> str:
+        """The site's name."""
+        return self._site
+
+    def _q(self, q: ArrayLike) -> FloatArray:
+        a = check_array(q, "q")
+        if a.ndim < 1 or a.shape[-1] != self._n_dofs:
+            raise ValueError(f"`q` must have shape (..., {self._n_dofs}), got {a.shape}")
+        return a
+
+    def forward(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Site position and orientation at joint positions ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        position : ndarray, shape (..., 3)
+            ``site_xpos`` (world frame).
+        quaternion : ndarray, shape (..., 4)
+            The site's orientation ``[w, x, y, z]``, sign chosen with ``w >= 0``.
+        """
+        a = self._q(q)
+        flat = a.reshape(-1, self._n_dofs)
+        pos = np.empty((flat.shape[0], 3))
+        quat = np.empty((flat.shape[0], 4))
+        mj, m, d = self._mj, self._model, self._data
+        for i, qi in enumerate(flat):  # MuJoCo is sequential
+            d.qpos[:] = qi
+            mj.mj_kinematics(m, d)
+            pos[i] = d.site_xpos[self._sid]
+            mj.mju_mat2Quat(quat[i], d.site_xmat[self._sid])
+        quat = np.where(quat[:, :1] < 0, -quat, quat)
+        return pos.reshape(a.shape[:-1] + (3,)), quat.reshape(a.shape[:-1] + (4,))
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """Site Jacobian at joint positions ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        ndarray, shape (..., 6, n_dofs)
+            ``mj_jacSite``: the linear rows (``jacp``) over the world-frame angular rows
+            (``jacr``).
+        """
+        a = self._q(q)
+        flat = a.reshape(-1, self._n_dofs)
+        jac = np.empty((flat.shape[0], 6, self._n_dofs))
+        mj, m, d = self._mj, self._model, self._data
+        for i, qi in enumerate(flat):
+            d.qpos[:] = qi
+            mj.mj_kinematics(m, d)
+            mj.mj_comPos(m, d)
+            mj.mj_jacSite(m, d, jac[i, :3], jac[i, 3:], self._sid)
+        return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+
+    def __repr__(self) -> str:
+        return f"MujocoKinematics(site={self._site!r}, n_dofs={self._n_dofs})"

@@ -1,0 +1,512 @@
+"""Task space: condition joint-space primitives on end-effector poses; their task-space moments.
+
+A joint-space ProMP says nothing directly about where the end-effector goes; forward kinematics
+``f(q)`` (a :class:`promp.Kinematics`) does. Conditioning on ``f(q_t) ~ N(y, s^2 I)`` is a
+non-linear observation of the weights. :func:`condition_task` solves it by iterated
+linearisation around the posterior mean (Gauss-Newton, the iterated extended Kalman filter):
+at iteration ``i`` the kinematics is linearised at the current posterior mean posture ``q_i``,
+
+    f(q) ~ f(q_i) + J(q_i) (q - q_i)   so   J(q_i) q ~ N(y - f(q_i) + J(q_i) q_i, s^2 I),
+
+and the *prior* is conditioned on this linear-Gaussian observation of ``[q_t, qd_t]`` (one
+solve, the update of :meth:`promp.ProMP.condition`). The fixed point is the maximum a posteriori
+weight vector, and with exact targets the posture closest to the prior in the prior's own
+metric: redundancy is resolved by the primitive's distribution, not by an IK solver. The final
+covariance is the Laplace approximation at that point. Orientation errors live in the tangent
+space: ``e = log(quat(q) * conj(target))``, a world-frame rotation vector, linearised with the
+SO(3) left Jacobian (``de = J_l(e)^-1 J_omega dq``).
+
+Nothing here imports the ProMP class: the functions take the primitive (anything with its
+moments and linear conditioning) and return arrays; :meth:`promp.ProMP.condition_task` and
+:meth:`promp.ProMP.task_trajectory` wrap them. Shapes are time first; quaternions ``[w, x, y,
+z]``; a task-space covariance is ``(6, 6)`` over ``[position (3), rotation vector (3)]``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import gaussian
+from ._validation import (
+    PlausibilityWarning,
+    check_array,
+    check_int,
+    check_scalar,
+    check_times,
+)
+from ._validation import frozen_copy as _ro
+from .kinematics import (
+    check_kinematics,
+    check_quaternion,
+    evaluate,
+    left_jacobian_inverse,
+    quaternion_conjugate,
+    quaternion_exp,
+    quaternion_log,
+    quaternion_multiply,
+)
+from .learning import ConvergenceWarning
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["TaskConditioning", "TaskTrajectory", "condition_task", "task_trajectory"]
+
+PLAUSIBLE_STD = 5.0
+"""A target farther than this many standard deviations from the primitive warns."""
+EXACT_TOL = 1e-6
+"""An exact target (std 0) missed by more than this (m, rad) is reported as out of reach."""
+
+
+class TaskConditioning(NamedTuple):
+    """The result of :func:`condition_task`: the posterior and how the iteration went.
+
+    Attributes
+    ----------
+    weight_mean : ndarray, shape (n_weights,)
+        Posterior weight mean (the MAP point of the iteration).
+    weight_cov : ndarray, shape (n_weights, n_weights)
+        Posterior weight covariance, linearised at the final posture (Laplace).
+    n_iter : int
+        Linearise-and-condition iterations done.
+    converged : bool
+        Whether the linearisation posture changed by less than ``tol`` in the last iteration.
+    position_error : ndarray, shape (n_via,)
+        ``|f(q) - position|`` (m) of the conditioned mean posture per via-point (NaN without a
+        position target).
+    orientation_error : ndarray, shape (n_via,)
+        Geodesic angle (rad) between the conditioned mean's orientation and the target (NaN
+        without an orientation target).
+    prior_distance : ndarray, shape (n_via,)
+        Mahalanobis distance of each target from the primitive's task-space distribution
+        (linearised at the prior mean, the target's std included), in standard deviations.
+    """
+
+    weight_mean: FloatArray
+    weight_cov: FloatArray
+    n_iter: int
+    converged: bool
+    position_error: FloatArray
+    orientation_error: FloatArray
+    prior_distance: FloatArray
+
+
+@dataclass(frozen=True)
+class TaskTrajectory:
+    """Per-step end-effector distribution of a joint-space primitive (:func:`task_trajectory`).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_steps,)
+        Times (s).
+    position : ndarray, shape (n_steps, 3)
+        Mean end-effector position (m).
+    orientation : ndarray, shape (n_steps, 4)
+        Mean orientation, unit quaternions ``[w, x, y, z]``.
+    cov : ndarray, shape (n_steps, 6, 6)
+        Covariance of ``[position, rotation vector]``; the rotation vector is the world-frame
+        tangent at ``orientation`` (``q = exp(v) * orientation``).
+    method : str
+        ``"linearized"`` or ``"unscented"``.
+    """
+
+    t: FloatArray
+    position: FloatArray
+    orientation: FloatArray
+    cov: FloatArray
+    method: str
+
+    @property
+    def position_cov(self) -> FloatArray:
+        """Position covariance, shape (n_steps, 3, 3)."""
+        return self.cov[:, :3, :3]
+
+    @property
+    def orientation_cov(self) -> FloatArray:
+        """Tangent-space orientation covariance (rad^2), shape (n_steps, 3, 3)."""
+        return self.cov[:, 3:, 3:]
+
+    @property
+    def position_std(self) -> FloatArray:
+        """Per-axis position standard deviation (m), shape (n_steps, 3)."""
+        return np.sqrt(np.maximum(np.diagonal(self.position_cov, axis1=1, axis2=2), 0.0))
+
+
+def _per_via(x: ArrayLike, name: str, n: int) -> FloatArray:
+    s = check_array(x, name, ndim=(0, 1))
+    if s.ndim == 0:
+        s = np.full(n, float(s))
+    elif s.shape != (n,):
+        raise ValueError(f"`{name}` must be a scalar or have length {n}, got shape {s.shape}")
+    if np.any(s < 0):
+        raise ValueError(f"`{name}` must be >= 0, got {float(s.min())!r}")
+    if np.any(s > 1e150):
+        raise ValueError(f"`{name}` must be <= 1e150, got {float(s.max())!r}")
+    return s
+
+
+def _targets(
+    value: ArrayLike | None, name: str, n: int, width: int
+) -> FloatArray | None:
+    if value is None:
+        return None
+    if width == 4:
+        a = check_quaternion(value, name)
+    else:
+        a = check_array(value, name, ndim=(1, 2))
+    if a.ndim == 1:
+        a = a[None]
+    if a.shape != (n, width):
+        raise ValueError(
+            f"`{name}` must have shape ({width},) or ({n}, {width}) (one per time), got "
+            f"{np.shape(value)}"
+        )
+    return a
+
+
+def _condition_linear(
+    model: Any, t: FloatArray, matrix: FloatArray, value: FloatArray, cov: FloatArray
+) -> Any:
+    """Condition ``model`` on ``matrix[i] @ [q_t[i], qd_t[i]] ~ N(value[i], cov[i])``."""
+    if hasattr(model, "condition_linear"):
+        return model.condition_linear(t, matrix, value, cov)
+    # TEMPORARY until ProMP.condition_linear lands (s14a): the same update, written out
+    p0, p1 = model._features(t, 1)
+    n, m, s2 = matrix.shape
+    d = s2 // 2
+    h = matrix[:, :, :d, None] * p0[:, None, None, :] + matrix[:, :, d:, None] * p1[:, None, None, :]
+    h = h.reshape(n * m, -1)
+    noise = np.zeros((n * m, n * m))
+    for i in range(n):
+        noise[i * m : (i + 1) * m, i * m : (i + 1) * m] = cov[i]
+    post = gaussian.condition(model.weight_mean, model.weight_cov, h, value.reshape(-1), noise)
+    return model._new(weight_mean=post.mean, weight_cov=post.cov)
+
+
+class _Problem(NamedTuple):
+    t: FloatArray
+    position: FloatArray | None
+    orientation: FloatArray | None
+    position_var: FloatArray
+    orientation_var: FloatArray
+
+
+def _linearise(
+    prob: _Problem, kinematics: Any, q: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]:
+    """Observation rows ``(n, m, 2D)``, values ``(n, m)``, variances ``(n, m)`` and residuals
+    ``(n, m)`` (target minus prediction, tangent for orientations) at postures ``q (n, D)``."""
+    n, d = q.shape
+    ev = evaluate(kinematics, q)
+    mats, vals, var, res = [], [], [], []
+    if prob.position is not None:
+        jp = ev.jacobian[:, :3]
+        r = prob.position - ev.position
+        mats.append(jp)
+        vals.append(r + np.einsum("nij,nj->ni", jp, q))
+        var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
+        res.append(r)
+    if prob.orientation is not None:
+        e = quaternion_log(quaternion_multiply(ev.quaternion, quaternion_conjugate(prob.orientation)))
+        h = left_jacobian_inverse(e) @ ev.jacobian[:, 3:]
+        mats.append(h)
+        vals.append(np.einsum("nij,nj->ni", h, q) - e)
+        var.append(np.repeat(prob.orientation_var[:, None], 3, axis=1))
+        res.append(-e)
+    m = np.concatenate(mats, axis=1)  # (n, m, D)
+    matrix = np.concatenate([m, np.zeros_like(m)], axis=2)  # velocities are not observed
+    return matrix, np.concatenate(vals, 1), np.concatenate(var, 1), np.concatenate(res, 1), ev
+
+
+def condition_task(
+    model: Any,
+    t: ArrayLike,
+    kinematics: Any,
+    *,
+    position: ArrayLike | None = None,
+    orientation: ArrayLike | None = None,
+    position_std: ArrayLike = 0.0,
+    orientation_std: ArrayLike = 0.0,
+    max_iter: int = 20,
+    tol: float = 1e-10,
+    via_points: Sequence[Any] = (),
+) -> TaskConditioning:
+    """Condition a joint-space primitive on end-effector positions and/or orientations.
+
+    Iterated linearisation around the posterior mean (Gauss-Newton / iterated EKF): each
+    iteration linearises the kinematics at the current posterior mean posture and conditions
+    the *prior* on that linear-Gaussian observation, jointly over all via-points. See the module
+    docstring for the method.
+
+    Parameters
+    ----------
+    model : ProMP
+        An unbatched primitive (anything with ``trajectory``, ``mean_positions``,
+        ``condition_on`` and ``condition_linear``).
+    t : float or array_like, shape (n_via,)
+        Times (s) of the task-space via-points, strictly increasing.
+    kinematics : Kinematics
+        Forward kinematics and Jacobian of the end-effector.
+    position : array_like, shape (3,) or (n_via, 3), optional
+        Desired end-effector positions (m).
+    orientation : array_like, shape (4,) or (n_via, 4), optional
+        Desired orientations, quaternions ``[w, x, y, z]`` (either sign; normalised, with a
+        warning when the norm deviates from 1 by more than 1e-6).
+    position_std : float or array_like, shape (n_via,), default 0
+        Desired accuracy (m) per axis; 0 means exact.
+    orientation_std : float or array_like, shape (n_via,), default 0
+        Desired accuracy (rad) per tangent axis; 0 means exact.
+    max_iter : int, default 20
+        Most linearise-and-condition iterations.
+    tol : float, default 1e-10
+        Convergence: the mean posture at the via times moves by less than
+        ``tol * (1 + max |q|)`` (rad or m).
+    via_points : sequence of ViaPoint, optional
+        Joint-space via-points conditioned on in the same posterior (linear, so conditioned
+        on first; the task-space iteration then starts from that posterior).
+
+    Returns
+    -------
+    TaskConditioning
+        Posterior weight moments, iterations, convergence, the conditioned mean's task-space
+        errors and the targets' distances from the primitive.
+
+    Raises
+    ------
+    TypeError
+        If ``kinematics`` does not implement :class:`promp.Kinematics`.
+    ValueError
+        On bad shapes, a zero quaternion, negative stds, times outside the movement, a batched
+        primitive, or neither ``position`` nor ``orientation``.
+    promp.ConditioningError
+        When an exact target asks the end-effector to move where it cannot (a singular
+        Jacobian, e.g. a planar arm asked to leave its plane).
+
+    Warns
+    -----
+    PlausibilityWarning
+        A target more than 5 standard deviations from the primitive's task-space distribution;
+        or a conditioned mean that misses its target (by more than 1e-6 for an exact target, by
+        more than 5 std otherwise): the target is out of reach.
+    ConvergenceWarning
+        When ``max_iter`` iterations did not converge.
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> from promp.kinematics import PlanarArm
+    >>> arm = PlanarArm([1.0, 1.0])
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(5), weight_mean=np.full(10, 0.6),
+    ...                 weight_cov=0.1 * np.eye(10), duration=1.0)
+    >>> res = condition_task(p, 0.5, arm, position=[1.1, 1.5, 0.0])
+    >>> res.converged, bool(res.position_error[0] < 1e-9)
+    (True, True)
+    """
+    kin = check_kinematics(kinematics)
+    if getattr(model, "batch_shape", ()):
+        raise ValueError("task-space conditioning needs an unbatched primitive")
+    tt = check_times(t)
+    n = tt.shape[0]
+    if position is None and orientation is None:
+        raise ValueError("give `position` and/or `orientation`")
+    pos = _targets(position, "position", n, 3)
+    ori = _targets(orientation, "orientation", n, 4)
+    ps = _per_via(position_std, "position_std", n)
+    os_ = _per_via(orientation_std, "orientation_std", n)
+    n_iter_max = check_int(max_iter, "max_iter", low=1)
+    tol_ = check_scalar(tol, "tol", low=0.0)
+    prob = _Problem(tt, pos, ori, ps**2, os_**2)
+
+    base = model.condition_on(list(via_points)) if len(via_points) else model
+    prior = base.trajectory(tt)
+    d = prior.position_mean.shape[-1]
+    q_lin = np.array(prior.position_mean, dtype=np.float64)  # (n, D)
+
+    # how far is each target from the primitive's task-space distribution?
+    matrix, _, var, res, _ = _linearise(prob, kin, q_lin)
+    jq = matrix[:, :, :d]
+    s = jq @ prior.position_cov @ np.swapaxes(jq, 1, 2)
+    s = gaussian.symmetrize(s) + var[:, :, None] * np.eye(var.shape[1])
+    dist = np.sqrt(np.maximum(_mahalanobis_sq(s, res), 0.0))
+    for i in np.flatnonzero(dist > PLAUSIBLE_STD):
+        warnings.warn(
+            f"the task-space target at t={tt[i]:g} is {dist[i]:.1f} std from the primitive's "
+            "task-space distribution (linearised at its mean); the conditioned primitive may "
+            "be implausible",
+            PlausibilityWarning,
+            stacklevel=3,
+        )
+
+    post: Any = base
+    converged = False
+    it = 0
+    for it in range(1, n_iter_max + 1):
+        matrix, value, var, _, _ = _linearise(prob, kin, q_lin)
+        cov = var[:, :, None] * np.eye(var.shape[1])
+        try:
+            post = _condition_linear(base, tt, matrix, value, cov)
+        except gaussian.ConditioningError:
+            raise gaussian.ConditioningError(
+                "task-space conditioning: an exact target asks the end-effector to move where "
+                f"its Jacobian cannot (at iteration {it}, times {np.round(tt, 6).tolist()}): the "
+                "target is out of reach, off the arm's workspace (e.g. off a planar arm's plane) "
+                "or at a singular posture; give `position_std`/`orientation_std` > 0"
+            ) from None
+        q_new = np.asarray(post.mean_positions(tt), dtype=np.float64)
+        step = float(np.max(np.abs(q_new - q_lin)))
+        q_lin = q_new
+        if step <= tol_ * (1.0 + float(np.max(np.abs(q_lin)))):
+            converged = True
+            break
+    if not converged:
+        warnings.warn(
+            f"task-space conditioning did not converge in {n_iter_max} iterations (last step "
+            f"{step:.3g}); the target may be out of reach; raise `max_iter` or give a std > 0",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+
+    ev = evaluate(kin, q_lin, jacobian=False)
+    pos_err = np.full(n, np.nan)
+    ori_err = np.full(n, np.nan)
+    if pos is not None:
+        pos_err = np.linalg.norm(ev.position - pos, axis=-1)
+        _warn_missed(pos_err, ps, tt, "m")
+    if ori is not None:
+        ori_err = np.linalg.norm(
+            quaternion_log(quaternion_multiply(ev.quaternion, quaternion_conjugate(ori))), axis=-1
+        )
+        _warn_missed(ori_err, os_, tt, "rad")
+    return TaskConditioning(
+        weight_mean=_ro(post.weight_mean),
+        weight_cov=_ro(post.weight_cov),
+        n_iter=it,
+        converged=converged,
+        position_error=_ro(pos_err),
+        orientation_error=_ro(ori_err),
+        prior_distance=_ro(dist),
+    )
+
+
+def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
+    """``r_i^T S_i^+ r_i`` per via-point; a direction of no variance with a residual is inf."""
+    w, v = np.linalg.eigh(s)
+    top = np.maximum(w[:, -1:], 1e-300)
+    proj = np.einsum("nji,nj->ni", v, r)
+    live = w > 1e-12 * top
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(live, proj * proj / np.where(live, w, 1.0), 0.0)
+    off = np.where(live, 0.0, np.abs(proj))
+    out = terms.sum(axis=1)
+    scale = 1e-9 * (1.0 + np.max(np.abs(r), axis=1))
+    return np.where(off.max(axis=1) > scale, np.inf, out)
+
+
+def _warn_missed(err: FloatArray, std: FloatArray, tt: FloatArray, unit: str) -> None:
+    with np.errstate(divide="ignore"):
+        bad = np.where(std > 0, err > PLAUSIBLE_STD * std, err > EXACT_TOL)
+    for i in np.flatnonzero(bad):
+        extra = f" ({err[i] / std[i]:.1f} std)" if std[i] > 0 else ""
+        warnings.warn(
+            f"the conditioned mean misses the task-space target at t={tt[i]:g} by "
+            f"{err[i]:.3g} {unit}{extra}: the target is out of reach (or far from the "
+            "primitive)",
+            PlausibilityWarning,
+            stacklevel=4,
+        )
+
+
+def _karcher_mean(quats: FloatArray, start: FloatArray, n_iter: int = 20) -> FloatArray:
+    """Intrinsic mean of quaternions ``(n, p, 4)`` (equal weights) from ``start (n, 4)``."""
+    mu = start
+    for _ in range(n_iter):  # a few Gauss-Newton steps; steps are vectorised
+        v = quaternion_log(quaternion_multiply(quats, quaternion_conjugate(mu)[:, None]))
+        vbar = v.mean(axis=1)
+        mu = quaternion_multiply(quaternion_exp(vbar), mu)
+        if float(np.max(np.abs(vbar))) < 1e-14:
+            break
+    return mu
+
+
+def task_trajectory(
+    model: Any,
+    t: ArrayLike,
+    kinematics: Any,
+    method: Literal["linearized", "unscented"] = "linearized",
+) -> TaskTrajectory:
+    """Per-step mean and covariance of the end-effector pose of a joint-space primitive.
+
+    Parameters
+    ----------
+    model : ProMP
+        An unbatched primitive (anything with ``trajectory``).
+    t : array_like, shape (n_steps,)
+        Times (s), strictly increasing.
+    kinematics : Kinematics
+        Forward kinematics and Jacobian of the end-effector.
+    method : {"linearized", "unscented"}, default "linearized"
+        ``"linearized"``: ``f(mean)`` and ``J Sigma_q J^T`` (first order). ``"unscented"``: the
+        ``2 n_dofs`` sigma points ``mean +- sqrt(n_dofs) L e_j`` (``L L^T = Sigma_q``, equal
+        weights) through the kinematics; the orientation mean is their intrinsic (Karcher)
+        mean and the covariance is taken in its tangent space.
+
+    Returns
+    -------
+    TaskTrajectory
+        Mean positions ``(n_steps, 3)``, mean quaternions ``(n_steps, 4)`` and covariances
+        ``(n_steps, 6, 6)`` of ``[position, rotation vector]``.
+
+    Raises
+    ------
+    TypeError
+        If ``kinematics`` does not implement :class:`promp.Kinematics`.
+    ValueError
+        For a bad ``method``, bad times or a batched primitive.
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> from promp.kinematics import PlanarArm
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(4), weight_mean=np.zeros(8),
+    ...                 weight_cov=0.01 * np.eye(8), duration=1.0)
+    >>> tr = task_trajectory(p, np.linspace(0, 1, 3), PlanarArm([1.0, 1.0]))
+    >>> tr.position[0], tr.cov.shape
+    (array([2., 0., 0.]), (3, 6, 6))
+    """
+    kin = check_kinematics(kinematics)
+    if method not in ("linearized", "unscented"):
+        raise ValueError(f"`method` must be 'linearized' or 'unscented', got {method!r}")
+    if getattr(model, "batch_shape", ()):
+        raise ValueError("task_trajectory needs an unbatched primitive")
+    tt = check_times(t)
+    traj = model.trajectory(tt)
+    m = np.asarray(traj.position_mean, dtype=np.float64)  # (n, D)
+    c = np.asarray(traj.position_cov, dtype=np.float64)  # (n, D, D)
+    n, d = m.shape
+    if method == "linearized":
+        ev = evaluate(kin, m)
+        cov = ev.jacobian @ c @ np.swapaxes(ev.jacobian, 1, 2)
+        return TaskTrajectory(
+            _ro(tt), _ro(ev.position), _ro(ev.quaternion), _ro(gaussian.symmetrize(cov)), method
+        )
+    w, v = np.linalg.eigh(gaussian.symmetrize(c))
+    root = v * np.sqrt(np.maximum(w, 0.0))[:, None, :]  # (n, D, D), columns L e_j
+    offsets = np.sqrt(d) * np.swapaxes(root, 1, 2)  # (n, D, D): row j is sqrt(D) L e_j
+    sigma = np.concatenate([m[:, None] + offsets, m[:, None] - offsets], axis=1)  # (n, 2D, D)
+    ev = evaluate(kin, sigma.reshape(-1, d), jacobian=False)
+    pos = ev.position.reshape(n, 2 * d, 3)
+    quat = ev.quaternion.reshape(n, 2 * d, 4)
+    pmean = pos.mean(axis=1)
+    centre = evaluate(kin, m, jacobian=False).quaternion
+    qmean = _karcher_mean(quat, centre)
+    rot = quaternion_log(quaternion_multiply(quat, quaternion_conjugate(qmean)[:, None]))
+    dev = np.concatenate([pos - pmean[:, None], rot], axis=2)  # (n, 2D, 6)
+    cov = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+    return TaskTrajectory(
+        _ro(tt), _ro(pmean), _ro(qmean), _ro(gaussian.symmetrize(cov)), method
+    )
