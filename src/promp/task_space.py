@@ -42,6 +42,7 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .kinematics import (
+    KinematicsEvaluation,
     check_kinematics,
     check_quaternion,
     evaluate,
@@ -59,6 +60,8 @@ __all__ = ["TaskConditioning", "TaskTrajectory", "condition_task", "task_traject
 
 PLAUSIBLE_STD = 5.0
 """A target farther than this many standard deviations from the primitive warns."""
+EXACT_WEIGHT = 1e12
+"""Penalty weight (1/m^2, 1/rad^2) of an exact target's residual in the step control."""
 EXACT_TOL = 1e-6
 """An exact target (std 0) missed by more than this (m, rad) is reported as out of reach."""
 
@@ -85,6 +88,10 @@ class TaskConditioning(NamedTuple):
     prior_distance : ndarray, shape (n_via,)
         Mahalanobis distance of each target from the primitive's task-space distribution
         (linearised at the prior mean, the target's std included), in standard deviations.
+    error_history : ndarray, shape (n_iter + 1,)
+        The largest task-space error (position in m and tangent orientation in rad, as one
+        vector per via-point) of the linearisation posture before the first iteration and
+        after each (the last is that of the returned mean, to the convergence tolerance).
     """
 
     weight_mean: FloatArray
@@ -94,6 +101,7 @@ class TaskConditioning(NamedTuple):
     position_error: FloatArray
     orientation_error: FloatArray
     prior_distance: FloatArray
+    error_history: FloatArray
 
 
 @dataclass(frozen=True)
@@ -196,13 +204,31 @@ class _Problem(NamedTuple):
     orientation_var: FloatArray
 
 
+def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> KinematicsEvaluation:
+    """:func:`promp.kinematics.evaluate` with only the cheap checks (shapes, finiteness), for
+    the iterations after a first, fully validated call."""
+    n, d = q.shape
+    pos, quat = kinematics.forward(q)
+    jac = (
+        np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
+    )
+    pos = np.asarray(pos, dtype=np.float64)
+    quat = np.asarray(quat, dtype=np.float64)
+    if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
+        return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
+    norm = np.linalg.norm(quat, axis=-1, keepdims=True)
+    if not (np.isfinite(pos).all() and np.isfinite(jac).all() and np.all(norm > 1e-12)):
+        return evaluate(kinematics, q, jacobian=jacobian)
+    return KinematicsEvaluation(pos, quat / norm, jac)
+
+
 def _linearise(
-    prob: _Problem, kinematics: Any, q: FloatArray
+    prob: _Problem, kinematics: Any, q: FloatArray, fast: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]:
     """Observation rows ``(n, m, 2D)``, values ``(n, m)``, variances ``(n, m)`` and residuals
     ``(n, m)`` (target minus prediction, tangent for orientations) at postures ``q (n, D)``."""
     n, d = q.shape
-    ev = evaluate(kinematics, q)
+    ev = _evaluate_fast(kinematics, q) if fast else evaluate(kinematics, q)
     mats, vals, var, res = [], [], [], []
     if prob.position is not None:
         jp = ev.jacobian[:, :3]
@@ -233,15 +259,17 @@ def condition_task(
     position_std: ArrayLike = 0.0,
     orientation_std: ArrayLike = 0.0,
     max_iter: int = 20,
-    tol: float = 1e-10,
+    tol: float = 1e-8,
     via_points: Sequence[Any] = (),
 ) -> TaskConditioning:
     """Condition a joint-space primitive on end-effector positions and/or orientations.
 
     Iterated linearisation around the posterior mean (Gauss-Newton / iterated EKF): each
     iteration linearises the kinematics at the current posterior mean posture and conditions
-    the *prior* on that linear-Gaussian observation, jointly over all via-points. See the module
-    docstring for the method.
+    the *prior* on that linear-Gaussian observation, jointly over all via-points. A step that
+    would increase the MAP objective (prior term plus weighted residuals) is halved until it
+    does not (never near a solution, where full Gauss-Newton steps converge fast); this keeps
+    targets slightly out of reach with a std > 0 convergent. See the module docstring.
 
     Parameters
     ----------
@@ -263,7 +291,7 @@ def condition_task(
         Desired accuracy (rad) per tangent axis; 0 means exact.
     max_iter : int, default 20
         Most linearise-and-condition iterations.
-    tol : float, default 1e-10
+    tol : float, default 1e-8
         Convergence: the mean posture at the via times moves by less than
         ``tol * (1 + max |q|)`` (rad or m).
     via_points : sequence of ViaPoint, optional
@@ -323,33 +351,70 @@ def condition_task(
     prob = _Problem(tt, pos, ori, ps**2, os_**2)
 
     base = model.condition_on(list(via_points)) if len(via_points) else model
-    prior = base.trajectory(tt)
-    d = prior.position_mean.shape[-1]
-    q_lin = np.array(prior.position_mean, dtype=np.float64)  # (n, D)
+    # The iterates are posterior means of q at the via times: computed on the joint marginal
+    # N(m, C) of those postures ((n * D)-dimensional, time-major), which gives the same means
+    # as conditioning the weights (marginalisation), at a fraction of the cost. The weights
+    # are conditioned once, on the final linearisation, by `condition_linear`.
+    m0 = np.asarray(base.mean_positions(tt), dtype=np.float64)  # (n, D)
+    d = m0.shape[-1]
+    c_all = np.asarray(base.position_cov(tt), dtype=np.float64)  # (n * D, n * D)
+    q_lin = m0.copy()
 
-    # how far is each target from the primitive's task-space distribution?
-    matrix, _, var, res, _ = _linearise(prob, kin, q_lin)
-    jq = matrix[:, :, :d]
-    s = jq @ prior.position_cov @ np.swapaxes(jq, 1, 2)
-    s = gaussian.symmetrize(s) + var[:, :, None] * np.eye(var.shape[1])
+    # how far is each target from the primitive's task-space distribution? (unscented: the
+    # first-order covariance can be far too narrow where the Jacobian nearly loses rank)
+    blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
+    ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks)
+    sel, parts = [], []
+    if pos is not None:
+        sel += [0, 1, 2]
+        parts.append(pos - ut_pos)
+    if ori is not None:
+        sel += [3, 4, 5]
+        parts.append(quaternion_log(quaternion_multiply(ori, quaternion_conjugate(ut_quat))))
+    res = np.concatenate(parts, axis=1)
+    var0 = np.concatenate(
+        [np.repeat(v[:, None], 3, axis=1) for v, g in ((ps**2, pos), (os_**2, ori)) if g is not None],
+        axis=1,
+    )
+    s = ut_cov[:, sel][:, :, sel] + var0[:, :, None] * np.eye(len(sel))
     dist = np.sqrt(np.maximum(_mahalanobis_sq(s, res), 0.0))
     for i in np.flatnonzero(dist > PLAUSIBLE_STD):
         warnings.warn(
             f"the task-space target at t={tt[i]:g} is {dist[i]:.1f} std from the primitive's "
-            "task-space distribution (linearised at its mean); the conditioned primitive may "
-            "be implausible",
+            "task-space distribution (unscented); the conditioned primitive may be "
+            "implausible",
             PlausibilityWarning,
             stacklevel=3,
         )
 
-    post: Any = base
+    # Merit of a posture for the step control: the prior's Mahalanobis term plus the weighted
+    # residuals (exact rows with a large penalty weight). Full Gauss-Newton steps are taken
+    # whenever they do not increase it, which is always the case near a solution.
+    w_c, u_c = np.linalg.eigh(c_all)
+    live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
+    whiten = u_c[:, live] / np.sqrt(w_c[live])
+    weight = np.where(var0 > 0, 1.0 / np.where(var0 > 0, var0, 1.0), EXACT_WEIGHT)
+
+    def merit(q: FloatArray, r: FloatArray) -> float:
+        z = (q - m0).reshape(-1) @ whiten
+        return float(z @ z + np.sum(weight * r * r))
+
     converged = False
+    rows = np.arange(n)
+    step = np.inf
     it = 0
+    lin = _linearise(prob, kin, q_lin)
+    history = [float(np.max(np.linalg.norm(lin[3], axis=1)))]
+    cur = merit(q_lin, lin[3])
     for it in range(1, n_iter_max + 1):
-        matrix, value, var, _, _ = _linearise(prob, kin, q_lin)
-        cov = var[:, :, None] * np.eye(var.shape[1])
+        matrix, value, var, res, _ = lin
+        k = matrix.shape[1]
+        h = np.zeros((n, k, n, d))
+        h[rows, :, rows, :] = matrix[:, :, :d]
         try:
-            post = _condition_linear(base, tt, matrix, value, cov)
+            q_gn = _posterior_mean(
+                m0.reshape(-1), c_all, h.reshape(n * k, n * d), value.reshape(-1), var.reshape(-1)
+            ).reshape(n, d)
         except gaussian.ConditioningError:
             raise gaussian.ConditioningError(
                 "task-space conditioning: an exact target asks the end-effector to move where "
@@ -357,9 +422,17 @@ def condition_task(
                 "target is out of reach, off the arm's workspace (e.g. off a planar arm's plane) "
                 "or at a singular posture; give `position_std`/`orientation_std` > 0"
             ) from None
-        q_new = np.asarray(post.mean_positions(tt), dtype=np.float64)
-        step = float(np.max(np.abs(q_new - q_lin)))
-        q_lin = q_new
+        alpha = 1.0
+        for _ in range(30):  # backtracking: halve the step while the merit increases
+            q_try = q_lin + alpha * (q_gn - q_lin)
+            lin_try = _linearise(prob, kin, q_try, fast=True)
+            new = merit(q_try, lin_try[3])
+            if new <= cur * (1.0 + 1e-12) + 1e-12:
+                break
+            alpha *= 0.5
+        step = float(np.max(np.abs(q_try - q_lin)))
+        q_lin, lin, cur = q_try, lin_try, new
+        history.append(float(np.max(np.linalg.norm(lin[3], axis=1))))
         if step <= tol_ * (1.0 + float(np.max(np.abs(q_lin)))):
             converged = True
             break
@@ -370,7 +443,11 @@ def condition_task(
             ConvergenceWarning,
             stacklevel=3,
         )
+    # the Laplace posterior: the prior conditioned on the linearisation at the final posture
+    matrix, value, var, _, _ = lin
+    post = _condition_linear(base, tt, matrix, value, var[:, :, None] * np.eye(var.shape[1]))
 
+    q_lin = np.asarray(post.mean_positions(tt), dtype=np.float64)
     ev = evaluate(kin, q_lin, jacobian=False)
     pos_err = np.full(n, np.nan)
     ori_err = np.full(n, np.nan)
@@ -390,7 +467,32 @@ def condition_task(
         position_error=_ro(pos_err),
         orientation_error=_ro(ori_err),
         prior_distance=_ro(dist),
+        error_history=_ro(history),
     )
+
+
+def _posterior_mean(
+    m: FloatArray, c: FloatArray, h: FloatArray, y: FloatArray, var: FloatArray
+) -> FloatArray:
+    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, for the small
+    joint-space problems of the iteration (at most a few dozen dimensions).
+
+    The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
+    conditioning checks cost more than this whole iteration): an eigendecomposition of the
+    small innovation covariance; an innovation along a direction without variance is an
+    inconsistent exact observation (:class:`promp.ConditioningError`).
+    """
+    ph = c @ h.T
+    s = gaussian.symmetrize(h @ ph) + np.diag(var)
+    w, u = np.linalg.eigh(s)
+    top = max(float(w[-1]), 0.0)
+    ref = np.einsum("ij,ij->i", h, h) * float(np.max(np.diag(c), initial=0.0))
+    keep = w > 1e-12 * max(top, float(np.max(ref, initial=0.0)), 1e-300)
+    z = u.T @ (y - h @ m)
+    scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
+    if np.any(np.abs(z[~keep]) > scale):
+        raise gaussian.ConditioningError("exact observations are inconsistent")
+    return m + ph @ (u[:, keep] @ (z[keep] / w[keep]))
 
 
 def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
@@ -431,6 +533,28 @@ def _karcher_mean(quats: FloatArray, start: FloatArray, n_iter: int = 20) -> Flo
         if float(np.max(np.abs(vbar))) < 1e-14:
             break
     return mu
+
+
+def _unscented(
+    kin: Any, m: FloatArray, c: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Unscented end-effector moments of ``q ~ N(m[i], c[i])`` per step: mean positions
+    ``(n, 3)``, Karcher-mean quaternions ``(n, 4)``, covariances ``(n, 6, 6)``."""
+    n, d = m.shape
+    w, v = np.linalg.eigh(gaussian.symmetrize(c))
+    root = v * np.sqrt(np.maximum(w, 0.0))[:, None, :]  # (n, D, D), columns L e_j
+    offsets = np.sqrt(d) * np.swapaxes(root, 1, 2)  # (n, D, D): row j is sqrt(D) L e_j
+    sigma = np.concatenate([m[:, None] + offsets, m[:, None] - offsets], axis=1)  # (n, 2D, D)
+    ev = _evaluate_fast(kin, sigma.reshape(-1, d), jacobian=False)
+    pos = ev.position.reshape(n, 2 * d, 3)
+    quat = ev.quaternion.reshape(n, 2 * d, 4)
+    pmean = pos.mean(axis=1)
+    centre = _evaluate_fast(kin, m, jacobian=False).quaternion
+    qmean = _karcher_mean(quat, centre)
+    rot = quaternion_log(quaternion_multiply(quat, quaternion_conjugate(qmean)[:, None]))
+    dev = np.concatenate([pos - pmean[:, None], rot], axis=2)  # (n, 2D, 6)
+    cov = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+    return pmean, qmean, gaussian.symmetrize(cov)
 
 
 def task_trajectory(
@@ -494,19 +618,8 @@ def task_trajectory(
         return TaskTrajectory(
             _ro(tt), _ro(ev.position), _ro(ev.quaternion), _ro(gaussian.symmetrize(cov)), method
         )
-    w, v = np.linalg.eigh(gaussian.symmetrize(c))
-    root = v * np.sqrt(np.maximum(w, 0.0))[:, None, :]  # (n, D, D), columns L e_j
-    offsets = np.sqrt(d) * np.swapaxes(root, 1, 2)  # (n, D, D): row j is sqrt(D) L e_j
-    sigma = np.concatenate([m[:, None] + offsets, m[:, None] - offsets], axis=1)  # (n, 2D, D)
-    ev = evaluate(kin, sigma.reshape(-1, d), jacobian=False)
-    pos = ev.position.reshape(n, 2 * d, 3)
-    quat = ev.quaternion.reshape(n, 2 * d, 4)
-    pmean = pos.mean(axis=1)
-    centre = evaluate(kin, m, jacobian=False).quaternion
-    qmean = _karcher_mean(quat, centre)
-    rot = quaternion_log(quaternion_multiply(quat, quaternion_conjugate(qmean)[:, None]))
-    dev = np.concatenate([pos - pmean[:, None], rot], axis=2)  # (n, 2D, 6)
-    cov = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+    evaluate(kin, m, jacobian=False)  # the full checks of the kinematics' output, once
+    pmean, qmean, cov = _unscented(kin, m, c)
     return TaskTrajectory(
-        _ro(tt), _ro(pmean), _ro(qmean), _ro(gaussian.symmetrize(cov)), method
+        _ro(tt), _ro(pmean), _ro(qmean), _ro(cov), method
     )

@@ -1,0 +1,322 @@
+"""Tests for promp.task_space (ProMP.condition_task, ProMP.task_trajectory): against the dense
+linear-Gaussian update, a brute-force constrained optimisation (scipy.optimize), and Monte
+Carlo through the forward kinematics."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.optimize import minimize
+
+import promp
+from promp import PlanarArm, ProMP, ViaPoint
+from promp.kinematics import quaternion_exp, quaternion_multiply, rotation_angle
+
+
+def _planar_model(seed=0, n_basis=6, scale=0.05):
+    rng = np.random.default_rng(seed)
+    nw = 3 * n_basis
+    a = rng.standard_normal((nw, nw))
+    cov = scale * a @ a.T / nw + 0.01 * np.eye(nw)
+    mean = np.repeat([0.4, 0.6, 0.5], n_basis) + 0.1 * rng.standard_normal(nw)
+    return ProMP(basis=promp.GaussianBasis(n_basis), weight_mean=mean, weight_cov=cov, duration=1.0)
+
+
+ARM = PlanarArm([1.0, 0.8, 0.6])
+
+
+@pytest.fixture(scope="module")
+def arm7():
+    pytest.importorskip("mujoco")
+    from promp.sim import MujocoKinematics, load_arm_model
+    from promp.sim.execute import arm_demonstrations
+
+    demos = arm_demonstrations(20, rng=0)
+    model = ProMP.fit(demos.positions, promp.GaussianBasis(12), times=demos.times)
+    return model, MujocoKinematics(load_arm_model(), "ee")
+
+
+class _Linear:
+    """A linear 'kinematics' f(q) = A q + b, identity orientation."""
+
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+
+    def forward(self, q):
+        q = np.asarray(q)
+        quat = np.zeros(q.shape[:-1] + (4,))
+        quat[..., 0] = 1.0
+        return q @ self.a.T + self.b, quat
+
+    def jacobian(self, q):
+        q = np.asarray(q)
+        jac = np.zeros(q.shape[:-1] + (6, q.shape[-1]))
+        jac[..., :3, :] = self.a
+        return jac
+
+
+def _dense_rows(p, t):
+    """Dense position observation matrix Psi_t (D, D*K) by np.kron."""
+    psi = p.basis(p.phase.z(np.atleast_1d(t)))[0]
+    return np.kron(np.eye(p.n_dofs), psi)
+
+
+# --------------------------------------------------------------------------- algebra
+def test_linear_kinematics_is_one_dense_linear_gaussian_update():
+    p = _planar_model(1)
+    rng = np.random.default_rng(2)
+    a, b = rng.standard_normal((3, 3)), rng.standard_normal(3)
+    s = 0.05
+    y = _Linear(a, b).forward(p.mean_positions([0.4])[0])[0] + np.array([0.03, -0.02, 0.05])
+    q = p.condition_task(0.4, _Linear(a, b), position=y, position_std=s)
+    h = a @ _dense_rows(p, 0.4)
+    sig = p.weight_cov
+    gain = np.linalg.solve(h @ sig @ h.T + s**2 * np.eye(3), h @ sig).T
+    mean = p.weight_mean + gain @ (y - b - h @ p.weight_mean)
+    assert_allclose(q.weight_mean, mean, rtol=1e-9, atol=1e-10)
+    assert_allclose(q.weight_cov, sig - gain @ h @ sig, rtol=1e-8, atol=1e-11)
+    rep = q.task_conditioning
+    assert rep.converged and rep.n_iter <= 2  # exact after one step; the second confirms it
+    assert p.task_conditioning is None
+
+
+def test_exact_position_hits_reachable_targets_7dof(arm7):
+    model, kin = arm7
+    q_targets = model.sample([0.6], 6, rng=3)[:, 0]
+    targets, _ = kin.forward(q_targets)  # reachable by construction
+    for y in targets:
+        c = model.condition_task(0.6, kin, position=y)
+        rep = c.task_conditioning
+        pos, _ = kin.forward(c.mean_positions([0.6])[0])
+        assert np.linalg.norm(pos - y) < 1e-6
+        assert rep.converged and rep.position_error[0] < 1e-6
+        assert int(np.argmax(rep.error_history < 1e-6)) <= 10  # iterations to 1e-6 m
+        assert rep.error_history[0] > 1e-3  # the prior mean was not already there
+
+
+def test_redundancy_resolved_by_the_prior_metric():
+    """The conditioned mean posture is the closest posture to the prior (Mahalanobis in the
+    prior's joint marginal) that reaches the target: brute force with SLSQP."""
+    p = _planar_model(3)
+    t = 0.5
+    tr = p.trajectory([t])
+    m, c = tr.position_mean[0], tr.position_cov[0]
+    target = np.array([1.1, 1.6])
+    q = p.condition_task(t, ARM, position=[*target, 0.0])
+    q_star = q.mean_positions([t])[0]
+    ci = np.linalg.inv(c)
+    res = minimize(
+        lambda x: (x - m) @ ci @ (x - m),
+        m,
+        jac=lambda x: 2 * ci @ (x - m),
+        constraints=[{"type": "eq", "fun": lambda x: ARM.forward(x)[0][:2] - target}],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    assert res.success
+    assert_allclose(q_star, res.x, atol=1e-6)
+    # and not merely any solution: the unweighted closest posture is another one
+    res_eye = minimize(
+        lambda x: (x - m) @ (x - m),
+        m,
+        constraints=[{"type": "eq", "fun": lambda x: ARM.forward(x)[0][:2] - target}],
+        method="SLSQP",
+        options={"ftol": 1e-14},
+    )
+    assert np.max(np.abs(res_eye.x - q_star)) > 1e-3
+
+
+def test_position_std_gives_the_requested_spread(arm7):
+    model, kin = arm7
+    s = 0.004
+    y, _ = kin.forward(model.sample([0.5], 1, rng=4)[0, 0])
+    c = model.condition_task(0.5, kin, position=y, position_std=s)
+    jac = kin.jacobian(c.mean_positions([0.5])[0])[:3]  # the Laplace linearisation
+    prior = jac @ model.trajectory([0.5]).position_cov[0] @ jac.T
+    samples = c.sample([0.5], 1000, rng=5)[:, 0]
+    pos, _ = kin.forward(samples)
+    # The posterior is (P^-1 + I / s^2)^-1: along an eigenvector of the prior's task
+    # covariance P with variance lam the std is s / sqrt(1 + s^2 / lam), i.e. s (within 10 %)
+    # wherever the primitive is wider than about 2 s.
+    lam, vec = np.linalg.eigh(prior)
+    spread = (pos @ vec).std(axis=0)
+    expected = s / np.sqrt(1.0 + s**2 / lam)
+    assert_allclose(spread, expected, rtol=0.1)
+    wide = lam > (4 * s) ** 2
+    assert wide.sum() >= 2
+    assert_allclose(spread[wide], s, rtol=0.1)
+    predicted = c.task_trajectory([0.5], kin).position_cov[0]
+    assert_allclose(np.sqrt(np.diag(vec.T @ predicted @ vec)), spread, rtol=0.1)
+
+
+def test_exact_pose_hits_position_and_orientation(arm7):
+    model, kin = arm7
+    pos, quat = kin.forward(model.sample([0.7], 3, rng=6)[:, 0])
+    for y, g in zip(pos, quat, strict=True):
+        sign = -1.0  # the other cover of the same rotation
+        c = model.condition_task(0.7, kin, position=y, orientation=sign * g)
+        p_, q_ = kin.forward(c.mean_positions([0.7])[0])
+        assert np.linalg.norm(p_ - y) < 1e-6
+        assert rotation_angle(q_, g) < 1e-8
+        assert c.task_conditioning.converged
+
+
+def test_orientation_only_with_std(arm7):
+    model, kin = arm7
+    _, g = kin.forward(model.sample([0.5], 1, rng=7)[0, 0])
+    c = model.condition_task(0.5, kin, orientation=g, orientation_std=0.002)
+    samples = c.sample([0.5], 400, rng=8)[:, 0]
+    _, qs = kin.forward(samples)
+    angles = rotation_angle(qs, g)
+    # tangent errors ~ N(0, ~s^2 I_3): the angle is Maxwell-like, rms ~ sqrt(3) s
+    assert 0.6 * np.sqrt(3) * 0.002 < np.sqrt(np.mean(angles**2)) < 1.1 * np.sqrt(3) * 0.002
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+def test_several_task_via_points_and_a_joint_via_point(arm7):
+    model, kin = arm7
+    ts = np.array([0.3, 0.8])
+    draws = model.sample(ts, 1, rng=9)[0]
+    targets, _ = kin.forward(draws)
+    joint = ViaPoint(0.55, position=[0.35], dofs=[0])
+    c = model.condition_task(ts, kin, position=targets, via_points=[joint])
+    pos, _ = kin.forward(c.mean_positions(ts))
+    assert_allclose(pos, targets, atol=1e-6)
+    assert_allclose(c.mean_positions([0.55])[0, 0], 0.35, atol=1e-9)
+    assert c.via_points == (joint,)
+    # the joint solve: adding the joint via-point afterwards (exactly) gives the same posterior
+    # only if conditioning is joint; conditioning on the task points alone does not hit it
+    alone = model.condition_task(ts, kin, position=targets)
+    assert abs(alone.mean_positions([0.55])[0, 0] - 0.35) > 1e-4
+
+
+def test_inputs_not_mutated():
+    p = _planar_model(4)
+    y = np.array([1.1, 1.6, 0.0])
+    y0 = y.copy()
+    t = np.array([0.5])
+    p.condition_task(t, ARM, position=y)
+    assert_allclose(y, y0, rtol=0, atol=0)
+    assert_allclose(t, [0.5], rtol=0, atol=0)
+
+
+# --------------------------------------------------------------------------- distribution
+def _mc_moments(model, kin, t, n, seed):
+    qs = model.sample(t, n, rng=seed)  # (n, steps, D)
+    pos, quat = kin.forward(qs)
+    return pos.mean(axis=0), np.einsum(
+        "nti,ntj->tij", pos - pos.mean(0), pos - pos.mean(0)
+    ) / (n - 1), quat
+
+
+@pytest.mark.parametrize("method", ["linearized", "unscented"])
+def test_task_trajectory_matches_monte_carlo_small_spread(arm7, method):
+    fitted, kin = arm7
+    model = ProMP(  # a fifth of the fitted joint spread: the kinematics is nearly linear
+        basis=fitted.basis,
+        weight_mean=fitted.weight_mean,
+        weight_cov=0.04 * fitted.weight_cov,
+        duration=fitted.duration,
+    )
+    t = np.linspace(0.0, 1.0, 5)
+    tr = model.task_trajectory(t, kin, method=method)
+    mean, cov, quat = _mc_moments(model, kin, t, 4000, 10)
+    std = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
+    assert_allclose(tr.position, mean, atol=1e-3)
+    assert_allclose(tr.position_std, std, rtol=0.1, atol=1e-4)
+    assert np.all(rotation_angle(tr.orientation, quat[0]) < 0.5)
+    assert tr.cov.shape == (5, 6, 6) and tr.method == method
+
+
+def test_unscented_beats_linearized_for_a_wide_distribution():
+    p = _planar_model(5, scale=2.0)  # wide joint spread: the kinematics is visibly nonlinear
+    t = np.linspace(0.1, 0.9, 4)
+    mean, cov, _ = _mc_moments(p, ARM, t, 40000, 11)
+    lin = p.task_trajectory(t, ARM)
+    ut = p.task_trajectory(t, ARM, method="unscented")
+    err_lin = np.linalg.norm(lin.position - mean, axis=1)
+    err_ut = np.linalg.norm(ut.position - mean, axis=1)
+    assert np.all(err_ut < err_lin)
+    cerr_lin = np.linalg.norm(lin.position_cov - cov, axis=(1, 2))
+    cerr_ut = np.linalg.norm(ut.position_cov - cov, axis=(1, 2))
+    assert np.mean(cerr_ut) < np.mean(cerr_lin)
+    # orientation: rotation about z by the summed angle, exactly Gaussian in the tangent
+    qs = p.sample(t, 40000, rng=12)
+    phi_var = np.var(qs.sum(axis=-1), axis=0)
+    assert_allclose(ut.orientation_cov[:, 2, 2], phi_var, rtol=0.05)
+    assert_allclose(lin.orientation_cov[:, 2, 2], phi_var, rtol=0.05)
+
+
+# --------------------------------------------------------------------------- bad input
+def test_bad_input():
+    p = _planar_model(6)
+    with pytest.raises(TypeError, match="Kinematics protocol"):
+        p.condition_task(0.5, object(), position=[1.0, 1.0, 0.0])
+    with pytest.raises(TypeError, match="Kinematics protocol"):
+        p.task_trajectory([0.5], "arm")
+    with pytest.raises(ValueError, match="give `position` and/or `orientation`"):
+        p.condition_task(0.5, ARM)
+    with pytest.raises(ValueError, match="`orientation` contains a zero quaternion"):
+        p.condition_task(0.5, ARM, orientation=[0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"`position` must have shape \(3,\) or \(1, 3\)"):
+        p.condition_task(0.5, ARM, position=[1.0, 1.0])
+    with pytest.raises(ValueError, match=r"`position` must have shape \(3,\) or \(2, 3\)"):
+        p.condition_task([0.2, 0.5], ARM, position=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="`position_std` must be >= 0"):
+        p.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0], position_std=-0.1)
+    with pytest.raises(ValueError, match="`orientation_std` must be a scalar or have length 1"):
+        p.condition_task(0.5, ARM, orientation=[1, 0, 0, 0], orientation_std=[0.1, 0.1])
+    with pytest.raises(ValueError, match="`t` must be strictly increasing"):
+        p.condition_task([0.5, 0.2], ARM, position=np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="`t` must lie within"):
+        p.condition_task(3.0, ARM, position=[1.0, 1.0, 0.0])
+    with pytest.raises(ValueError, match="`max_iter` must be >= 1"):
+        p.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0], max_iter=0)
+    with pytest.raises(ValueError, match="`method` must be 'linearized' or 'unscented'"):
+        p.task_trajectory([0.5], ARM, method="sigma")
+    batched = p.condition(0.5, position=np.zeros((2, 3)), position_std=0.1)
+    with pytest.raises(ValueError, match="unbatched"):
+        batched.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0])
+
+
+def test_non_unit_orientation_is_normalised_with_a_warning():
+    p = _planar_model(7)
+    g = quaternion_exp([0.0, 0.0, 1.4])
+    with pytest.warns(promp.PlausibilityWarning, match="`orientation` is not of unit norm"):
+        a = p.condition_task(0.5, ARM, orientation=2.0 * g)
+    b = p.condition_task(0.5, ARM, orientation=g)
+    assert_allclose(a.weight_mean, b.weight_mean, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+def test_off_plane_exact_target_is_an_error():
+    p = _planar_model(8)
+    with pytest.raises(promp.ConditioningError, match="Jacobian cannot"):
+        p.condition_task(0.5, ARM, position=[1.0, 1.0, 0.3])
+    tilt = quaternion_multiply(quaternion_exp([0.3, 0.0, 0.0]), quaternion_exp([0, 0, 1.0]))
+    with pytest.raises(promp.ConditioningError, match="Jacobian cannot"):
+        p.condition_task(0.5, ARM, orientation=tilt)
+
+
+def test_far_out_of_reach_warns():
+    p = _planar_model(9)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        q = p.condition_task(0.5, ARM, position=[20.0, 5.0, 0.0])
+    messages = [str(w.message) for w in caught]
+    assert any("std from the primitive's task-space distribution" in m for m in messages)
+    assert any("out of reach" in m for m in messages)
+    assert not q.task_conditioning.converged or q.task_conditioning.position_error[0] > 1.0
+
+
+def test_slightly_out_of_reach_with_std_converges_to_a_stretched_arm():
+    p = _planar_model(10)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        q = p.condition_task(0.5, ARM, position=[2.5, 0.6, 0.0], position_std=0.01)
+    assert any("out of reach" in str(w.message) for w in caught)
+    pos, _ = ARM.forward(q.mean_positions([0.5])[0])
+    assert np.linalg.norm(pos) > 0.97 * ARM.reach  # as far toward the target as it goes
