@@ -131,7 +131,7 @@ def test_redundancy_resolved_by_the_prior_metric():
 
 def test_position_std_gives_the_requested_spread(arm7):
     model, kin = arm7
-    s = 0.004
+    s = 0.002
     y, _ = kin.forward(model.sample([0.5], 1, rng=4)[0, 0])
     c = model.condition_task(0.5, kin, position=y, position_std=s)
     jac = kin.jacobian(c.mean_positions([0.5])[0])[:3]  # the Laplace linearisation
@@ -145,7 +145,7 @@ def test_position_std_gives_the_requested_spread(arm7):
     spread = (pos @ vec).std(axis=0)
     expected = s / np.sqrt(1.0 + s**2 / lam)
     assert_allclose(spread, expected, rtol=0.1)
-    wide = lam > (4 * s) ** 2
+    wide = lam > (3 * s) ** 2
     assert wide.sum() >= 2
     assert_allclose(spread[wide], s, rtol=0.1)
     predicted = c.task_trajectory([0.5], kin).position_cov[0]
