@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import PlausibilityWarning, check_array
-from ._validation import frozen_copy as _ro
+from ._linalg import frozen_copy as _ro
 
 FloatArray = NDArray[np.float64]
 

@@ -48,7 +48,7 @@ from ._validation import (
     check_std,
     check_times,
 )
-from ._validation import frozen_copy as _ro
+from ._linalg import frozen_copy as _ro
 from .basis import Basis, check_basis
 from .kinematics import (
     check_quaternion,
@@ -59,6 +59,8 @@ from .kinematics import (
     quaternion_multiply,
     rotation_angle,
 )
+from .io import ModelFileError, register_kind, save_model
+from .io import load as load_model
 from .primitive import ProMP, ViaPoint
 
 FloatArray = NDArray[np.float64]
@@ -72,7 +74,7 @@ __all__ = [
     "rotation_angle",
 ]
 
-KIND = "orientation_promp"
+KIND = "orientation-promp"
 """The ``kind`` of an orientation ProMP in a model file."""
 
 
@@ -495,10 +497,9 @@ class OrientationProMP:
         Returns
         -------
         dict
-            ``kind``, ``reference``, ``mean_weights`` and the tangent primitive's dict.
+            ``reference``, ``mean_weights`` and the tangent primitive's dict.
         """
         return {
-            "kind": KIND,
             "reference": self.reference,
             "mean_weights": self.mean_weights,
             "tangent": self.tangent.to_dict(),
@@ -525,22 +526,16 @@ class OrientationProMP:
         )
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write a model file (JSON, no pickle); read it back with :meth:`load`.
+        """Write a model file (JSON, no pickle, ``"kind": "orientation-promp"``).
+
+        Read it back with :func:`promp.load` or :meth:`load`.
 
         Parameters
         ----------
         path : str or os.PathLike
             File to write.
         """
-        import json
-
-        from . import io
-
-        # TEMPORARY until promp.load dispatches on `kind` (s14a): the same file layout
-        doc = {"format": io.FORMAT, "version": io.VERSION, "kind": KIND}
-        doc["model"] = io._encode(self.to_dict())
-        with open(path, "w", encoding="utf-8") as f:
-            json.dump(doc, f, allow_nan=False)
+        save_model(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> OrientationProMP:
@@ -559,23 +554,15 @@ class OrientationProMP:
         Raises
         ------
         promp.ModelFileError
-            If the file is not an orientation ProMP model file, or is corrupt.
+            If the file holds another kind of model, or is corrupt.
         """
-        import json
+        model = load_model(path)
+        if not isinstance(model, cls):
+            raise ModelFileError(
+                f"{os.fspath(path)!r} holds a {type(model).__name__}, not an OrientationProMP; "
+                "read it with promp.load"
+            )
+        return model
 
-        from . import io
 
-        try:
-            with open(path, encoding="utf-8") as f:
-                doc = json.load(f)
-        except ValueError as exc:
-            raise io.ModelFileError(f"{os.fspath(path)!r} is not a model file ({exc})") from None
-        if not isinstance(doc, dict) or not isinstance(doc.get("model"), dict):
-            raise io.ModelFileError(f"{os.fspath(path)!r} is not a promp model file")
-        data = io._decode(doc["model"], "model", [io.MAX_FILE_BYTES])
-        if data.get("kind") != KIND:
-            raise io.ModelFileError(f"{os.fspath(path)!r} is not an orientation ProMP model file")
-        try:
-            return cls.from_dict(data)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise io.ModelFileError(f"{os.fspath(path)!r}: invalid model content: {exc}") from None
+register_kind(KIND, OrientationProMP)

@@ -40,7 +40,7 @@ from ._validation import (
     check_scalar,
     check_times,
 )
-from ._validation import frozen_copy as _ro
+from ._linalg import frozen_copy as _ro
 from .kinematics import (
     KinematicsEvaluation,
     check_kinematics,
@@ -181,19 +181,9 @@ def _condition_linear(
     model: Any, t: FloatArray, matrix: FloatArray, value: FloatArray, cov: FloatArray
 ) -> Any:
     """Condition ``model`` on ``matrix[i] @ [q_t[i], qd_t[i]] ~ N(value[i], cov[i])``."""
-    if hasattr(model, "condition_linear"):
+    with warnings.catch_warnings():  # the task-space check above already judged plausibility
+        warnings.simplefilter("ignore", PlausibilityWarning)
         return model.condition_linear(t, matrix, value, cov)
-    # TEMPORARY until ProMP.condition_linear lands (s14a): the same update, written out
-    p0, p1 = model._features(t, 1)
-    n, m, s2 = matrix.shape
-    d = s2 // 2
-    h = matrix[:, :, :d, None] * p0[:, None, None, :] + matrix[:, :, d:, None] * p1[:, None, None, :]
-    h = h.reshape(n * m, -1)
-    noise = np.zeros((n * m, n * m))
-    for i in range(n):
-        noise[i * m : (i + 1) * m, i * m : (i + 1) * m] = cov[i]
-    post = gaussian.condition(model.weight_mean, model.weight_cov, h, value.reshape(-1), noise)
-    return model._new(weight_mean=post.mean, weight_cov=post.cov)
 
 
 class _Problem(NamedTuple):
