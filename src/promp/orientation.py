@@ -485,7 +485,9 @@ class OrientationProMP:
             )
         vps = [ViaPoint(float(tt[i]), position=v[i], position_std=float(std[i])) for i in range(n)]
         try:
-            tangent = self.tangent.condition_on(vps)
+            with warnings.catch_warnings():  # judged above, on the orientation
+                warnings.simplefilter("ignore", PlausibilityWarning)
+                tangent = self.tangent.condition_on(vps)
         except ValueError as exc:
             raise ValueError(f"`orientation`: {exc}") from None
         return OrientationProMP(self.reference, self.mean_weights, tangent)
