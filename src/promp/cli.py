@@ -69,7 +69,10 @@ examples:
   promp condition reach.json -o via.json --at 0.6 --position 1.0,-0.3 --std 0.01
   promp condition reach.json -o end.json --at 1.0 --velocity 0,0 --velocity-std 0.001
   promp condition reach.json -o two.json --via 0.3:0.2,0.1 --via 0.8:1.0,-0.3@0.02
-  promp condition reach.json -o x.json --via 0.5:0.4 --dofs x"""
+  promp condition reach.json -o x.json --via 0.5:0.4 --dofs x
+Task-space via-points (end-effector positions, m; needs MuJoCo, promp[sim]):
+  promp condition arm.json -o hit.json --task-via 0.6:0.3,-0.2,0.9 --mjcf arm7.xml --site ee
+  promp condition arm.json -o hit.json --task-via 0.6:0.3,-0.2,0.9@0.005 --mjcf arm7.xml --site ee"""
 
 _INFO_EPILOG = """\
 example:
@@ -161,23 +164,31 @@ def _names(text: str, option: str) -> list[str]:
 _VIA = re.compile(r"^(?P<t>[^:@]+):(?P<values>[^:@]+)(?:@(?P<std>[^:@]+))?$")
 
 
-def _parse_via(text: str) -> tuple[float, list[float], float | None]:
+def _parse_via(text: str, option: str = "--via") -> tuple[float, list[float], float | None]:
     """``T:V,V,...`` or ``T:V,V,...@STD`` -> (t, values, std or None)."""
     m = _VIA.match(text.strip())
     if m is None:
         raise CLIError(
-            f"--via: expected T:V,V,... or T:V,V,...@STD (e.g. 0.5:1.0,2.0@0.01), got {text!r}"
+            f"{option}: expected T:V,V,... or T:V,V,...@STD (e.g. 0.5:1.0,2.0@0.01), got {text!r}"
         )
-    t = _number(m["t"], "--via time")
-    values = _numbers(m["values"], "--via")
-    std = None if m["std"] is None else _number(m["std"], "--via std")
+    t = _number(m["t"], f"{option} time")
+    values = _numbers(m["values"], option)
+    std = None if m["std"] is None else _number(m["std"], f"{option} std")
     if std is not None and std < 0:
-        raise CLIError(f"--via: the std after '@' must be >= 0, got {std:g}")
+        raise CLIError(f"{option}: the std after '@' must be >= 0, got {std:g}")
     return t, values, std
 
 
 # options whose value may start with '-' (a negative number): argparse would read it as an option
-_SIGNED_OPTIONS = ("--at", "--position", "--velocity", "--via", "--std", "--velocity-std")
+_SIGNED_OPTIONS = (
+    "--at",
+    "--position",
+    "--velocity",
+    "--via",
+    "--std",
+    "--velocity-std",
+    "--task-via",
+)
 _NEGATIVE = re.compile(r"^-(\d|\.\d)")
 
 
@@ -296,6 +307,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T:V,V,...[@STD]",
         help="a position via-point; repeatable",
     )
+    p.add_argument(
+        "--task-via",
+        action="append",
+        default=[],
+        metavar="T:X,Y,Z[@STD]",
+        help="an end-effector position (m) at time T, with --mjcf and --site; repeatable",
+    )
+    p.add_argument("--mjcf", metavar="ARM.xml", help="MJCF model of the robot, for --task-via")
+    p.add_argument("--site", metavar="NAME", help="end-effector site of --mjcf, for --task-via")
     p.set_defaults(func=_cmd_condition)
 
     p = sub.add_parser(
@@ -614,7 +634,11 @@ def _cmd_condition(args: argparse.Namespace) -> int:
         raise CLIError("--position/--velocity need --at T (the time of the via-point)")
     if args.at is not None and not has_target:
         raise CLIError("--at needs --position and/or --velocity")
-    if args.at is None and not args.via:
+    if args.task_via and (args.mjcf is None or args.site is None):
+        raise CLIError("--task-via needs --mjcf ARM.xml and --site NAME (the end-effector)")
+    if not args.task_via and (args.mjcf is not None or args.site is not None):
+        raise CLIError("--mjcf/--site are for --task-via T:X,Y,Z")
+    if args.at is None and not args.via and not args.task_via:
         raise CLIError(
             "nothing to condition on: give --at T with --position/--velocity, "
             "and/or --via T:V,V,..."
@@ -648,9 +672,49 @@ def _cmd_condition(args: argparse.Namespace) -> int:
         t, values, s = _parse_via(text)
         vals = _sized(values, n, f"--via {text}", model, False)
         vps.append(ViaPoint(t, position=vals, position_std=std if s is None else s, dofs=dofs))
+    if args.task_via:
+        return _condition_task(args, model, vps)
     cond = model.condition_on(vps)  # the model file keeps its via-points
     cond.save(args.output)
     print(f"wrote {args.output}: conditioned on {len(vps)} via-point(s)")
+    return EXIT_OK
+
+
+def _condition_task(args: argparse.Namespace, model: ProMP, vps: list[ViaPoint]) -> int:
+    _unbatched(model, args.model, "condition")
+    points = []
+    for text in args.task_via:
+        t, values, s = _parse_via(text, "--task-via")
+        if len(values) != 3:
+            raise CLIError(f"--task-via {text}: expected 3 values X,Y,Z (m), got {len(values)}")
+        points.append((t, values, 0.0 if s is None else s))
+    points.sort(key=lambda p: p[0])
+    times = [p[0] for p in points]
+    if len(set(times)) != len(times):
+        raise CLIError(f"--task-via: two task-space via-points at the same time {times}")
+    from .sim import MujocoKinematics, load_arm_model
+
+    kin = MujocoKinematics(load_arm_model(args.mjcf), args.site)
+    if kin.n_dofs != model.n_dofs:
+        raise CLIError(
+            f"--mjcf {args.mjcf} has {kin.n_dofs} joints, the model has {_dof_label(model)}"
+        )
+    cond = model.condition_task(
+        times,
+        kin,
+        position=[p[1] for p in points],
+        position_std=[p[2] for p in points],
+        via_points=vps,
+    )
+    rep = cond.task_conditioning
+    cond.save(args.output)
+    state = "converged" if rep.converged else "NOT converged"
+    print(
+        f"wrote {args.output}: conditioned on {len(points)} task-space via-point(s)"
+        + (f" and {len(vps)} joint-space via-point(s)" if vps else "")
+        + f"; {state} in {rep.n_iter} iteration(s), end-effector error of the mean "
+        f"{float(np.max(rep.position_error)):.3g} m"
+    )
     return EXIT_OK
 
 

@@ -841,7 +841,7 @@ class ProMP:
         position_std: ArrayLike = 0.0,
         orientation_std: ArrayLike = 0.0,
         max_iter: int = 20,
-        tol: float = 1e-8,
+        tol: float = 1e-6,
         via_points: Sequence[ViaPoint] = (),
     ) -> ProMP:
         """Condition on end-effector positions and/or orientations at times ``t``.
@@ -867,7 +867,7 @@ class ProMP:
             Desired accuracy (rad, tangent space); 0 means exact.
         max_iter : int, default 20
             Most iterations.
-        tol : float, default 1e-8
+        tol : float, default 1e-6
             Convergence tolerance on the change of the mean posture.
         via_points : sequence of ViaPoint, optional
             Joint-space via-points conditioned on in the same posterior.

@@ -249,7 +249,7 @@ def condition_task(
     position_std: ArrayLike = 0.0,
     orientation_std: ArrayLike = 0.0,
     max_iter: int = 20,
-    tol: float = 1e-8,
+    tol: float = 1e-6,
     via_points: Sequence[Any] = (),
 ) -> TaskConditioning:
     """Condition a joint-space primitive on end-effector positions and/or orientations.
@@ -281,7 +281,7 @@ def condition_task(
         Desired accuracy (rad) per tangent axis; 0 means exact.
     max_iter : int, default 20
         Most linearise-and-condition iterations.
-    tol : float, default 1e-8
+    tol : float, default 1e-6
         Convergence: the mean posture at the via times moves by less than
         ``tol * (1 + max |q|)`` (rad or m).
     via_points : sequence of ViaPoint, optional
@@ -353,7 +353,7 @@ def condition_task(
     # how far is each target from the primitive's task-space distribution? (unscented: the
     # first-order covariance can be far too narrow where the Jacobian nearly loses rank)
     blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
-    ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks)
+    ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
     sel, parts = [], []
     if pos is not None:
         sel += [0, 1, 2]
@@ -378,33 +378,40 @@ def condition_task(
         )
 
     # Merit of a posture for the step control: the prior's Mahalanobis term plus the weighted
-    # residuals (exact rows with a large penalty weight). Full Gauss-Newton steps are taken
-    # whenever they do not increase it, which is always the case near a solution.
+    # residuals (exact rows with a large penalty weight beyond EXACT_TOL). Full Gauss-Newton
+    # steps are taken whenever they do not increase it, which is the case near a solution.
     w_c, u_c = np.linalg.eigh(c_all)
     live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
     whiten = u_c[:, live] / np.sqrt(w_c[live])
     weight = np.where(var0 > 0, 1.0 / np.where(var0 > 0, var0, 1.0), EXACT_WEIGHT)
 
+    exact = var0 == 0
+
     def merit(q: FloatArray, r: FloatArray) -> float:
         z = (q - m0).reshape(-1) @ whiten
+        # exact residuals below EXACT_TOL cost nothing: the second-order error of a full step
+        # near the solution must not block the (linearly converging) null-space motion
+        r = np.where(exact, np.maximum(np.abs(r) - EXACT_TOL, 0.0), r)
         return float(z @ z + np.sum(weight * r * r))
 
     converged = False
-    rows = np.arange(n)
     step = np.inf
     it = 0
     lin = _linearise(prob, kin, q_lin)
     history = [float(np.max(np.linalg.norm(lin[3], axis=1)))]
     cur = merit(q_lin, lin[3])
+    chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
+    newton = False
+    prev_step = np.inf
     for it in range(1, n_iter_max + 1):
         matrix, value, var, res, _ = lin
-        k = matrix.shape[1]
-        h = np.zeros((n, k, n, d))
-        h[rows, :, rows, :] = matrix[:, :, :d]
+        h = _block_rows(matrix[:, :, :d])
+        yv, vv = value.reshape(-1), var.reshape(-1)
         try:
-            q_gn = _posterior_mean(
-                m0.reshape(-1), c_all, h.reshape(n * k, n * d), value.reshape(-1), var.reshape(-1)
-            ).reshape(n, d)
+            x_gn, lam = _posterior_mean(m0.reshape(-1), c_all, h, yv, vv)
+            q_gn = x_gn.reshape(n, d)
+            if newton:  # Newton-KKT: add the kinematics' curvature, sum_i kappa_i Hess rho_i
+                q_gn = _newton_step(prob, kin, q_lin, m0, chol_l, whiten, h, yv, vv, -lam)
         except gaussian.ConditioningError:
             raise gaussian.ConditioningError(
                 "task-space conditioning: an exact target asks the end-effector to move where "
@@ -421,6 +428,10 @@ def condition_task(
                 break
             alpha *= 0.5
         step = float(np.max(np.abs(q_try - q_lin)))
+        # Gauss-Newton converges linearly along the constraint when the kinematics is curved
+        # against the prior (a far target); switch to Newton's method when it slows down
+        newton = newton or (it >= 2 and step > 0.3 * prev_step)
+        prev_step = step
         q_lin, lin, cur = q_try, lin_try, new
         history.append(float(np.max(np.linalg.norm(lin[3], axis=1))))
         if step <= tol_ * (1.0 + float(np.max(np.abs(q_lin)))):
@@ -461,11 +472,77 @@ def condition_task(
     )
 
 
+def _block_rows(rows: FloatArray) -> FloatArray:
+    """Block-diagonal ``(n * m, n * D)`` matrix of per-time rows ``(n, m, D)``."""
+    n, k, d = rows.shape
+    h = np.zeros((n, k, n, d))
+    h[np.arange(n), :, np.arange(n), :] = rows
+    return h.reshape(n * k, n * d)
+
+
+def _newton_step(
+    prob: _Problem,
+    kin: Any,
+    q: FloatArray,
+    m0: FloatArray,
+    chol_l: FloatArray,
+    whiten: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    var: FloatArray,
+    kappa: FloatArray,
+) -> FloatArray:
+    """One Newton-KKT step of the MAP problem from posture ``q (n, D)``, in the prior's
+    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``).
+
+    The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
+    multipliers, ``-lam`` of the Gauss-Newton solve) comes from forward differences of the
+    residual Jacobian, one kinematics evaluation per whitened coordinate. The step is the
+    linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
+    ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
+    point when the Hessian is not positive definite on the constraints' tangent space.
+    """
+    n, d = q.shape
+    x = q.reshape(-1)
+    z = whiten.T @ (x - m0.reshape(-1))
+    gz = h @ chol_l  # (M, r)
+    r = chol_l.shape[1]
+    eps = 1e-6
+    grad0 = gz.T @ kappa
+    bz = np.empty((r, r))
+    for j in range(r):  # r <= n * D kinematics evaluations
+        xj = (x + eps * chol_l[:, j]).reshape(n, d)
+        mj = _linearise(prob, kin, xj, fast=True)[0][:, :, :d]
+        bz[:, j] = ((_block_rows(mj) @ chol_l).T @ kappa - grad0) / eps
+    a = np.eye(r) + gaussian.symmetrize(bz)
+    # Only the Hessian on the exact constraints' tangent space must be positive definite: add
+    # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
+    # so the step is unchanged) until the whole matrix is.
+    b = y - h @ m0.reshape(-1)
+    ge = gz[var == 0]
+    be = b[var == 0]
+    grad = z.copy()
+    for c in (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
+        a_c = a + c * ge.T @ ge
+        w, u = np.linalg.eigh(a_c)
+        if w[0] > 1e-6:
+            grad = z + c * ge.T @ (ge @ z - be)
+            break
+    else:
+        x_gn, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
+        return x_gn.reshape(n, d)
+    a_inv = (u / w) @ u.T
+    mu = z - a_inv @ grad
+    z_new, _ = _posterior_mean(mu, a_inv, gz, b, var)
+    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d)
+
+
 def _posterior_mean(
     m: FloatArray, c: FloatArray, h: FloatArray, y: FloatArray, var: FloatArray
-) -> FloatArray:
-    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, for the small
-    joint-space problems of the iteration (at most a few dozen dimensions).
+) -> tuple[FloatArray, FloatArray]:
+    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, and the multipliers
+    ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), for the small joint-space problems of
+    the iteration (at most a few dozen dimensions).
 
     The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
     conditioning checks cost more than this whole iteration): an eigendecomposition of the
@@ -482,7 +559,8 @@ def _posterior_mean(
     scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
     if np.any(np.abs(z[~keep]) > scale):
         raise gaussian.ConditioningError("exact observations are inconsistent")
-    return m + ph @ (u[:, keep] @ (z[keep] / w[keep]))
+    lam = u[:, keep] @ (z[keep] / w[keep])
+    return m + ph @ lam, lam
 
 
 def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
@@ -520,16 +598,17 @@ def _karcher_mean(quats: FloatArray, start: FloatArray, n_iter: int = 20) -> Flo
         v = quaternion_log(quaternion_multiply(quats, quaternion_conjugate(mu)[:, None]))
         vbar = v.mean(axis=1)
         mu = quaternion_multiply(quaternion_exp(vbar), mu)
-        if float(np.max(np.abs(vbar))) < 1e-14:
+        if float(np.max(np.abs(vbar))) < 1e-13:
             break
     return mu
 
 
 def _unscented(
-    kin: Any, m: FloatArray, c: FloatArray
+    kin: Any, m: FloatArray, c: FloatArray, orientation: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Unscented end-effector moments of ``q ~ N(m[i], c[i])`` per step: mean positions
-    ``(n, 3)``, Karcher-mean quaternions ``(n, 4)``, covariances ``(n, 6, 6)``."""
+    ``(n, 3)``, Karcher-mean quaternions ``(n, 4)``, covariances ``(n, 6, 6)`` (without
+    ``orientation``: the quaternion of ``m`` and zero orientation blocks)."""
     n, d = m.shape
     w, v = np.linalg.eigh(gaussian.symmetrize(c))
     root = v * np.sqrt(np.maximum(w, 0.0))[:, None, :]  # (n, D, D), columns L e_j
@@ -540,6 +619,11 @@ def _unscented(
     quat = ev.quaternion.reshape(n, 2 * d, 4)
     pmean = pos.mean(axis=1)
     centre = _evaluate_fast(kin, m, jacobian=False).quaternion
+    if not orientation:
+        dev = pos - pmean[:, None]
+        cov = np.zeros((n, 6, 6))
+        cov[:, :3, :3] = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+        return pmean, centre, gaussian.symmetrize(cov)
     qmean = _karcher_mean(quat, centre)
     rot = quaternion_log(quaternion_multiply(quat, quaternion_conjugate(qmean)[:, None]))
     dev = np.concatenate([pos - pmean[:, None], rot], axis=2)  # (n, 2D, 6)
