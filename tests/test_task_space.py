@@ -320,3 +320,87 @@ def test_slightly_out_of_reach_with_std_converges_to_a_stretched_arm():
     assert any("out of reach" in str(w.message) for w in caught)
     pos, _ = ARM.forward(q.mean_positions([0.5])[0])
     assert np.linalg.norm(pos) > 0.97 * ARM.reach  # as far toward the target as it goes
+
+
+# --------------------------------------------------------------------------- CLI
+@pytest.fixture(scope="module")
+def arm_files(arm7, tmp_path_factory):
+    from importlib.resources import files
+
+    model, kin = arm7
+    d = tmp_path_factory.mktemp("cli")
+    path = str(d / "arm.json")
+    model.save(path)
+    target, _ = kin.forward(model.sample([0.6], 1, rng=20)[0, 0])
+    mjcf = str(files("promp.sim") / "assets" / "arm7.xml")
+    return path, mjcf, target, d
+
+
+def test_cli_task_via(arm_files, capsys):
+    from promp.cli import main
+
+    path, mjcf, target, d = arm_files
+    out = str(d / "hit.json")
+    xyz = ",".join(f"{v:.12f}" for v in target)
+    code = main(
+        ["condition", path, "-o", out, "--task-via", f"0.6:{xyz}", "--mjcf", mjcf, "--site", "ee"]
+    )
+    assert code == 0
+    assert "converged" in capsys.readouterr().out
+    from promp.sim import MujocoKinematics, load_arm_model
+
+    cond = promp.load(out)
+    pos, _ = MujocoKinematics(load_arm_model(), "ee").forward(cond.mean_positions([0.6])[0])
+    assert np.linalg.norm(pos - target) < 1e-6
+    # with a std, several points and a joint-space via-point mixed in
+    code = main(
+        [
+            "condition", path, "-o", out, "--task-via", f"0.6:{xyz}@0.01",
+            "--task-via", f"0.2:{xyz}@0.5", "--via", "0.4:0.3,0,0,0,0,0,0@1",
+            "--mjcf", mjcf, "--site", "ee",
+        ]
+    )  # fmt: skip
+    assert code == 0
+    assert "2 task-space via-point(s) and 1 joint-space" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--task-via", "0.6:0.1,0.2"], "expected 3 values X,Y,Z"),
+        (["--task-via", "0.6:0.1,0.2,0.3", "--site", "ee"], "needs --mjcf ARM.xml and --site"),
+        (["--at", "0.5", "--position", "0,0,0,0,0,0,0", "--site", "ee"], "--mjcf/--site are for"),
+        (["--task-via", "0.6:0.1,0.2,0.3@-1"], "must be >= 0"),
+        (["--task-via", "0.6:1,1,1", "--task-via", "0.6:1,1,1"], "same time"),
+        (["--task-via", "x:1,1,1"], "--task-via time"),
+        (["--task-via", "0.6:1,1,1", "--site", "hand"], "no site 'hand'"),
+        (["--task-via", "0.6:1,1,1", "--mjcf", "nope.xml"], "existing MJCF file"),
+    ],
+)
+def test_cli_task_via_bad_input(arm_files, capsys, extra, message):
+    from promp.cli import main
+
+    path, mjcf, _, d = arm_files
+    args = ["condition", path, "-o", str(d / "bad.json"), *extra]
+    if "--task-via" in extra and "--mjcf" not in extra and "needs" not in message:
+        args += ["--mjcf", mjcf]
+    if "--task-via" in extra and "--site" not in extra and "needs" not in message:
+        args += ["--site", "ee"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_cli_task_via_wrong_robot(arm_files, capsys, tmp_path):
+    from promp.cli import main
+
+    _, mjcf, _, _ = arm_files
+    planar = _planar_model(12)
+    path = str(tmp_path / "planar.json")
+    planar.save(path)
+    code = main(
+        ["condition", path, "-o", str(tmp_path / "o.json"), "--task-via", "0.5:0.1,0.2,1.0",
+         "--mjcf", mjcf, "--site", "ee"]
+    )  # fmt: skip
+    assert code == 2
+    assert "has 7 joints, the model has 3" in capsys.readouterr().err

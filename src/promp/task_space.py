@@ -497,7 +497,7 @@ def _newton_step(
 
     The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
     multipliers, ``-lam`` of the Gauss-Newton solve) comes from forward differences of the
-    residual Jacobian, one kinematics evaluation per whitened coordinate. The step is the
+    residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The step is the
     linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
     ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
     point when the Hessian is not positive definite on the constraints' tangent space.
@@ -509,11 +509,21 @@ def _newton_step(
     r = chol_l.shape[1]
     eps = 1e-6
     grad0 = gz.T @ kappa
-    bz = np.empty((r, r))
-    for j in range(r):  # r <= n * D kinematics evaluations
-        xj = (x + eps * chol_l[:, j]).reshape(n, d)
-        mj = _linearise(prob, kin, xj, fast=True)[0][:, :, :d]
-        bz[:, j] = ((_block_rows(mj) @ chol_l).T @ kappa - grad0) / eps
+    # all r perturbed postures in one batched kinematics call
+    xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
+    tiled = _Problem(
+        np.tile(prob.t, r),
+        None if prob.position is None else np.tile(prob.position, (r, 1)),
+        None if prob.orientation is None else np.tile(prob.orientation, (r, 1)),
+        np.tile(prob.position_var, r),
+        np.tile(prob.orientation_var, r),
+    )
+    rows = _linearise(tiled, kin, xs, fast=True)[0][:, :, :d]  # (r * n, k, D)
+    k = rows.shape[1]
+    g = np.einsum(
+        "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
+    )
+    bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
     a = np.eye(r) + gaussian.symmetrize(bz)
     # Only the Hessian on the exact constraints' tangent space must be positive definite: add
     # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
