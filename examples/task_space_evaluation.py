@@ -327,7 +327,30 @@ def _q(a, p):
     return float(np.percentile(a, p))
 
 
-def write_report(path, tgt, spread_rows, exe, oris, settings):
+def measure_speed(model, kin, targets, n=30):
+    """Median times (ms) of condition_task and of one joint-space condition."""
+    q = model.mean_positions([T_VIA])[0]
+    out = {"task": [], "joint": []}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", promp.PlausibilityWarning)
+        for i in range(n):
+            t0 = time.perf_counter()
+            model.condition_task(T_VIA, kin, position=targets[i % len(targets)])
+            t1 = time.perf_counter()
+            model.condition(T_VIA, position=q)
+            t2 = time.perf_counter()
+            out["task"].append(t1 - t0)
+            out["joint"].append(t2 - t1)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {
+        "task": 1e3 * float(np.median(out["task"])),
+        "joint": 1e3 * float(np.median(out["joint"])),
+        "load": load,
+        "n": n,
+    }
+
+
+def write_report(path, tgt, spread_rows, exe, oris, settings, speed):
     lines = [
         "# Task space: Cartesian via-points for joint-space primitives, orientation ProMPs",
         "",
@@ -502,9 +525,12 @@ def write_report(path, tgt, spread_rows, exe, oris, settings):
         "",
         "## Speed",
         "",
-        "See `benchmarks/bench_task_space.py` (its output is in `benchmarks/README.md`"
-        " when run): task-space conditioning of a 7-DoF, 20-basis primitive on one Cartesian",
-        "point.",
+        "Task-space conditioning of the 7-DoF, 20-basis primitive (140 weights) on one exact",
+        f"Cartesian point, median of {speed['n']} calls in this run: {speed['task']:.2f} ms; one",
+        f"joint-space `condition` of the same primitive: {speed['joint']:.2f} ms (ratio "
+        f"{speed['task'] / speed['joint']:.1f}); load average {speed['load']:.1f} on "
+        f"{os.cpu_count()} core(s) during the run (a shared machine: the ratio is the number to",
+        "quote). `benchmarks/bench_task_space.py` measures more cases (a std, a full pose).",
         "",
     ]
     with open(path, "w", encoding="utf-8") as f:
@@ -549,7 +575,10 @@ def main(argv=None):
         f"arm_demonstrations, 20 basis functions per joint; {n_targets} targets; "
         f"{time.perf_counter() - t0:.0f} s"
     )
-    write_report(os.path.join(args.out_dir, "task_space.md"), tgt, spread_rows, exe, oris, settings)
+    speed = measure_speed(model, kin, tgt["targets"])
+    write_report(
+        os.path.join(args.out_dir, "task_space.md"), tgt, spread_rows, exe, oris, settings, speed
+    )
     print(
         f"targets: max error {tgt['error'].max():.2e} m, max iterations to 1e-6 "
         f"{tgt['n_iter_1e6'].max()}; execution: mean error "

@@ -81,9 +81,12 @@ def test_left_jacobian_against_finite_differences():
             d = np.zeros(3)
             d[j] = eps
             # exp(v + d) exp(-v) ~ exp(J_l(v) d)
-            num[:, j] = quaternion_log(
-                quaternion_multiply(quaternion_exp(v + d), quaternion_conjugate(base))
-            ) / eps
+            num[:, j] = (
+                quaternion_log(
+                    quaternion_multiply(quaternion_exp(v + d), quaternion_conjugate(base))
+                )
+                / eps
+            )
         assert_allclose(left_jacobian(v), num, atol=2e-6)
         assert_allclose(left_jacobian_inverse(v) @ left_jacobian(v), np.eye(3), atol=1e-10)
 

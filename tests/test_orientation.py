@@ -155,7 +155,9 @@ def test_bad_input(model):
     with pytest.raises(ValueError, match="`t` must lie within"):
         model.condition(2.0, orientation=[1.0, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="3-DoF"):
-        OrientationProMP([1.0, 0, 0, 0], np.zeros(5), ProMP.fit(demos, promp.GaussianBasis(5), dt=T[1]))
+        OrientationProMP(
+            [1.0, 0, 0, 0], np.zeros(5), ProMP.fit(demos, promp.GaussianBasis(5), dt=T[1])
+        )
     with pytest.raises(TypeError, match="`tangent` must be a ProMP"):
         OrientationProMP([1.0, 0, 0, 0], np.zeros(15), "tangent")
 

@@ -207,9 +207,11 @@ def test_inputs_not_mutated():
 def _mc_moments(model, kin, t, n, seed):
     qs = model.sample(t, n, rng=seed)  # (n, steps, D)
     pos, quat = kin.forward(qs)
-    return pos.mean(axis=0), np.einsum(
-        "nti,ntj->tij", pos - pos.mean(0), pos - pos.mean(0)
-    ) / (n - 1), quat
+    return (
+        pos.mean(axis=0),
+        np.einsum("nti,ntj->tij", pos - pos.mean(0), pos - pos.mean(0)) / (n - 1),
+        quat,
+    )
 
 
 @pytest.mark.parametrize("method", ["linearized", "unscented"])

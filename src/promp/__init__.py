@@ -14,9 +14,9 @@ from .gaussian import ConditioningError
 from .io import ModelFileError, load
 from .kinematics import Kinematics, PlanarArm
 from .learning import ConvergenceWarning
+from .orientation import OrientationProMP, OrientationTrajectory
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product
-from .orientation import OrientationProMP, OrientationTrajectory
 from .task_space import TaskConditioning, TaskTrajectory
 from .trajectory import TrajectoryDistribution, blend
 

@@ -72,7 +72,8 @@ examples:
   promp condition reach.json -o x.json --via 0.5:0.4 --dofs x
 Task-space via-points (end-effector positions, m; needs MuJoCo, promp[sim]):
   promp condition arm.json -o hit.json --task-via 0.6:0.3,-0.2,0.9 --mjcf arm7.xml --site ee
-  promp condition arm.json -o hit.json --task-via 0.6:0.3,-0.2,0.9@0.005 --mjcf arm7.xml --site ee"""
+  promp condition arm.json -o hit.json --task-via 0.6:0.3,-0.2,0.9@0.005 --mjcf arm7.xml \
+      --site ee"""
 
 _INFO_EPILOG = """\
 example:

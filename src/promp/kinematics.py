@@ -25,8 +25,8 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import PlausibilityWarning, check_array
 from ._linalg import frozen_copy as _ro
+from ._validation import PlausibilityWarning, check_array
 
 FloatArray = NDArray[np.float64]
 
@@ -235,8 +235,10 @@ def rotation_angle(a: ArrayLike, b: ArrayLike) -> FloatArray:
     --------
     >>> import numpy as np
     >>> q = np.array([np.cos(0.1), np.sin(0.1), 0.0, 0.0])
-    >>> float(np.round(rotation_angle(q, -q), 12)), float(np.round(rotation_angle(q, [1, 0, 0, 0]), 12))
-    (0.0, 0.2)
+    >>> float(np.round(rotation_angle(q, -q), 12))
+    0.0
+    >>> float(np.round(rotation_angle(q, [1, 0, 0, 0]), 12))
+    0.2
     """
     d = quaternion_multiply(a, quaternion_conjugate(b))
     return np.linalg.norm(quaternion_log(d), axis=-1)
@@ -323,6 +325,11 @@ class Kinematics(Protocol):
     (quaternions ``[w, x, y, z]``); ``jacobian(q)`` returns ``(..., 6, n_dofs)``: the linear
     rows (d position / d q) over the world-frame angular rows.
 
+    Parameters
+    ----------
+    *args, **kwargs
+        Not used: a protocol is implemented, not instantiated.
+
     Examples
     --------
     >>> isinstance(PlanarArm([1.0, 1.0]), Kinematics)
@@ -330,11 +337,35 @@ class Kinematics(Protocol):
     """
 
     def forward(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """End-effector position ``(..., 3)`` and quaternion ``(..., 4)`` at ``q``."""
+        """End-effector position and orientation.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions.
+
+        Returns
+        -------
+        position : ndarray, shape (..., 3)
+            End-effector position.
+        quaternion : ndarray, shape (..., 4)
+            End-effector orientation ``[w, x, y, z]``.
+        """
         ...
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
-        """Geometric Jacobian ``(..., 6, n_dofs)`` at ``q``: linear over angular rows."""
+        """Geometric Jacobian: linear rows over world-frame angular rows.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions.
+
+        Returns
+        -------
+        ndarray, shape (..., 6, n_dofs)
+            The Jacobian.
+        """
         ...
 
 

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
     check_array,
@@ -48,8 +49,9 @@ from ._validation import (
     check_std,
     check_times,
 )
-from ._linalg import frozen_copy as _ro
 from .basis import Basis, check_basis
+from .io import ModelFileError, register_kind, save_model
+from .io import load as load_model
 from .kinematics import (
     check_quaternion,
     left_jacobian,
@@ -59,8 +61,6 @@ from .kinematics import (
     quaternion_multiply,
     rotation_angle,
 )
-from .io import ModelFileError, register_kind, save_model
-from .io import load as load_model
 from .primitive import ProMP, ViaPoint
 
 FloatArray = NDArray[np.float64]
@@ -82,7 +82,7 @@ KIND = "orientation-promp"
 class OrientationTrajectory:
     """Per-step distribution of an orientation ProMP.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps,)
         Times (s).
@@ -206,7 +206,7 @@ class OrientationProMP:
         basis : GaussianBasis
             The basis of the mean trajectory and of the tangent primitive.
         times : sequence of array_like, optional
-            One strictly increasing time array per demonstration, or
+            One strictly increasing time array per demonstration (give this or ``dt``).
         dt : float, optional
             A common sampling period (s).
         method : {"em", "two_stage"}, default "em"
@@ -394,7 +394,9 @@ class OrientationProMP:
         q = check_quaternion(
             check_array(quaternions, "quaternions", shape=(tt.shape[0], 4)), "quaternions"
         )
-        return quaternion_log(quaternion_multiply(q, quaternion_conjugate(self.mean_trajectory(tt))))
+        return quaternion_log(
+            quaternion_multiply(q, quaternion_conjugate(self.mean_trajectory(tt)))
+        )
 
     def log_likelihood(self, quaternions: ArrayLike, t: ArrayLike) -> float:
         """Log-density of one observed quaternion trajectory, in tangent coordinates.

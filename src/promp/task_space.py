@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
     check_array,
@@ -40,7 +41,6 @@ from ._validation import (
     check_scalar,
     check_times,
 )
-from ._linalg import frozen_copy as _ro
 from .kinematics import (
     KinematicsEvaluation,
     check_kinematics,
@@ -69,7 +69,7 @@ EXACT_TOL = 1e-6
 class TaskConditioning(NamedTuple):
     """The result of :func:`condition_task`: the posterior and how the iteration went.
 
-    Attributes
+    Parameters
     ----------
     weight_mean : ndarray, shape (n_weights,)
         Posterior weight mean (the MAP point of the iteration).
@@ -108,7 +108,7 @@ class TaskConditioning(NamedTuple):
 class TaskTrajectory:
     """Per-step end-effector distribution of a joint-space primitive (:func:`task_trajectory`).
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps,)
         Times (s).
@@ -158,9 +158,7 @@ def _per_via(x: ArrayLike, name: str, n: int) -> FloatArray:
     return s
 
 
-def _targets(
-    value: ArrayLike | None, name: str, n: int, width: int
-) -> FloatArray | None:
+def _targets(value: ArrayLike | None, name: str, n: int, width: int) -> FloatArray | None:
     if value is None:
         return None
     if width == 4:
@@ -199,9 +197,7 @@ def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> Kin
     the iterations after a first, fully validated call."""
     n, d = q.shape
     pos, quat = kinematics.forward(q)
-    jac = (
-        np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
-    )
+    jac = np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
@@ -228,7 +224,9 @@ def _linearise(
         var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
         res.append(r)
     if prob.orientation is not None:
-        e = quaternion_log(quaternion_multiply(ev.quaternion, quaternion_conjugate(prob.orientation)))
+        e = quaternion_log(
+            quaternion_multiply(ev.quaternion, quaternion_conjugate(prob.orientation))
+        )
         h = left_jacobian_inverse(e) @ ev.jacobian[:, 3:]
         mats.append(h)
         vals.append(np.einsum("nij,nj->ni", h, q) - e)
@@ -363,7 +361,11 @@ def condition_task(
         parts.append(quaternion_log(quaternion_multiply(ori, quaternion_conjugate(ut_quat))))
     res = np.concatenate(parts, axis=1)
     var0 = np.concatenate(
-        [np.repeat(v[:, None], 3, axis=1) for v, g in ((ps**2, pos), (os_**2, ori)) if g is not None],
+        [
+            np.repeat(v[:, None], 3, axis=1)
+            for v, g in ((ps**2, pos), (os_**2, ori))
+            if g is not None
+        ],
         axis=1,
     )
     s = ut_cov[:, sel][:, :, sel] + var0[:, :, None] * np.eye(len(sel))
@@ -704,6 +706,4 @@ def task_trajectory(
         )
     evaluate(kin, m, jacobian=False)  # the full checks of the kinematics' output, once
     pmean, qmean, cov = _unscented(kin, m, c)
-    return TaskTrajectory(
-        _ro(tt), _ro(pmean), _ro(qmean), _ro(cov), method
-    )
+    return TaskTrajectory(_ro(tt), _ro(pmean), _ro(qmean), _ro(cov), method)

@@ -14,7 +14,6 @@ from promp.sim.arm import (
     double_integrator_step_equivalent,
     load_arm_model,
 )
-from promp.sim.kinematics import MujocoKinematics
 from promp.sim.execute import (
     ArmRollouts,
     arm_demonstrations,
@@ -23,6 +22,7 @@ from promp.sim.execute import (
     recovery_time,
     replay_mean_feedforward,
 )
+from promp.sim.kinematics import MujocoKinematics
 
 __all__ = [
     "ArmRollouts",
