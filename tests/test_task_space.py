@@ -279,6 +279,9 @@ def test_bad_input():
         p.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0], max_iter=0)
     with pytest.raises(ValueError, match="`method` must be 'linearized' or 'unscented'"):
         p.task_trajectory([0.5], ARM, method="sigma")
+    many = ViaPoint(0.2, position=np.zeros((2, 3)), position_std=0.1)
+    with pytest.raises(ValueError, match="`via_points` must not be batched"):
+        p.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0], via_points=[many])
     batched = p.condition(0.5, position=np.zeros((2, 3)), position_std=0.1)
     with pytest.raises(ValueError, match="unbatched"):
         batched.condition_task(0.5, ARM, position=[1.0, 1.0, 0.0])
@@ -406,3 +409,22 @@ def test_cli_task_via_wrong_robot(arm_files, capsys, tmp_path):
     )  # fmt: skip
     assert code == 2
     assert "has 7 joints, the model has 3" in capsys.readouterr().err
+
+
+def test_arm_reaches_a_cartesian_via_point_in_execution(arm7):
+    """Item 6: condition on a Cartesian point, run the feedback controller on the MuJoCo arm."""
+    from promp.sim.execute import execute_on_arm
+
+    model, kin = arm7
+    target, _ = kin.forward(model.sample([0.6], 1, rng=30)[0, 0])
+    cond = model.condition_task(0.6, kin, position=target, position_std=0.005)
+    t = np.linspace(0.0, 1.0, 51)  # dt = 20 ms
+    k = 30  # t = 0.6
+    errors = {}
+    for name, prim in (("prior", model), ("conditioned", cond)):
+        ctl = promp.FeedbackController.from_trajectory(prim.trajectory(t))
+        runs = execute_on_arm(ctl, 4, rng=31)
+        ee, _ = kin.forward(runs.positions[:, k])
+        errors[name] = np.linalg.norm(ee - target, axis=1)
+    assert np.mean(errors["conditioned"]) < 0.03
+    assert np.mean(errors["conditioned"]) < 0.5 * np.mean(errors["prior"])

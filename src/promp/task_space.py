@@ -339,6 +339,8 @@ def condition_task(
     prob = _Problem(tt, pos, ori, ps**2, os_**2)
 
     base = model.condition_on(list(via_points)) if len(via_points) else model
+    if getattr(base, "batch_shape", ()):
+        raise ValueError("`via_points` must not be batched (one target each) in condition_task")
     # The iterates are posterior means of q at the via times: computed on the joint marginal
     # N(m, C) of those postures ((n * D)-dimensional, time-major), which gives the same means
     # as conditioning the weights (marginalisation), at a fraction of the cost. The weights
