@@ -23,13 +23,15 @@ from promp.sim.execute import arm_demonstrations
 
 
 def _median_ms(fn, repeats):
+    """Median wall-clock and CPU (process) time in ms; CPU time excludes waiting for a core."""
     fn()  # warm up (imports, caches)
-    out = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        out.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(out))
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu))
 
 
 def main(argv=None):
@@ -74,13 +76,13 @@ def main(argv=None):
     floor = None
     rows = []
     for name, fn in cases.items():
-        ms = _median_ms(fn, args.repeats)
-        rows.append((name, ms))
+        wall, cpu = _median_ms(fn, args.repeats)
+        rows.append((name, wall, cpu))
         if name.startswith("joint-space"):
-            floor = ms
-    for name, ms in rows:
-        ratio = f"{ms / floor:5.1f}x" if floor else ""
-        print(f"{name:<48} median {ms:7.3f} ms  {ratio}")
+            floor = cpu
+    for name, wall, cpu in rows:
+        ratio = f"{cpu / floor:5.1f}x" if floor else ""
+        print(f"{name:<48} median wall {wall:7.3f} ms, CPU {cpu:7.3f} ms  ({ratio} CPU)")
 
 
 if __name__ == "__main__":

@@ -93,7 +93,12 @@ class MujocoKinematics:
         return self._site
 
     def _q(self, q: ArrayLike) -> FloatArray:
-        a = check_array(q, "q")
+        if isinstance(q, np.ndarray) and q.dtype == np.float64:  # the hot path: cheap checks
+            a = q
+            if not np.isfinite(a).all():
+                a = check_array(q, "q")  # raises, naming the bad values
+        else:
+            a = check_array(q, "q")
         if a.ndim < 1 or a.shape[-1] != self._n_dofs:
             raise ValueError(f"`q` must have shape (..., {self._n_dofs}), got {a.shape}")
         return a
