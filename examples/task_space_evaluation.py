@@ -330,24 +330,23 @@ def _q(a, p):
 def measure_speed(model, kin, targets, n=30):
     """Median times (ms) of condition_task and of one joint-space condition."""
     q = model.mean_positions([T_VIA])[0]
-    out = {"task": [], "joint": []}
+    out: dict = {"task": [], "joint": [], "task_cpu": [], "joint_cpu": []}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", promp.PlausibilityWarning)
         for i in range(n):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             model.condition_task(T_VIA, kin, position=targets[i % len(targets)])
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             model.condition(T_VIA, position=q)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             out["task"].append(t1 - t0)
             out["joint"].append(t2 - t1)
+            out["task_cpu"].append(c1 - c0)
+            out["joint_cpu"].append(c2 - c1)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {
-        "task": 1e3 * float(np.median(out["task"])),
-        "joint": 1e3 * float(np.median(out["joint"])),
-        "load": load,
-        "n": n,
-    }
+    res = {k: 1e3 * float(np.median(v)) for k, v in out.items()}
+    res.update(load=load, n=n)
+    return res
 
 
 def write_report(path, tgt, spread_rows, exe, oris, settings, speed):
@@ -526,11 +525,14 @@ def write_report(path, tgt, spread_rows, exe, oris, settings, speed):
         "## Speed",
         "",
         "Task-space conditioning of the 7-DoF, 20-basis primitive (140 weights) on one exact",
-        f"Cartesian point, median of {speed['n']} calls in this run: {speed['task']:.2f} ms; one",
-        f"joint-space `condition` of the same primitive: {speed['joint']:.2f} ms (ratio "
-        f"{speed['task'] / speed['joint']:.1f}); load average {speed['load']:.1f} on "
-        f"{os.cpu_count()} core(s) during the run (a shared machine: the ratio is the number to",
-        "quote). `benchmarks/bench_task_space.py` measures more cases (a std, a full pose).",
+        f"Cartesian point, median of {speed['n']} calls in this run: {speed['task']:.2f} ms wall,",
+        f"{speed['task_cpu']:.2f} ms CPU; one joint-space `condition` of the same primitive: "
+        f"{speed['joint']:.2f} ms wall, {speed['joint_cpu']:.2f} ms CPU (CPU ratio "
+        f"{speed['task_cpu'] / speed['joint_cpu']:.1f}). Load average {speed['load']:.1f} on "
+        f"{os.cpu_count()} core(s) during the run: a shared machine, so the ratio is the number",
+        "to quote; the issue's target (<= 5 ms) is "
+        + ("met in this run." if speed["task"] <= 5.0 else "not met (wall clock) in this run."),
+        "`benchmarks/bench_task_space.py` measures more cases (a std, a full pose).",
         "",
     ]
     with open(path, "w", encoding="utf-8") as f:
