@@ -17,6 +17,8 @@ observations (:func:`linear_observations`) share one row builder, :func:`state_r
 
 from __future__ import annotations
 
+import os
+import sys
 import warnings
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -33,7 +35,6 @@ from ._validation import (
     check_array,
     check_scalar,
     check_sequence,
-    check_std,
 )
 from .basis import Basis
 from .phase import Phase
@@ -45,6 +46,9 @@ PLAUSIBLE_STD = 5.0
 
 
 # ------------------------------------------------------------------------- via-points
+_ZERO = freeze(np.array(0.0))
+
+
 @dataclass(frozen=True)
 class ViaPoint:
     """A desired position and/or velocity at time ``t`` with a desired accuracy (seed eq. 8).
@@ -93,7 +97,11 @@ class ViaPoint:
             if v is not None:
                 object.__setattr__(self, name, freeze(check_array(v, name, ndim=(0, 1, 2))))
         for name in ("position_std", "velocity_std"):
-            s = check_array(getattr(self, name), name, ndim=(0, 1))
+            v = getattr(self, name)
+            if type(v) in (float, int) and 0.0 <= v <= 1e150:  # the usual case, no numpy
+                object.__setattr__(self, name, _ZERO if v == 0 else freeze(np.array(float(v))))
+                continue
+            s = check_array(v, name, ndim=(0, 1))
             if np.any(s < 0):
                 raise ValueError(f"`{name}` must be >= 0, got {s.min()!r}")
             if np.any(s > 1e150):  # its square, the variance, must be finite
@@ -121,7 +129,11 @@ def flush_tiny(a: FloatArray) -> FloatArray:
 
 def check_t(t: ArrayLike, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
     """Times as a 1-D float64 array, within ``[0, duration]`` for a stroke basis (clipped there)."""
-    tt = np.atleast_1d(check_array(t, name, ndim=(0, 1)))
+    return within_movement(np.atleast_1d(check_array(t, name, ndim=(0, 1))), basis, phase, name)
+
+
+def within_movement(tt: FloatArray, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
+    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there)."""
     if not basis.periodic:
         dur = phase.duration
         lo, hi = float(tt.min()), float(tt.max())
@@ -155,20 +167,13 @@ def _compute_features(basis: Basis, phase: Phase, tt: FloatArray, order: int) ->
     return out
 
 
-def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[FloatArray, ...]:
-    """Basis values and their first ``order`` *time* derivatives at checked times ``tt``.
-
-    Each is ``(n_steps, n_basis)`` and read-only. Results are cached per (basis, phase, time
-    grid) in a small LRU (at most 32 MB in all), since the same grid is asked for again and
-    again (a controller loop, re-conditioning online); values are immutable, so a cached
-    entry can never go stale.
-    """
-    key = (basis, phase, order, tt.shape[0], tt.tobytes())
+def _cached(key: tuple[Any, ...], make: Any) -> tuple[FloatArray, ...]:
+    """``make()`` (a tuple of arrays, frozen here) memoised under ``key`` in the LRU."""
     hit = _CACHE.get(key)
     if hit is not None:
         _CACHE.move_to_end(key)
         return hit
-    out = tuple(freeze(a) for a in _compute_features(basis, phase, tt, order))
+    out = tuple(freeze(a) for a in make())
     size = sum(a.nbytes for a in out)
     if size <= _CACHE_MAX_ENTRY:
         _CACHE[key] = out
@@ -177,6 +182,33 @@ def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[Fl
             _, old = _CACHE.popitem(last=False)
             _CACHE_BYTES[0] -= sum(a.nbytes for a in old)
     return out
+
+
+def features(basis: Basis, phase: Phase, tt: FloatArray, order: int) -> tuple[FloatArray, ...]:
+    """Basis values and their first ``order`` *time* derivatives at checked times ``tt``.
+
+    Each is ``(n_steps, n_basis)`` and read-only. Results are cached per (basis, phase, time
+    grid) in a small LRU (at most 32 MB in all), since the same grid is asked for again and
+    again (a controller loop, re-conditioning online); values are immutable, so a cached
+    entry can never go stale.
+    """
+    key = ("features", basis, phase, order, tt.shape[0], tt.tobytes())
+    return _cached(key, lambda: _compute_features(basis, phase, tt, order))
+
+
+def state_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``B = [psi; dpsi/dt]`` and ``dB/dt`` per step, each ``(n_steps, 2, n_basis)``, cached.
+
+    ``B_t`` maps one DoF's weights to its ``[q_t, qd_t]``; the trajectory moments contract it
+    with the weight distribution.
+    """
+
+    def make() -> tuple[FloatArray, FloatArray]:
+        p0, p1, p2 = features(basis, phase, tt, 2)
+        return np.stack([p0, p1], axis=1), np.stack([p1, p2], axis=1)
+
+    b, db = _cached(("state", basis, phase, tt.shape[0], tt.tobytes()), make)
+    return b, db
 
 
 # ------------------------------------------------------------------------- observation rows
@@ -191,7 +223,7 @@ class Observations(NamedTuple):
     rows: FloatArray
     value: FloatArray
     noise: FloatArray
-    labels: tuple[str, ...]
+    labels: Sequence[str]
 
 
 def state_rows(p0: FloatArray, p1: FloatArray, matrix: FloatArray) -> FloatArray:
@@ -246,13 +278,14 @@ def via_point_observations(
     if isinstance(via_points, ViaPoint):
         via_points = [via_points]
     vps = tuple(check_sequence(via_points, "via_points"))
-    ts, mats, ys, var, labels = [], [], [], [], []
+    ts: list[float] = []
+    mats: list[NDArray[np.intp]] = []
+    ys, var, labels = [], [], []
     batch: tuple[int, ...] = ()
-    s = 2 * n_dofs
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
             raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-        t = check_t(vp.t, basis, phase, f"via_points[{i}].t")[0]
+        t = _check_time(vp.t, basis, phase, f"via_points[{i}].t")
         idx = dof_index(vp.dofs, n_dofs, dof_names, f"via_points[{i}].dofs")
         for kind, offset, target, std in (
             ("position", 0, vp.position, vp.position_std),
@@ -272,25 +305,88 @@ def via_point_observations(
                 if batch and batch != tgt.shape[:1]:
                     raise ValueError("batched targets must share one batch size")
                 batch = tgt.shape[:1]
-            sd = check_std(std, f"via_points[{i}].{kind}_std", idx.size)
-            a = np.zeros((idx.size, s))
-            a[np.arange(idx.size), offset + idx] = 1.0
-            mats.append(a)
-            ts.append(np.full(idx.size, t))
+            sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
+            if sd.ndim == 0:
+                sd = sd.reshape(1).repeat(idx.size)
+            elif sd.shape != (idx.size,):
+                raise ValueError(
+                    f"`via_points[{i}].{kind}_std` must be a scalar or have length {idx.size}, "
+                    f"got shape {sd.shape}"
+                )
+            mats.append(offset + idx)
+            ts.append(t)
             ys.append(tgt)
-            var.append(sd**2)
-            labels += [
-                f"via_points[{i}] at t={vp.t:g}, DoF {_dof_label(j, dof_names)} {kind}" for j in idx
-            ]
+            var.append(sd * sd)
+            labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
     if batch and batch_shape and batch != batch_shape:
         raise ValueError(
             f"batched targets ({batch[0]}) must match the primitive's batch ({batch_shape[0]})"
         )
-    tt = np.concatenate(ts)
+    key = ("via rows", basis, phase, n_dofs, tuple(ts), tuple(c.tobytes() for c in mats))
+    (rows,) = _cached(key, lambda: (_unit_rows(basis, phase, n_dofs, ts, mats),))
+    one = len(ts) == 1
+    if one and ys[0].ndim == len(batch) + 1:
+        value = ys[0]
+    else:
+        value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
+    v = var[0] if one else np.concatenate(var)
+    noise = np.zeros((v.shape[0], v.shape[0]))
+    noise.flat[:: v.shape[0] + 1] = v
+    return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
+
+
+class _LazyLabels(Sequence[str]):
+    """Row names for messages, built only when a message needs one (not per call)."""
+
+    def __init__(self, parts: list[tuple[str, NDArray[np.intp], str]], names: Any) -> None:
+        self._parts, self._names = parts, names
+
+    def __getitem__(self, i: Any) -> Any:
+        out = [f"{a}{_dof_label(j, self._names)}{b}" for a, idx, b in self._parts for j in idx]
+        return out[i]
+
+    def __len__(self) -> int:
+        return sum(idx.size for _, idx, _ in self._parts)
+
+
+class _RowLabels(Sequence[str]):
+    """Names of the rows of :func:`linear_observations`, made on demand."""
+
+    def __init__(self, tt: FloatArray, n_obs: int) -> None:
+        self._tt, self._n = tt, n_obs
+
+    def __getitem__(self, i: Any) -> Any:
+        if not isinstance(i, (int, np.integer)):
+            return [self[j] for j in range(len(self))[i]]
+        return f"row {int(i) % self._n} of `matrix` at t={self._tt[int(i) // self._n]:g}"
+
+    def __len__(self) -> int:
+        return self._tt.shape[0] * self._n
+
+
+def _check_time(t: float, basis: Basis, phase: Phase, name: str) -> float:
+    """:func:`check_t` for one checked float, without arrays."""
+    if basis.periodic:
+        return t
+    dur = phase.duration
+    if t < -1e-9 * dur or t > dur + 1e-9 * dur:
+        raise ValueError(
+            f"`{name}` must lie within [0, duration={dur:g}] for a stroke basis, got range "
+            f"[{t:g}, {t:g}]"
+        )
+    return min(max(t, 0.0), dur)
+
+
+def _unit_rows(
+    basis: Basis, phase: Phase, n_dofs: int, ts: list[float], cols: list[NDArray[np.intp]]
+) -> FloatArray:
+    """Rows observing state components ``cols[i]`` at times ``ts[i]``, via :func:`state_rows`."""
+    m = sum(c.size for c in cols)
+    a = np.zeros((m, 2 * n_dofs))
+    a[np.arange(m), np.concatenate(cols)] = 1.0
+    tt = np.concatenate([np.full(c.size, t) for t, c in zip(ts, cols, strict=True)])
     p0, p1 = _row_features(basis, phase, tt)
-    rows = state_rows(p0, p1, np.concatenate(mats))
-    value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-    return Observations(rows, value, np.diag(np.concatenate(var)), tuple(labels)), vps
+    return state_rows(p0, p1, a)
 
 
 def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
@@ -299,6 +395,11 @@ def _dof_label(j: int, dof_names: tuple[str, ...] | None) -> str:
 
 def _row_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Features at each row's time: one basis call for the distinct times, then gathered."""
+    if tt[0] == tt[-1] and (tt.shape[0] < 3 or bool((tt == tt[0]).all())):  # one time
+        p0, p1 = features(basis, phase, tt[:1], 1)
+        if tt.shape[0] == 1:
+            return p0, p1
+        return np.repeat(p0, tt.shape[0], axis=0), np.repeat(p1, tt.shape[0], axis=0)
     uniq, inv = np.unique(tt, return_inverse=True)
     p0, p1 = features(basis, phase, uniq, 1)
     if uniq.shape[0] == tt.shape[0] and np.array_equal(uniq, tt):
@@ -367,7 +468,7 @@ def linear_observations(
     noise = np.zeros((n_t, n_obs, n_t, n_obs))
     ii = np.arange(n_t)
     noise[ii, :, ii, :] = c
-    labels = tuple(f"row {o} of `matrix` at t={ti:g}" for ti in tt for o in range(n_obs))
+    labels = _RowLabels(tt, n_obs)
     return Observations(rows, y.reshape(-1), noise.reshape(n_t * n_obs, -1), labels)
 
 
@@ -379,32 +480,43 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
     prior's prediction (prior variance plus the row's own noise) raises a
     :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
     """
-    ph = cov @ obs.rows.T  # (n, m), shared with the solve
     try:
-        post = gaussian.condition(mean, cov, obs.rows, obs.value, obs.noise, cov_ht=ph)
+        post, innov, var = gaussian.condition_with_innovation(
+            mean, cov, obs.rows, obs.value, obs.noise
+        )
     except gaussian.ConditioningError as exc:
         raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
-    _warn_implausible(mean, ph, obs)  # after the solve: an error, if any, says more
+    _warn_implausible(innov, var, obs.labels)  # after the solve: an error, if any, says more
     return gaussian.Gaussian(freeze(post.mean), freeze(post.cov))
 
 
-def _warn_implausible(mean: FloatArray, ph: FloatArray, obs: Observations) -> None:
-    var = np.einsum("ij,ji->i", obs.rows, ph) + np.diagonal(obs.noise)
-    innov = np.abs(obs.value - mean @ obs.rows.T).reshape(-1, var.shape[0]).max(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = innov / np.sqrt(np.maximum(var, 0.0))
-    z = np.where(var > 0, z, 0.0)  # zero variance: the solve decides (an exact contradiction)
+def _warn_implausible(innov: FloatArray, var: FloatArray, labels: Sequence[str]) -> None:
+    m = var.shape[0]
+    dev = np.abs(innov).reshape(-1, m).max(axis=0)
+    z = np.zeros(m)  # zero variance: the solve decides (an exact contradiction or none)
+    np.divide(dev, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)
+    if not (z > PLAUSIBLE_STD).any():
+        return
     bad = np.flatnonzero(z > PLAUSIBLE_STD)
     if bad.size:
         i = int(bad[np.argmax(z[bad])])
         more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
         warnings.warn(
-            f"{obs.labels[i]} lies {z[i]:.3g} prior standard deviations from the primitive's "
+            f"{labels[i]} lies {z[i]:.3g} prior standard deviations from the primitive's "
             f"mean (more than {PLAUSIBLE_STD:g}){more}; the result is valid but probably not what "
             "was meant: check the units, the time and the DoF",
             PlausibilityWarning,
-            stacklevel=4,
+            stacklevel=_user_stacklevel(),
         )
+
+
+def _user_stacklevel() -> int:
+    """The ``stacklevel`` of the first frame outside the promp package (the user's call)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    return level
 
 
 # ------------------------------------------------------------------------- products

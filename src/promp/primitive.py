@@ -15,7 +15,7 @@ Conventions (said once, used everywhere):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import InitVar, dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import conditioning, gaussian
 from ._linalg import adopt as _adopt
+from ._linalg import freeze, psd_factor, symmetrize_inplace
 from ._linalg import frozen_copy as _ro
-from ._linalg import psd_factor, symmetrize_inplace
 from ._validation import (
     check_array,
     check_covariance,
@@ -399,12 +399,9 @@ class ProMP:
         >>> d.mean.shape, d.cov.shape, d.position_mean[0]
         ((4, 4), (4, 4, 4), array([1., 1.]))
         """
-        tt = check_times(t)
-        tt = self._check_t(tt)
-        p0, p1, p2 = self._features(tt, 2)
+        tt = freeze(conditioning.within_movement(check_times(t), self.basis, self._phase()))
+        b, db = conditioning.state_features(self.basis, self._phase(), tt)  # (n, 2, K)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
-        b = np.stack([p0, p1], axis=1)  # (n, 2, K)
-        db = np.stack([p1, p2], axis=1)
         s4 = self._cov4()
         # T1[t, a, d, e, l] = sum_k B[t, a, k] S[d, k, e, l]
         t1 = (b.reshape(2 * n, k) @ s4.transpose(1, 0, 2, 3).reshape(k, d * d * k)).reshape(
@@ -417,8 +414,8 @@ class ProMP:
             return out.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
 
         cov = contract(t1, b)
-        x = contract(t1, db)  # B S dB^T
-        cov_dot = x + np.swapaxes(x, 1, 2)
+        x = freeze(contract(t1, db))  # B S dB^T
+        cov_dot = x + x.transpose(0, 2, 1)
         cross = contract(t1[:-1], b[1:]) if n > 1 else np.zeros((0, 2 * d, 2 * d))
         m3 = self._mean3()
         mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
@@ -426,18 +423,20 @@ class ProMP:
         noise = None
         if self.observation_noise is not None:
             var = self.observation_noise**2
-            dz = np.median(self._phase().dz(tt))
+            ph = self._phase()
+            dz = 1.0 / ph.duration if type(ph) is LinearPhase else np.median(ph.dz(tt))
             # velocity noise of a finite difference at the basis' resolution
-            noise = np.concatenate([var, var * (dz * self.n_basis) ** 2])
+            noise = freeze(np.concatenate([var, var * (dz * self.n_basis) ** 2]))
+        # fresh arrays of ours, frozen: the distribution shares them (the lean path)
         return TrajectoryDistribution(
             tt,
-            mean,
-            cov,
-            cross,
-            mean_dot,
-            cov_dot,
+            freeze(mean),
+            freeze(cov),
+            freeze(cross),
+            freeze(mean_dot),
+            freeze(cov_dot),
             noise,
-            rate_cov=np.swapaxes(x, 1, 2),
+            rate_cov=x.transpose(0, 2, 1),
             _validate=False,
         )
 
@@ -512,8 +511,13 @@ class ProMP:
         p0 = self._features(check_times(t), 0)[0]
         n, d, k = p0.shape[0], self.n_dofs, self.n_basis
         factor = self._factor()
-        z = gen.standard_normal(self.batch_shape + (ns, factor.shape[1]))
-        w = self.weight_mean[..., None, :] + z @ factor.T  # (..., ns, nw)
+        if self.batch_shape:  # draws in (batch, sample) order: one stream, reshaped
+            nb = self.batch_shape[0]
+            zero = np.zeros(self.n_weights)
+            w = gaussian.sample(zero, self.weight_cov, nb * ns, gen, factor=factor)
+            w = w.reshape(nb, ns, -1) + self.weight_mean[:, None, :]
+        else:
+            w = gaussian.sample(self.weight_mean, self.weight_cov, ns, gen, factor=factor)
         # One GEMM (n_all * D, K) x (K, n) instead of n_all products with only D columns; the
         # result is the (..., ns, n, d) view of an (..., ns, d, n) array (one block per sample).
         out = (w.reshape(-1, k) @ p0.T).reshape(self.batch_shape + (ns, d, n))
@@ -556,21 +560,18 @@ class ProMP:
         tt = check_times(t)
         y = check_array(positions, "positions", shape=(tt.shape[0], self.n_dofs))
         p0 = self._features(tt, 0)[0]
-        d, k = self.n_dofs, self.n_basis
+        d, k, n = self.n_dofs, self.n_basis, tt.shape[0]
         var = self.observation_noise**2
         r = y - p0 @ self.weight_mean.reshape(d, k).T  # (n, d)
-        factor = self._factor()  # (nw, r)
-        g = p0.T @ p0
-        # L^T (diag(1/var) (x) G) L, and L^T vec(P^T r / var)
-        f3 = factor.reshape(d, k, -1)
-        gf = np.einsum("kl,dlr->dkr", g, f3) / var[:, None, None]
-        core = np.eye(factor.shape[1]) + np.einsum("dkr,dks->rs", f3, gf)
-        bvec = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
-        c = np.linalg.cholesky(gaussian.symmetrize(core))
-        sol = np.linalg.solve(c, bvec)
-        quad = float(np.sum(r * r / var) - sol @ sol)
-        logdet = float(tt.shape[0] * np.sum(np.log(var)) + 2 * np.sum(np.log(np.diag(c))))
-        return -0.5 * (quad + logdet + tt.shape[0] * d * np.log(2 * np.pi))
+        # Woodbury with U = Psi L (Psi = I_D (x) P), kept in per-DoF form: U^T N^-1 U =
+        # L^T (diag(1/var) (x) P^T P) L and U^T N^-1 r = L^T vec(P^T r / var)
+        f3 = self._factor().reshape(d, k, -1)
+        gf = np.einsum("kl,dlr->dkr", p0.T @ p0, f3) / var[:, None, None]
+        core = np.eye(f3.shape[2]) + np.einsum("dkr,dks->rs", f3, gf)
+        b = np.einsum("dkr,kd->r", f3, (p0.T @ r) / var)
+        return gaussian.logpdf_lowrank(
+            float(np.sum(r * r / var)), float(n * np.sum(np.log(var))), core, b, n * d
+        )
 
     # ---------------------------------------------------------------------- operations
     def _dof_index(self, dofs: Sequence[int | str] | None, name: str) -> NDArray[np.intp]:
@@ -700,7 +701,25 @@ class ProMP:
         return self._new(weight_mean=post.mean, weight_cov=post.cov)
 
     def _new(self, **changes: Any) -> ProMP:
-        return replace(self, _validate=False, **changes)
+        """A new value from results of promp's own operations: the lean path.
+
+        Nothing is validated again and frozen arrays are shared, not copied (every operation
+        hands over fresh arrays it has frozen, or arrays of this value); the cached weight
+        factor is kept when the covariance is.
+        """
+        new = object.__new__(type(self))
+        vals = {name: getattr(self, name) for name in _FIELDS}
+        vals.update(changes)
+        vals["duration"] = float(vals["phase"].duration)
+        vals["weight_mean"] = _adopt(vals["weight_mean"])
+        vals["weight_cov"] = _adopt(vals["weight_cov"])
+        if vals["observation_noise"] is not None:
+            vals["observation_noise"] = _adopt(vals["observation_noise"])
+        cached = self.__dict__.get("_factor_cache")
+        if cached is not None and vals["weight_cov"] is self.weight_cov:
+            vals["_factor_cache"] = cached
+        new.__dict__.update(vals)  # a frozen dataclass: its fields live in __dict__
+        return new
 
     def retimed(self, duration: float) -> ProMP:
         """The same primitive executed over ``duration`` seconds (speed scaled).
@@ -950,6 +969,9 @@ class ProMP:
         from .task_space import task_trajectory
 
         return task_trajectory(self, t, kinematics, method)  # type: ignore[arg-type]
+
+
+_FIELDS = tuple(f.name for f in fields(ProMP))
 
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
