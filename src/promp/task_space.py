@@ -16,6 +16,15 @@ covariance is the Laplace approximation at that point. Orientation errors live i
 space: ``e = log(quat(q) * conj(target))``, a world-frame rotation vector, linearised with the
 SO(3) left Jacobian (``de = J_l(e)^-1 J_omega dq``).
 
+Implementation: the iterates (posterior mean postures at the via times) are computed on the
+joint marginal ``N(m, C)`` of those postures, which gives the same means as conditioning the
+weights (marginalisation) at a fraction of the cost; the weights are conditioned once, on the
+final linearisation, by :meth:`promp.ProMP.condition_linear`. Where Gauss-Newton slows down
+(linear convergence along a constraint curved against the prior: a target far from the
+primitive), the iteration switches to Newton-KKT steps whose curvature term comes from finite
+differences of the Jacobian; a step that increases the MAP objective is halved. Neither changes
+the fixed point.
+
 Nothing here imports the ProMP class: the functions take the primitive (anything with its
 moments and linear conditioning) and return arrays; :meth:`promp.ProMP.condition_task` and
 :meth:`promp.ProMP.task_trajectory` wrap them. Shapes are time first; quaternions ``[w, x, y,
