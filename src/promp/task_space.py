@@ -433,11 +433,13 @@ def condition_task(
                 "or at a singular posture; give `position_std`/`orientation_std` > 0"
             ) from None
         alpha = 1.0
-        for _ in range(30):  # backtracking: halve the step while the merit increases
+        small = tol_ * (1.0 + float(np.max(np.abs(q_lin))))
+        for _ in range(20):  # backtracking: halve the step while the merit increases
             q_try = q_lin + alpha * (q_gn - q_lin)
             lin_try = _linearise(prob, kin, q_try, fast=True)
             new = merit(q_try, lin_try[3])
-            if new <= cur * (1.0 + 1e-12) + 1e-12:
+            # a step below the tolerance is round-off for the merit: take it as it is
+            if new <= cur * (1.0 + 1e-12) + 1e-12 or alpha * np.max(np.abs(q_gn - q_lin)) <= small:
                 break
             alpha *= 0.5
         step = float(np.max(np.abs(q_try - q_lin)))
