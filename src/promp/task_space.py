@@ -96,7 +96,8 @@ class TaskConditioning(NamedTuple):
         without an orientation target).
     prior_distance : ndarray, shape (n_via,)
         Mahalanobis distance of each target from the primitive's task-space distribution
-        (linearised at the prior mean, the target's std included), in standard deviations.
+        (the target's std included), in standard deviations: linearised at the prior mean, or
+        where that exceeds 5, the unscented estimate.
     error_history : ndarray, shape (n_iter + 1,)
         The largest task-space error (position in m and tangent orientation in rad, as one
         vector per via-point) of the linearisation posture before the first iteration and
@@ -359,18 +360,9 @@ def condition_task(
     c_all = np.asarray(base.position_cov(tt), dtype=np.float64)  # (n * D, n * D)
     q_lin = m0.copy()
 
-    # how far is each target from the primitive's task-space distribution? (unscented: the
-    # first-order covariance can be far too narrow where the Jacobian nearly loses rank)
-    blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
-    ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
-    sel, parts = [], []
-    if pos is not None:
-        sel += [0, 1, 2]
-        parts.append(pos - ut_pos)
-    if ori is not None:
-        sel += [3, 4, 5]
-        parts.append(quaternion_log(quaternion_multiply(ori, quaternion_conjugate(ut_quat))))
-    res = np.concatenate(parts, axis=1)
+    # how far is each target from the primitive's task-space distribution? Linearised at the
+    # prior mean; where that says > 5 std, the unscented estimate decides (the first-order
+    # covariance can be far too narrow where the Jacobian nearly loses rank)
     var0 = np.concatenate(
         [
             np.repeat(v[:, None], 3, axis=1)
@@ -379,12 +371,29 @@ def condition_task(
         ],
         axis=1,
     )
-    s = ut_cov[:, sel][:, :, sel] + var0[:, :, None] * np.eye(len(sel))
-    dist = np.sqrt(np.maximum(_mahalanobis_sq(s, res), 0.0))
+    blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
+    lin0 = _linearise(prob, kin, q_lin)
+    jq = lin0[0][:, :, :d]
+    s0 = gaussian.symmetrize(jq @ blocks @ np.swapaxes(jq, 1, 2))
+    s0 = s0 + var0[:, :, None] * np.eye(var0.shape[1])
+    dist = np.sqrt(np.maximum(_mahalanobis_sq(s0, lin0[3]), 0.0))
+    if np.any(dist > PLAUSIBLE_STD):
+        ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
+        sel, parts = [], []
+        if pos is not None:
+            sel += [0, 1, 2]
+            parts.append(pos - ut_pos)
+        if ori is not None:
+            sel += [3, 4, 5]
+            parts.append(quaternion_log(quaternion_multiply(ori, quaternion_conjugate(ut_quat))))
+        res = np.concatenate(parts, axis=1)
+        s = ut_cov[:, sel][:, :, sel] + var0[:, :, None] * np.eye(len(sel))
+        dist_ut = np.sqrt(np.maximum(_mahalanobis_sq(s, res), 0.0))
+        dist = np.where(dist > PLAUSIBLE_STD, dist_ut, dist)
     for i in np.flatnonzero(dist > PLAUSIBLE_STD):
         warnings.warn(
             f"the task-space target at t={tt[i]:g} is {dist[i]:.1f} std from the primitive's "
-            "task-space distribution (unscented); the conditioned primitive may be "
+            "task-space distribution; the conditioned primitive may be "
             "implausible",
             PlausibilityWarning,
             stacklevel=3,
@@ -410,7 +419,7 @@ def condition_task(
     converged = False
     step = np.inf
     it = 0
-    lin = _linearise(prob, kin, q_lin)
+    lin = lin0
     history = [float(np.max(np.linalg.norm(lin[3], axis=1)))]
     cur = merit(q_lin, lin[3])
     chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
