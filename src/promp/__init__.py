@@ -14,9 +14,12 @@ from .dmp import DMP, DMPController, DMPSimulation, simulate_dmp
 from .fitting import FitInfo
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
+from .kinematics import Kinematics, PlanarArm
 from .learning import ConvergenceWarning, EMPrior
+from .orientation import OrientationProMP, OrientationTrajectory
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product
+from .task_space import TaskConditioning, TaskTrajectory
 from .trajectory import TrajectoryDistribution, blend
 
 __version__ = "0.1.0"
@@ -36,9 +39,15 @@ __all__ = [
     "ConvergenceWarning",
     "EMPrior",
     "FitInfo",
+    "Kinematics",
+    "PlanarArm",
+    "TaskConditioning",
+    "TaskTrajectory",
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",
+    "OrientationProMP",
+    "OrientationTrajectory",
     "PlausibilityWarning",
     "ProMP",
     "SpeedProfilePhase",

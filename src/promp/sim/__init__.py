@@ -22,11 +22,13 @@ from promp.sim.execute import (
     recovery_time,
     replay_mean_feedforward,
 )
+from promp.sim.kinematics import MujocoKinematics
 
 __all__ = [
     "ArmRollouts",
     "ArmRun",
     "ArmSimulator",
+    "MujocoKinematics",
     "Push",
     "double_integrator_step_equivalent",
     "arm_demonstrations",

@@ -1,0 +1,731 @@
+"""Task space: condition joint-space primitives on end-effector poses; their task-space moments.
+
+A joint-space ProMP says nothing directly about where the end-effector goes; forward kinematics
+``f(q)`` (a :class:`promp.Kinematics`) does. Conditioning on ``f(q_t) ~ N(y, s^2 I)`` is a
+non-linear observation of the weights. :func:`condition_task` solves it by iterated
+linearisation around the posterior mean (Gauss-Newton, the iterated extended Kalman filter):
+at iteration ``i`` the kinematics is linearised at the current posterior mean posture ``q_i``,
+
+    f(q) ~ f(q_i) + J(q_i) (q - q_i)   so   J(q_i) q ~ N(y - f(q_i) + J(q_i) q_i, s^2 I),
+
+and the *prior* is conditioned on this linear-Gaussian observation of ``[q_t, qd_t]`` (one
+solve, the update of :meth:`promp.ProMP.condition`). The fixed point is the maximum a posteriori
+weight vector, and with exact targets the posture closest to the prior in the prior's own
+metric: redundancy is resolved by the primitive's distribution, not by an IK solver. The final
+covariance is the Laplace approximation at that point. Orientation errors live in the tangent
+space: ``e = log(quat(q) * conj(target))``, a world-frame rotation vector, linearised with the
+SO(3) left Jacobian (``de = J_l(e)^-1 J_omega dq``).
+
+Implementation: the iterates (posterior mean postures at the via times) are computed on the
+joint marginal ``N(m, C)`` of those postures, which gives the same means as conditioning the
+weights (marginalisation) at a fraction of the cost; the weights are conditioned once, on the
+final linearisation, by :meth:`promp.ProMP.condition_linear`. Where Gauss-Newton slows down
+(linear convergence along a constraint curved against the prior: a target far from the
+primitive), the iteration switches to Newton-KKT steps whose curvature term comes from finite
+differences of the Jacobian; a step that increases the MAP objective is halved. Neither changes
+the fixed point.
+
+Nothing here imports the ProMP class: the functions take the primitive (anything with its
+moments and linear conditioning) and return arrays; :meth:`promp.ProMP.condition_task` and
+:meth:`promp.ProMP.task_trajectory` wrap them. Shapes are time first; quaternions ``[w, x, y,
+z]``; a task-space covariance is ``(6, 6)`` over ``[position (3), rotation vector (3)]``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import gaussian
+from ._linalg import frozen_copy as _ro
+from ._validation import (
+    PlausibilityWarning,
+    check_array,
+    check_int,
+    check_scalar,
+    check_times,
+)
+from .kinematics import (
+    KinematicsEvaluation,
+    check_kinematics,
+    check_quaternion,
+    evaluate,
+    left_jacobian_inverse,
+    quaternion_conjugate,
+    quaternion_exp,
+    quaternion_log,
+    quaternion_multiply,
+)
+from .learning import ConvergenceWarning
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["TaskConditioning", "TaskTrajectory", "condition_task", "task_trajectory"]
+
+PLAUSIBLE_STD = 5.0
+"""A target farther than this many standard deviations from the primitive warns."""
+EXACT_WEIGHT = 1e12
+"""Penalty weight (1/m^2, 1/rad^2) of an exact target's residual in the step control."""
+EXACT_TOL = 1e-6
+"""An exact target (std 0) missed by more than this (m, rad) is reported as out of reach."""
+
+
+class TaskConditioning(NamedTuple):
+    """The result of :func:`condition_task`: the posterior and how the iteration went.
+
+    Parameters
+    ----------
+    weight_mean : ndarray, shape (n_weights,)
+        Posterior weight mean (the MAP point of the iteration).
+    weight_cov : ndarray, shape (n_weights, n_weights)
+        Posterior weight covariance, linearised at the final posture (Laplace).
+    n_iter : int
+        Linearise-and-condition iterations done.
+    converged : bool
+        Whether the linearisation posture changed by less than ``tol`` in the last iteration.
+    position_error : ndarray, shape (n_via,)
+        ``|f(q) - position|`` (m) of the conditioned mean posture per via-point (NaN without a
+        position target).
+    orientation_error : ndarray, shape (n_via,)
+        Geodesic angle (rad) between the conditioned mean's orientation and the target (NaN
+        without an orientation target).
+    prior_distance : ndarray, shape (n_via,)
+        Mahalanobis distance of each target from the primitive's task-space distribution
+        (the target's std included), in standard deviations: linearised at the prior mean, or
+        where that exceeds 5, the unscented estimate.
+    error_history : ndarray, shape (n_iter + 1,)
+        The largest task-space error (position in m and tangent orientation in rad, as one
+        vector per via-point) of the linearisation posture before the first iteration and
+        after each (the last is that of the returned mean, to the convergence tolerance).
+    """
+
+    weight_mean: FloatArray
+    weight_cov: FloatArray
+    n_iter: int
+    converged: bool
+    position_error: FloatArray
+    orientation_error: FloatArray
+    prior_distance: FloatArray
+    error_history: FloatArray
+
+
+@dataclass(frozen=True)
+class TaskTrajectory:
+    """Per-step end-effector distribution of a joint-space primitive (:func:`task_trajectory`).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n_steps,)
+        Times (s).
+    position : ndarray, shape (n_steps, 3)
+        Mean end-effector position (m).
+    orientation : ndarray, shape (n_steps, 4)
+        Mean orientation, unit quaternions ``[w, x, y, z]``.
+    cov : ndarray, shape (n_steps, 6, 6)
+        Covariance of ``[position, rotation vector]``; the rotation vector is the world-frame
+        tangent at ``orientation`` (``q = exp(v) * orientation``).
+    method : str
+        ``"linearized"`` or ``"unscented"``.
+    """
+
+    t: FloatArray
+    position: FloatArray
+    orientation: FloatArray
+    cov: FloatArray
+    method: str
+
+    @property
+    def position_cov(self) -> FloatArray:
+        """Position covariance, shape (n_steps, 3, 3)."""
+        return self.cov[:, :3, :3]
+
+    @property
+    def orientation_cov(self) -> FloatArray:
+        """Tangent-space orientation covariance (rad^2), shape (n_steps, 3, 3)."""
+        return self.cov[:, 3:, 3:]
+
+    @property
+    def position_std(self) -> FloatArray:
+        """Per-axis position standard deviation (m), shape (n_steps, 3)."""
+        return np.sqrt(np.maximum(np.diagonal(self.position_cov, axis1=1, axis2=2), 0.0))
+
+
+def _per_via(x: ArrayLike, name: str, n: int) -> FloatArray:
+    s = check_array(x, name, ndim=(0, 1))
+    if s.ndim == 0:
+        s = np.full(n, float(s))
+    elif s.shape != (n,):
+        raise ValueError(f"`{name}` must be a scalar or have length {n}, got shape {s.shape}")
+    if np.any(s < 0):
+        raise ValueError(f"`{name}` must be >= 0, got {float(s.min())!r}")
+    if np.any(s > 1e150):
+        raise ValueError(f"`{name}` must be <= 1e150, got {float(s.max())!r}")
+    return s
+
+
+def _targets(value: ArrayLike | None, name: str, n: int, width: int) -> FloatArray | None:
+    if value is None:
+        return None
+    if width == 4:
+        a = check_quaternion(value, name)
+    else:
+        a = check_array(value, name, ndim=(1, 2))
+    if a.ndim == 1:
+        a = a[None]
+    if a.shape != (n, width):
+        raise ValueError(
+            f"`{name}` must have shape ({width},) or ({n}, {width}) (one per time), got "
+            f"{np.shape(value)}"
+        )
+    return a
+
+
+def _condition_linear(
+    model: Any, t: FloatArray, matrix: FloatArray, value: FloatArray, cov: FloatArray
+) -> Any:
+    """Condition ``model`` on ``matrix[i] @ [q_t[i], qd_t[i]] ~ N(value[i], cov[i])``."""
+    with warnings.catch_warnings():  # the task-space check above already judged plausibility
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        return model.condition_linear(t, matrix, value, cov)
+
+
+class _Problem(NamedTuple):
+    t: FloatArray
+    position: FloatArray | None
+    orientation: FloatArray | None
+    position_var: FloatArray
+    orientation_var: FloatArray
+
+
+def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> KinematicsEvaluation:
+    """:func:`promp.kinematics.evaluate` with only the cheap checks (shapes, finiteness), for
+    the iterations after a first, fully validated call."""
+    n, d = q.shape
+    pos, quat = kinematics.forward(q)
+    jac = np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
+    pos = np.asarray(pos, dtype=np.float64)
+    quat = np.asarray(quat, dtype=np.float64)
+    if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
+        return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
+    norm = np.linalg.norm(quat, axis=-1, keepdims=True)
+    if not (np.isfinite(pos).all() and np.isfinite(jac).all() and np.all(norm > 1e-12)):
+        return evaluate(kinematics, q, jacobian=jacobian)
+    return KinematicsEvaluation(pos, quat / norm, jac)
+
+
+def _linearise(
+    prob: _Problem, kinematics: Any, q: FloatArray, fast: bool = False
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]:
+    """Observation rows ``(n, m, 2D)``, values ``(n, m)``, variances ``(n, m)`` and residuals
+    ``(n, m)`` (target minus prediction, tangent for orientations) at postures ``q (n, D)``."""
+    n, d = q.shape
+    ev = _evaluate_fast(kinematics, q) if fast else evaluate(kinematics, q)
+    mats, vals, var, res = [], [], [], []
+    if prob.position is not None:
+        jp = ev.jacobian[:, :3]
+        r = prob.position - ev.position
+        mats.append(jp)
+        vals.append(r + np.einsum("nij,nj->ni", jp, q))
+        var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
+        res.append(r)
+    if prob.orientation is not None:
+        e = quaternion_log(
+            quaternion_multiply(ev.quaternion, quaternion_conjugate(prob.orientation))
+        )
+        h = left_jacobian_inverse(e) @ ev.jacobian[:, 3:]
+        mats.append(h)
+        vals.append(np.einsum("nij,nj->ni", h, q) - e)
+        var.append(np.repeat(prob.orientation_var[:, None], 3, axis=1))
+        res.append(-e)
+    m = np.concatenate(mats, axis=1)  # (n, m, D)
+    matrix = np.concatenate([m, np.zeros_like(m)], axis=2)  # velocities are not observed
+    return matrix, np.concatenate(vals, 1), np.concatenate(var, 1), np.concatenate(res, 1), ev
+
+
+def condition_task(
+    model: Any,
+    t: ArrayLike,
+    kinematics: Any,
+    *,
+    position: ArrayLike | None = None,
+    orientation: ArrayLike | None = None,
+    position_std: ArrayLike = 0.0,
+    orientation_std: ArrayLike = 0.0,
+    max_iter: int = 20,
+    tol: float = 1e-6,
+    via_points: Sequence[Any] = (),
+) -> TaskConditioning:
+    """Condition a joint-space primitive on end-effector positions and/or orientations.
+
+    Iterated linearisation around the posterior mean (Gauss-Newton / iterated EKF): each
+    iteration linearises the kinematics at the current posterior mean posture and conditions
+    the *prior* on that linear-Gaussian observation, jointly over all via-points. A step that
+    would increase the MAP objective (prior term plus weighted residuals) is halved until it
+    does not (never near a solution, where full Gauss-Newton steps converge fast); this keeps
+    targets slightly out of reach with a std > 0 convergent. See the module docstring.
+
+    Parameters
+    ----------
+    model : ProMP
+        An unbatched primitive (anything with ``trajectory``, ``mean_positions``,
+        ``condition_on`` and ``condition_linear``).
+    t : float or array_like, shape (n_via,)
+        Times (s) of the task-space via-points, strictly increasing.
+    kinematics : Kinematics
+        Forward kinematics and Jacobian of the end-effector.
+    position : array_like, shape (3,) or (n_via, 3), optional
+        Desired end-effector positions (m).
+    orientation : array_like, shape (4,) or (n_via, 4), optional
+        Desired orientations, quaternions ``[w, x, y, z]`` (either sign; normalised, with a
+        warning when the norm deviates from 1 by more than 1e-6).
+    position_std : float or array_like, shape (n_via,), default 0
+        Desired accuracy (m) per axis; 0 means exact.
+    orientation_std : float or array_like, shape (n_via,), default 0
+        Desired accuracy (rad) per tangent axis; 0 means exact.
+    max_iter : int, default 20
+        Most linearise-and-condition iterations.
+    tol : float, default 1e-6
+        Convergence: the mean posture at the via times moves by less than
+        ``tol * (1 + max |q|)`` (rad or m).
+    via_points : sequence of ViaPoint, optional
+        Joint-space via-points conditioned on in the same posterior (linear, so conditioned
+        on first; the task-space iteration then starts from that posterior).
+
+    Returns
+    -------
+    TaskConditioning
+        Posterior weight moments, iterations, convergence, the conditioned mean's task-space
+        errors and the targets' distances from the primitive.
+
+    Raises
+    ------
+    TypeError
+        If ``kinematics`` does not implement :class:`promp.Kinematics`.
+    ValueError
+        On bad shapes, a zero quaternion, negative stds, times outside the movement, a batched
+        primitive, or neither ``position`` nor ``orientation``.
+    promp.ConditioningError
+        When an exact target asks the end-effector to move where it cannot (a singular
+        Jacobian, e.g. a planar arm asked to leave its plane).
+
+    Warns
+    -----
+    PlausibilityWarning
+        A target more than 5 standard deviations from the primitive's task-space distribution;
+        or a conditioned mean that misses its target (by more than 1e-6 for an exact target, by
+        more than 5 std otherwise): the target is out of reach.
+    ConvergenceWarning
+        When ``max_iter`` iterations did not converge.
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> from promp.kinematics import PlanarArm
+    >>> arm = PlanarArm([1.0, 1.0])
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(5), weight_mean=np.full(10, 0.6),
+    ...                 weight_cov=0.1 * np.eye(10), duration=1.0)
+    >>> res = condition_task(p, 0.5, arm, position=[1.1, 1.5, 0.0])
+    >>> res.converged, bool(res.position_error[0] < 1e-9)
+    (True, True)
+    """
+    kin = check_kinematics(kinematics)
+    if getattr(model, "batch_shape", ()):
+        raise ValueError("task-space conditioning needs an unbatched primitive")
+    tt = check_times(t)
+    n = tt.shape[0]
+    if position is None and orientation is None:
+        raise ValueError("give `position` and/or `orientation`")
+    pos = _targets(position, "position", n, 3)
+    ori = _targets(orientation, "orientation", n, 4)
+    ps = _per_via(position_std, "position_std", n)
+    os_ = _per_via(orientation_std, "orientation_std", n)
+    n_iter_max = check_int(max_iter, "max_iter", low=1)
+    tol_ = check_scalar(tol, "tol", low=0.0)
+    prob = _Problem(tt, pos, ori, ps**2, os_**2)
+
+    base = model.condition_on(list(via_points)) if len(via_points) else model
+    if getattr(base, "batch_shape", ()):
+        raise ValueError("`via_points` must not be batched (one target each) in condition_task")
+    # The iterates are posterior means of q at the via times: computed on the joint marginal
+    # N(m, C) of those postures ((n * D)-dimensional, time-major), which gives the same means
+    # as conditioning the weights (marginalisation), at a fraction of the cost. The weights
+    # are conditioned once, on the final linearisation, by `condition_linear`.
+    m0 = np.asarray(base.mean_positions(tt), dtype=np.float64)  # (n, D)
+    d = m0.shape[-1]
+    c_all = np.asarray(base.position_cov(tt), dtype=np.float64)  # (n * D, n * D)
+    q_lin = m0.copy()
+
+    # how far is each target from the primitive's task-space distribution? Linearised at the
+    # prior mean; where that says > 5 std, the unscented estimate decides (the first-order
+    # covariance can be far too narrow where the Jacobian nearly loses rank)
+    var0 = np.concatenate(
+        [
+            np.repeat(v[:, None], 3, axis=1)
+            for v, g in ((ps**2, pos), (os_**2, ori))
+            if g is not None
+        ],
+        axis=1,
+    )
+    blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
+    lin0 = _linearise(prob, kin, q_lin)
+    jq = lin0[0][:, :, :d]
+    s0 = gaussian.symmetrize(jq @ blocks @ np.swapaxes(jq, 1, 2))
+    s0 = s0 + var0[:, :, None] * np.eye(var0.shape[1])
+    dist = np.sqrt(np.maximum(_mahalanobis_sq(s0, lin0[3]), 0.0))
+    if np.any(dist > PLAUSIBLE_STD):
+        ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
+        sel, parts = [], []
+        if pos is not None:
+            sel += [0, 1, 2]
+            parts.append(pos - ut_pos)
+        if ori is not None:
+            sel += [3, 4, 5]
+            parts.append(quaternion_log(quaternion_multiply(ori, quaternion_conjugate(ut_quat))))
+        res = np.concatenate(parts, axis=1)
+        s = ut_cov[:, sel][:, :, sel] + var0[:, :, None] * np.eye(len(sel))
+        dist_ut = np.sqrt(np.maximum(_mahalanobis_sq(s, res), 0.0))
+        dist = np.where(dist > PLAUSIBLE_STD, dist_ut, dist)
+    for i in np.flatnonzero(dist > PLAUSIBLE_STD):
+        warnings.warn(
+            f"the task-space target at t={tt[i]:g} is {dist[i]:.1f} std from the primitive's "
+            "task-space distribution; the conditioned primitive may be "
+            "implausible",
+            PlausibilityWarning,
+            stacklevel=3,
+        )
+
+    # Merit of a posture for the step control: the prior's Mahalanobis term plus the weighted
+    # residuals (exact rows with a large penalty weight beyond EXACT_TOL). Full Gauss-Newton
+    # steps are taken whenever they do not increase it, which is the case near a solution.
+    w_c, u_c = np.linalg.eigh(c_all)
+    live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
+    whiten = u_c[:, live] / np.sqrt(w_c[live])
+    weight = np.where(var0 > 0, 1.0 / np.where(var0 > 0, var0, 1.0), EXACT_WEIGHT)
+
+    exact = var0 == 0
+
+    def merit(q: FloatArray, r: FloatArray) -> float:
+        z = (q - m0).reshape(-1) @ whiten
+        # exact residuals below EXACT_TOL cost nothing: the second-order error of a full step
+        # near the solution must not block the (linearly converging) null-space motion
+        r = np.where(exact, np.maximum(np.abs(r) - EXACT_TOL, 0.0), r)
+        return float(z @ z + np.sum(weight * r * r))
+
+    converged = False
+    step = np.inf
+    it = 0
+    lin = lin0
+    history = [float(np.max(np.linalg.norm(lin[3], axis=1)))]
+    cur = merit(q_lin, lin[3])
+    chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
+    newton = False
+    prev_step = np.inf
+    for it in range(1, n_iter_max + 1):
+        matrix, value, var, res, _ = lin
+        h = _block_rows(matrix[:, :, :d])
+        yv, vv = value.reshape(-1), var.reshape(-1)
+        try:
+            x_gn, lam = _posterior_mean(m0.reshape(-1), c_all, h, yv, vv)
+            q_gn = x_gn.reshape(n, d)
+            if newton:  # Newton-KKT: add the kinematics' curvature, sum_i kappa_i Hess rho_i
+                q_gn = _newton_step(prob, kin, q_lin, m0, chol_l, whiten, h, yv, vv, -lam)
+        except gaussian.ConditioningError:
+            raise gaussian.ConditioningError(
+                "task-space conditioning: an exact target asks the end-effector to move where "
+                f"its Jacobian cannot (at iteration {it}, times {np.round(tt, 6).tolist()}): the "
+                "target is out of reach, off the arm's workspace (e.g. off a planar arm's plane) "
+                "or at a singular posture; give `position_std`/`orientation_std` > 0"
+            ) from None
+        alpha = 1.0
+        small = tol_ * (1.0 + float(np.max(np.abs(q_lin))))
+        for _ in range(20):  # backtracking: halve the step while the merit increases
+            q_try = q_lin + alpha * (q_gn - q_lin)
+            lin_try = _linearise(prob, kin, q_try, fast=True)
+            new = merit(q_try, lin_try[3])
+            # a step below the tolerance is round-off for the merit: take it as it is
+            if new <= cur * (1.0 + 1e-12) + 1e-12 or alpha * np.max(np.abs(q_gn - q_lin)) <= small:
+                break
+            alpha *= 0.5
+        step = float(np.max(np.abs(q_try - q_lin)))
+        # Gauss-Newton converges linearly along the constraint when the kinematics is curved
+        # against the prior (a far target); switch to Newton's method when it slows down
+        newton = newton or (it >= 2 and step > 0.3 * prev_step)
+        prev_step = step
+        q_lin, lin, cur = q_try, lin_try, new
+        history.append(float(np.max(np.linalg.norm(lin[3], axis=1))))
+        if step <= tol_ * (1.0 + float(np.max(np.abs(q_lin)))):
+            converged = True
+            break
+    if not converged:
+        warnings.warn(
+            f"task-space conditioning did not converge in {n_iter_max} iterations (last step "
+            f"{step:.3g}); the target may be out of reach; raise `max_iter` or give a std > 0",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    # the Laplace posterior: the prior conditioned on the linearisation at the final posture
+    matrix, value, var, _, _ = lin
+    post = _condition_linear(base, tt, matrix, value, var[:, :, None] * np.eye(var.shape[1]))
+
+    q_lin = np.asarray(post.mean_positions(tt), dtype=np.float64)
+    ev = evaluate(kin, q_lin, jacobian=False)
+    pos_err = np.full(n, np.nan)
+    ori_err = np.full(n, np.nan)
+    if pos is not None:
+        pos_err = np.linalg.norm(ev.position - pos, axis=-1)
+        _warn_missed(pos_err, ps, tt, "m")
+    if ori is not None:
+        ori_err = np.linalg.norm(
+            quaternion_log(quaternion_multiply(ev.quaternion, quaternion_conjugate(ori))), axis=-1
+        )
+        _warn_missed(ori_err, os_, tt, "rad")
+    return TaskConditioning(
+        weight_mean=_ro(post.weight_mean),
+        weight_cov=_ro(post.weight_cov),
+        n_iter=it,
+        converged=converged,
+        position_error=_ro(pos_err),
+        orientation_error=_ro(ori_err),
+        prior_distance=_ro(dist),
+        error_history=_ro(history),
+    )
+
+
+def _block_rows(rows: FloatArray) -> FloatArray:
+    """Block-diagonal ``(n * m, n * D)`` matrix of per-time rows ``(n, m, D)``."""
+    n, k, d = rows.shape
+    h = np.zeros((n, k, n, d))
+    h[np.arange(n), :, np.arange(n), :] = rows
+    return h.reshape(n * k, n * d)
+
+
+def _newton_step(
+    prob: _Problem,
+    kin: Any,
+    q: FloatArray,
+    m0: FloatArray,
+    chol_l: FloatArray,
+    whiten: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    var: FloatArray,
+    kappa: FloatArray,
+) -> FloatArray:
+    """One Newton-KKT step of the MAP problem from posture ``q (n, D)``, in the prior's
+    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``).
+
+    The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
+    multipliers, ``-lam`` of the Gauss-Newton solve) comes from forward differences of the
+    residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The step is the
+    linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
+    ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
+    point when the Hessian is not positive definite on the constraints' tangent space.
+    """
+    n, d = q.shape
+    x = q.reshape(-1)
+    z = whiten.T @ (x - m0.reshape(-1))
+    gz = h @ chol_l  # (M, r)
+    r = chol_l.shape[1]
+    eps = 1e-6
+    grad0 = gz.T @ kappa
+    # all r perturbed postures in one batched kinematics call
+    xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
+    tiled = _Problem(
+        np.tile(prob.t, r),
+        None if prob.position is None else np.tile(prob.position, (r, 1)),
+        None if prob.orientation is None else np.tile(prob.orientation, (r, 1)),
+        np.tile(prob.position_var, r),
+        np.tile(prob.orientation_var, r),
+    )
+    rows = _linearise(tiled, kin, xs, fast=True)[0][:, :, :d]  # (r * n, k, D)
+    k = rows.shape[1]
+    g = np.einsum(
+        "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
+    )
+    bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
+    a = np.eye(r) + gaussian.symmetrize(bz)
+    # Only the Hessian on the exact constraints' tangent space must be positive definite: add
+    # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
+    # so the step is unchanged) until the whole matrix is.
+    b = y - h @ m0.reshape(-1)
+    ge = gz[var == 0]
+    be = b[var == 0]
+    grad = z.copy()
+    for c in (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
+        a_c = a + c * ge.T @ ge
+        w, u = np.linalg.eigh(a_c)
+        if w[0] > 1e-6:
+            grad = z + c * ge.T @ (ge @ z - be)
+            break
+    else:
+        x_gn, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
+        return x_gn.reshape(n, d)
+    a_inv = (u / w) @ u.T
+    mu = z - a_inv @ grad
+    z_new, _ = _posterior_mean(mu, a_inv, gz, b, var)
+    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d)
+
+
+def _posterior_mean(
+    m: FloatArray, c: FloatArray, h: FloatArray, y: FloatArray, var: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, and the multipliers
+    ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), for the small joint-space problems of
+    the iteration (at most a few dozen dimensions).
+
+    The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
+    conditioning checks cost more than this whole iteration): an eigendecomposition of the
+    small innovation covariance; an innovation along a direction without variance is an
+    inconsistent exact observation (:class:`promp.ConditioningError`).
+    """
+    ph = c @ h.T
+    s = gaussian.symmetrize(h @ ph) + np.diag(var)
+    w, u = np.linalg.eigh(s)
+    top = max(float(w[-1]), 0.0)
+    ref = np.einsum("ij,ij->i", h, h) * float(np.max(np.diag(c), initial=0.0))
+    keep = w > 1e-12 * max(top, float(np.max(ref, initial=0.0)), 1e-300)
+    z = u.T @ (y - h @ m)
+    scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
+    if np.any(np.abs(z[~keep]) > scale):
+        raise gaussian.ConditioningError("exact observations are inconsistent")
+    lam = u[:, keep] @ (z[keep] / w[keep])
+    return m + ph @ lam, lam
+
+
+def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
+    """``r_i^T S_i^+ r_i`` per via-point; a direction of no variance with a residual is inf."""
+    w, v = np.linalg.eigh(s)
+    top = np.maximum(w[:, -1:], 1e-300)
+    proj = np.einsum("nji,nj->ni", v, r)
+    live = w > 1e-12 * top
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(live, proj * proj / np.where(live, w, 1.0), 0.0)
+    off = np.where(live, 0.0, np.abs(proj))
+    out = terms.sum(axis=1)
+    scale = 1e-9 * (1.0 + np.max(np.abs(r), axis=1))
+    return np.where(off.max(axis=1) > scale, np.inf, out)
+
+
+def _warn_missed(err: FloatArray, std: FloatArray, tt: FloatArray, unit: str) -> None:
+    with np.errstate(divide="ignore"):
+        bad = np.where(std > 0, err > PLAUSIBLE_STD * std, err > EXACT_TOL)
+    for i in np.flatnonzero(bad):
+        extra = f" ({err[i] / std[i]:.1f} std)" if std[i] > 0 else ""
+        warnings.warn(
+            f"the conditioned mean misses the task-space target at t={tt[i]:g} by "
+            f"{err[i]:.3g} {unit}{extra}: the target is out of reach (or far from the "
+            "primitive)",
+            PlausibilityWarning,
+            stacklevel=4,
+        )
+
+
+def _karcher_mean(quats: FloatArray, start: FloatArray, n_iter: int = 20) -> FloatArray:
+    """Intrinsic mean of quaternions ``(n, p, 4)`` (equal weights) from ``start (n, 4)``."""
+    mu = start
+    for _ in range(n_iter):  # a few Gauss-Newton steps; steps are vectorised
+        v = quaternion_log(quaternion_multiply(quats, quaternion_conjugate(mu)[:, None]))
+        vbar = v.mean(axis=1)
+        mu = quaternion_multiply(quaternion_exp(vbar), mu)
+        if float(np.max(np.abs(vbar))) < 1e-13:
+            break
+    return mu
+
+
+def _unscented(
+    kin: Any, m: FloatArray, c: FloatArray, orientation: bool = True
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Unscented end-effector moments of ``q ~ N(m[i], c[i])`` per step: mean positions
+    ``(n, 3)``, Karcher-mean quaternions ``(n, 4)``, covariances ``(n, 6, 6)`` (without
+    ``orientation``: the quaternion of ``m`` and zero orientation blocks)."""
+    n, d = m.shape
+    w, v = np.linalg.eigh(gaussian.symmetrize(c))
+    root = v * np.sqrt(np.maximum(w, 0.0))[:, None, :]  # (n, D, D), columns L e_j
+    offsets = np.sqrt(d) * np.swapaxes(root, 1, 2)  # (n, D, D): row j is sqrt(D) L e_j
+    sigma = np.concatenate([m[:, None] + offsets, m[:, None] - offsets], axis=1)  # (n, 2D, D)
+    ev = _evaluate_fast(kin, sigma.reshape(-1, d), jacobian=False)
+    pos = ev.position.reshape(n, 2 * d, 3)
+    quat = ev.quaternion.reshape(n, 2 * d, 4)
+    pmean = pos.mean(axis=1)
+    centre = _evaluate_fast(kin, m, jacobian=False).quaternion
+    if not orientation:
+        dev = pos - pmean[:, None]
+        cov = np.zeros((n, 6, 6))
+        cov[:, :3, :3] = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+        return pmean, centre, gaussian.symmetrize(cov)
+    qmean = _karcher_mean(quat, centre)
+    rot = quaternion_log(quaternion_multiply(quat, quaternion_conjugate(qmean)[:, None]))
+    dev = np.concatenate([pos - pmean[:, None], rot], axis=2)  # (n, 2D, 6)
+    cov = np.einsum("npi,npj->nij", dev, dev) / (2 * d)
+    return pmean, qmean, gaussian.symmetrize(cov)
+
+
+def task_trajectory(
+    model: Any,
+    t: ArrayLike,
+    kinematics: Any,
+    method: Literal["linearized", "unscented"] = "linearized",
+) -> TaskTrajectory:
+    """Per-step mean and covariance of the end-effector pose of a joint-space primitive.
+
+    Parameters
+    ----------
+    model : ProMP
+        An unbatched primitive (anything with ``trajectory``).
+    t : array_like, shape (n_steps,)
+        Times (s), strictly increasing.
+    kinematics : Kinematics
+        Forward kinematics and Jacobian of the end-effector.
+    method : {"linearized", "unscented"}, default "linearized"
+        ``"linearized"``: ``f(mean)`` and ``J Sigma_q J^T`` (first order). ``"unscented"``: the
+        ``2 n_dofs`` sigma points ``mean +- sqrt(n_dofs) L e_j`` (``L L^T = Sigma_q``, equal
+        weights) through the kinematics; the orientation mean is their intrinsic (Karcher)
+        mean and the covariance is taken in its tangent space.
+
+    Returns
+    -------
+    TaskTrajectory
+        Mean positions ``(n_steps, 3)``, mean quaternions ``(n_steps, 4)`` and covariances
+        ``(n_steps, 6, 6)`` of ``[position, rotation vector]``.
+
+    Raises
+    ------
+    TypeError
+        If ``kinematics`` does not implement :class:`promp.Kinematics`.
+    ValueError
+        For a bad ``method``, bad times or a batched primitive.
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> from promp.kinematics import PlanarArm
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(4), weight_mean=np.zeros(8),
+    ...                 weight_cov=0.01 * np.eye(8), duration=1.0)
+    >>> tr = task_trajectory(p, np.linspace(0, 1, 3), PlanarArm([1.0, 1.0]))
+    >>> tr.position[0], tr.cov.shape
+    (array([2., 0., 0.]), (3, 6, 6))
+    """
+    kin = check_kinematics(kinematics)
+    if method not in ("linearized", "unscented"):
+        raise ValueError(f"`method` must be 'linearized' or 'unscented', got {method!r}")
+    if getattr(model, "batch_shape", ()):
+        raise ValueError("task_trajectory needs an unbatched primitive")
+    tt = check_times(t)
+    traj = model.trajectory(tt)
+    m = np.asarray(traj.position_mean, dtype=np.float64)  # (n, D)
+    c = np.asarray(traj.position_cov, dtype=np.float64)  # (n, D, D)
+    n, d = m.shape
+    if method == "linearized":
+        ev = evaluate(kin, m)
+        cov = ev.jacobian @ c @ np.swapaxes(ev.jacobian, 1, 2)
+        return TaskTrajectory(
+            _ro(tt), _ro(ev.position), _ro(ev.quaternion), _ro(gaussian.symmetrize(cov)), method
+        )
+    evaluate(kin, m, jacobian=False)  # the full checks of the kinematics' output, once
+    pmean, qmean, cov = _unscented(kin, m, c)
+    return TaskTrajectory(_ro(tt), _ro(pmean), _ro(qmean), _ro(cov), method)
