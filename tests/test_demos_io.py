@@ -330,3 +330,173 @@ def test_progress_without_tqdm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setitem(sys.modules, "tqdm", None)  # import tqdm -> ImportError
     f = write_csv(tmp_path / "d.csv", ["t", "x"], np.array([[0.0, 1.0], [1.0, 2.0]]))
     assert read_demos([f], progress=True).n_demos == 1
+
+
+# --------------------------------------------------------------------------- real-log quirks
+def _text(tmp_path: Path, text: str, name: str = "log.csv") -> Path:
+    f = tmp_path / name
+    f.write_bytes(text.encode("utf-8"))
+    return f
+
+
+@pytest.mark.parametrize("delim", [",", ";", "\t"])
+def test_delimiter_detected_and_given(tmp_path: Path, delim: str) -> None:
+    rng = np.random.default_rng(10)
+    t, y = make_demo(rng, 6)
+    rows = [delim.join(["t", "x", "y"])] + [
+        delim.join(repr(float(v)) for v in r) for r in np.c_[t, y]
+    ]
+    f = _text(tmp_path, "\n".join(rows) + "\n")
+    for given in (None, delim):
+        r = read_demos([f], delimiter=given)
+        assert r.dof_names == ("x", "y")
+        assert_array_equal(r.demos[0], y)
+        assert r.times is not None
+        assert_array_equal(r.times[0], t)
+
+
+def test_ambiguous_delimiter(tmp_path: Path) -> None:
+    # the first row holds both ';' and ',': the consistent split decides, else the caller
+    f = _text(tmp_path, "0;1,5;2\n1;2,5;3\n2;3,5;4\n")
+    with pytest.raises(DemoFileError, match=r"cannot tell the delimiter \(',' or ';'\)"):
+        read_demos([f], header=False, time_column=0)
+    g = _text(tmp_path, "t;x,y\n0;1\n1;2\n", "g.csv")  # only ';' splits every row alike
+    r = read_demos([g])
+    assert r.dof_names == ("x,y",)
+    assert_array_equal(r.demos[0], [[1.0], [2.0]])
+    with pytest.raises(DemoFileError, match=r"line 1, column 1: text '1,5', expected a number"):
+        read_demos([f], header=False, time_column=0, delimiter=";")
+
+
+def test_comments_bom_crlf(tmp_path: Path) -> None:
+    f = _text(
+        tmp_path,
+        "\ufeff# exported by robot\r\n#  rate 2 Hz\r\nt;x\r\n0;1.5\r\n# mid\r\n0.5;2.5\r\n",
+    )
+    r = read_demos([f])
+    assert r.dof_names == ("x",)
+    assert_array_equal(r.demos[0], [[1.5], [2.5]])
+    assert r.times is not None
+    assert_array_equal(r.times[0], [0.0, 0.5])
+    # line numbers in messages count the comment lines
+    g = _text(tmp_path, "# c\nt,x\n0,1\n1,oops\n", "g.csv")
+    with pytest.raises(DemoFileError, match=r"g\.csv: line 4, column 'x': text 'oops'"):
+        read_demos([g])
+
+
+def test_no_header_by_index(tmp_path: Path) -> None:
+    rng = np.random.default_rng(11)
+    t, y = make_demo(rng, 5)
+    z = rng.standard_normal((5, 2))
+    data = np.c_[t, y, z]
+    f = _text(tmp_path, "\n".join("\t".join(repr(float(v)) for v in r) for r in data) + "\n")
+    r = read_demos([f], header=False, time_column=0, columns=[1, "2", 3])
+    assert r.dof_names is None
+    assert_array_equal(r.demos[0], data[:, 1:4])
+    assert r.times is not None
+    assert_array_equal(r.times[0], t)
+    r2 = read_demos([f], header=False, dt=0.1)  # all columns are DoFs
+    assert_array_equal(r2.demos[0], data)
+    with pytest.raises(DemoFileError, match=r"row at line 2 has 2 cells, line 1 has 3"):
+        read_demos([_text(tmp_path, "0,1,2\n1,2\n", "rag.csv")], header=False, dt=1.0)
+
+
+def test_no_header_rejects_names(tmp_path: Path) -> None:
+    f = _text(tmp_path, "0,1\n1,2\n")
+    with pytest.raises(
+        ValueError, match=r"`header=False` \(--no-header\) columns are addressed by index.*'x'"
+    ):
+        read_demos([f], header=False, columns=["x"])
+    with pytest.raises(ValueError, match=r"the time column are addressed by index.*'t'"):
+        read_demos([f], header=False, time_column="t")
+
+
+def test_only_selected_columns_are_checked(tmp_path: Path) -> None:
+    f = _text(tmp_path, "t,a,gripper,b\n0,1,nan,2\n1,2,,3\n2,3,open,4\n")
+    r = read_demos([f], columns=["a", "b"])
+    assert_array_equal(r.demos[0], [[1, 2], [2, 3], [3, 4]])
+    with pytest.raises(DemoFileError, match=r"line 3, column 'gripper': an empty cell"):
+        read_demos([f], columns=["a", "gripper"])
+    h = _text(tmp_path, "t,a,g\n0,1,nan\n1,2,1\n", "h.csv")
+    assert read_demos([h], columns=["a"]).n_dofs == 1
+    with pytest.raises(DemoFileError, match=r"line 2, column 'g': nan \(1 NaN or inf"):
+        read_demos([h], columns=["g"])
+    with pytest.raises(DemoFileError, match=r"line 3, column 'gripper': an empty cell"):
+        read_demos([f])  # all columns
+    # a bad cell in the time column is still found
+    g = _text(tmp_path, "t,a\n0,1\nx,2\n", "g.csv")
+    with pytest.raises(DemoFileError, match=r"line 3, column 't': text 'x'"):
+        read_demos([g])
+
+
+def test_sort_time_sorts_and_drops_exact_duplicates(tmp_path: Path) -> None:
+    rng = np.random.default_rng(12)
+    t, y = make_demo(rng, 8)
+    perm = rng.permutation(8)
+    dup = [perm[0], perm[3], perm[3]]  # three extra copies of rows
+    rows = np.r_[np.c_[t, y][perm], np.c_[t, y][dup]]
+    f = write_csv(tmp_path / "d.csv", ["t", "x", "y"], rows)
+    with pytest.raises(
+        DemoFileError, match=r"must be strictly increasing, but line \d+ .*--sort-time"
+    ):
+        read_demos([f])
+    from promp.demos_io import _read_demos
+
+    got = _read_demos([f], sort_time=True)
+    assert got.n_dropped == (3,)
+    r = got.demos
+    assert r.times is not None
+    assert_array_equal(r.times[0], t)
+    assert_array_equal(r.demos[0], y)
+    # brute force: the unique rows sorted by time
+    expect = sorted({tuple(row) for row in rows.tolist()})
+    assert_array_equal(np.c_[r.times[0], r.demos[0]], np.array(expect))
+    assert read_demos([f], sort_time=True).n_demos == 1
+    # the caller's file order is kept when already sorted: nothing dropped
+    g = write_csv(tmp_path / "g.csv", ["t", "x", "y"], np.c_[t, y])
+    assert _read_demos([g], sort_time=True).n_dropped == (0,)
+
+
+def test_sort_time_conflicting_duplicate_times(tmp_path: Path) -> None:
+    f = _text(tmp_path, "t,x\n0,1\n1,2\n0.5,3\n1,2.5\n")
+    with pytest.raises(
+        DemoFileError, match=r"has 1 at both line 3 and line 5, with different values"
+    ):
+        read_demos([f], sort_time=True)
+    g = _text(tmp_path, "x\n1\n2\n", "g.csv")
+    with pytest.raises(DemoFileError, match=r"sort_time \(--sort-time\) needs sample times"):
+        read_demos([g], sort_time=True)
+    h = _text(tmp_path, "t,x\n0,1\n0,1\n", "h.csv")
+    with pytest.raises(DemoFileError, match=r"needs at least 2 distinct rows"):
+        read_demos([h], sort_time=True)
+
+
+def test_sort_time_npz(tmp_path: Path) -> None:
+    y = np.arange(6.0).reshape(3, 2)
+    np.savez(tmp_path / "s.npz", positions=y, t=np.array([2.0, 0.0, 1.0]))
+    r = read_demos([tmp_path / "s.npz"], sort_time=True)
+    assert r.times is not None
+    assert_array_equal(r.times[0], [0.0, 1.0, 2.0])
+    assert_array_equal(r.demos[0], y[[1, 2, 0]])
+
+
+def test_new_argument_errors(tmp_path: Path) -> None:
+    f = write_csv(tmp_path / "d.csv", ["x"], np.array([[1.0], [2.0]]))
+    with pytest.raises(
+        ValueError, match=r"`delimiter` must be one of ',', ';', '\\t' or None, got '\|'"
+    ):
+        read_demos([f], delimiter="|")
+    with pytest.raises(TypeError, match=r"`header` must be True or False, got str"):
+        read_demos([f], header="no")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"`sort_time` must be True or False, got int"):
+        read_demos([f], sort_time=1)  # type: ignore[arg-type]
+    amb = _text(tmp_path, "a,b;c\n1,2;3\n4;5,6\n", "amb.csv")
+    with pytest.raises(DemoFileError, match=r"cannot tell the delimiter \(',' or ';'\); give"):
+        read_demos([amb])
+
+
+def test_read_demos_is_public() -> None:
+    import promp
+
+    assert promp.read_demos is read_demos
+    assert "read_demos" in promp.__all__

@@ -9,6 +9,7 @@ from .control import (
     closed_loop_moments,
     simulate,
 )
+from .demos_io import read_demos
 from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
@@ -43,4 +44,5 @@ __all__ = [
     "blend",
     "load",
     "product",
+    "read_demos",
 ]

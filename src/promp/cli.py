@@ -29,7 +29,7 @@ import numpy as np
 
 from . import __version__
 from .basis import GaussianBasis, VonMisesBasis
-from .demos_io import Demonstrations, read_demos
+from .demos_io import Demonstrations, _read_demos
 from .io import load
 from .primitive import ProMP, ViaPoint
 
@@ -47,13 +47,15 @@ array) named 't' or 'time'. Files are matched by column name."""
 
 _FIT_EPILOG = f"""\
 Demonstration files, one per demonstration:
-  .csv  a header row naming the columns, then one row per time step
+  .csv  a header row naming the columns (or --no-header), then one row per time step;
+        delimiter ',', ';' or tab (detected, or --delimiter); '#' comment lines are skipped
   .npy  a numeric array (n_steps, n_dofs)
   .npz  one array (n_steps, n_dofs), or 'positions' with optional 't' and 'dof_names'
 {_TIMES_HELP}
 
 examples:
-  promp fit demos/*.csv -o reach.json
+  promp fit examples/data/reach/*.csv -o reach.json
+  promp fit log*.csv -o reach.json --no-header --time-column 0 --columns 1,2,3 --sort-time
   promp fit run1.csv run2.csv run3.csv -o reach.json --time-column stamp --columns x,y
   promp fit demo_*.npy -o reach.json --dt 0.01 --n-basis 15 --method two_stage"""
 
@@ -91,7 +93,7 @@ Demonstrations are read as in 'promp fit'; {_TIMES_HELP}
 
 examples:
   promp plot via.json -o via.png
-  promp plot reach.json --demos demos/*.csv -o reach.png --n-samples 10 --seed 1"""
+  promp plot reach.json --demos examples/data/reach/*.csv -o reach.png --n-samples 10 --seed 1"""
 
 _REPRODUCE_HELP = "reproduce the paper's experiments (see 'promp reproduce --help')"
 
@@ -207,11 +209,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Probabilistic Movement Primitives from the command line: learn a "
         "primitive from demonstrations, condition it on via-points, sample and plot it.",
         epilog="example session:\n"
-        "  promp fit demos/*.csv -o reach.json\n"
+        "  promp fit examples/data/reach/*.csv -o reach.json\n"
         "  promp info reach.json\n"
         "  promp condition reach.json -o via.json --at 0.6 --position 1.0,-0.3 --std 0.01\n"
         "  promp sample via.json -n 20 -o samples.csv --seed 0\n"
-        "  promp plot via.json --demos demos/*.csv -o via.png\n\n"
+        "  promp plot via.json --demos examples/data/reach/*.csv -o via.png\n\n"
         "'promp COMMAND --help' describes each command.",
         formatter_class=fmt,
     )
@@ -357,6 +359,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_DELIMITER_NAMES = {",": ",", ";": ";", "tab": "\t", "\\t": "\t", "\t": "\t"}
+
+
+def _delimiter(text: str) -> str:
+    try:
+        return _DELIMITER_NAMES[text]
+    except KeyError:
+        raise argparse.ArgumentTypeError(f"expected ',', ';' or 'tab', got {text!r}") from None
+
+
 def _add_demo_options(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument(
@@ -370,7 +382,26 @@ def _add_demo_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--columns",
         metavar="A,B,...",
-        help="DoF columns to use, in order (names or indices; default: all others)",
+        help="DoF columns to use, in order (names or indices; default: all others); only "
+        "these and the time column are read",
+    )
+    p.add_argument(
+        "--delimiter",
+        type=_delimiter,
+        metavar="D",
+        help="CSV delimiter: ',', ';' or 'tab' (default: detected)",
+    )
+    p.add_argument(
+        "--no-header",
+        dest="header",
+        action="store_false",
+        help="CSV files without a header row: address columns by index (e.g. --time-column 0 "
+        "--columns 1,2,3)",
+    )
+    p.add_argument(
+        "--sort-time",
+        action="store_true",
+        help="sort rows by time and drop exact duplicate rows (reported on stderr)",
     )
 
 
@@ -414,9 +445,28 @@ def _dof_label(model: ProMP) -> str:
 
 def _read(args: argparse.Namespace, paths: Sequence[str], progress: bool = False) -> Demonstrations:
     cols = None if args.columns is None else _names(args.columns, "--columns")
-    return read_demos(
-        paths, time_column=args.time_column, dt=args.dt, columns=cols, progress=progress
+    read = _read_demos(
+        paths,
+        delimiter=args.delimiter,
+        header=args.header,
+        time_column=args.time_column,
+        columns=cols,
+        sort_time=args.sort_time,
+        dt=args.dt,
+        progress=progress,
     )
+    if args.sort_time:
+        total = sum(read.n_dropped)
+        where = ", ".join(
+            f"{os.path.basename(p)}: {n}"
+            for p, n in zip(read.demos.paths, read.n_dropped, strict=True)
+            if n
+        )
+        _status(
+            f"--sort-time: sorted {read.demos.n_demos} file(s) by time, dropped {total} "
+            f"duplicate row(s)" + (f" ({where})" if where else "")
+        )
+    return read.demos
 
 
 class _EMBar:

@@ -20,13 +20,12 @@ from __future__ import annotations
 
 import csv
 import errno
-import io
 import os
 import sys
 import zipfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,13 +75,55 @@ class Demonstrations:
 @dataclass(frozen=True)
 class _Table:
     path: str
-    data: FloatArray  # (n_rows, n_columns)
+    raw: np.ndarray  # (n_rows, n_columns): float64 (arrays) or str cells (CSV), unparsed
     names: tuple[str, ...] | None
     times: FloatArray | None  # an NPZ's own `t`
     lines: tuple[int, ...] | None  # CSV line number of each data row, for messages
 
+    @property
+    def n_rows(self) -> int:
+        return int(self.raw.shape[0])
+
+    @property
+    def n_columns(self) -> int:
+        return int(self.raw.shape[1])
+
     def where(self, row: int) -> str:
         return f"line {self.lines[row]}" if self.lines is not None else f"row {row}"
+
+    def label(self, col: int) -> str:
+        return repr(self.names[col]) if self.names is not None else str(col)
+
+    def values(self, cols: Sequence[int]) -> FloatArray:
+        """Columns ``cols`` as finite float64 (only these are parsed and checked)."""
+        sub = self.raw[:, list(cols)]
+        if sub.dtype.kind == "f":
+            data = np.asarray(sub, dtype=np.float64)
+        else:
+            try:
+                data = sub.astype(np.float64)
+            except ValueError:
+                data = self._first_bad_cell(sub, cols)
+        bad = ~np.isfinite(data)
+        if bad.any():
+            i, j = (int(v) for v in np.argwhere(bad)[0])
+            raise DemoFileError(
+                f"{self.path}: {self.where(i)}, column {self.label(cols[j])}: {data[i, j]} "
+                f"({int(bad.sum())} NaN or inf value(s) in the column(s) read); "
+                "demonstrations must be finite"
+            )
+        return data
+
+    def _first_bad_cell(self, sub: np.ndarray, cols: Sequence[int]) -> FloatArray:
+        for i, row in enumerate(sub):  # only on failure: find the cell for the message
+            for j, c in enumerate(row):
+                if not _looks_numeric(c):
+                    what = "an empty cell" if not c.strip() else f"text {c.strip()!r}"
+                    raise DemoFileError(
+                        f"{self.path}: {self.where(i)}, column {self.label(cols[j])}: {what}, "
+                        "expected a number"
+                    )
+        raise DemoFileError(f"{self.path}: cells that are not numbers")  # pragma: no cover
 
 
 def _format(path: str) -> str:
@@ -102,6 +143,10 @@ def _check_exists(path: str) -> None:
 
 
 # --------------------------------------------------------------------------- CSV
+DELIMITERS = (",", ";", "\t")
+"""Delimiters of CSV demonstration files; detected among these unless one is given."""
+
+
 def _looks_numeric(cell: str) -> bool:
     try:
         float(cell)
@@ -110,7 +155,27 @@ def _looks_numeric(cell: str) -> bool:
     return True
 
 
-def _read_csv(path: str) -> _Table:
+def _sniff(path: str, lines: list[str]) -> str:
+    """The delimiter of ``lines`` (the first lines of a file that hold data).
+
+    The first row decides when it holds one candidate (or none: a single column). Otherwise the
+    candidate that splits the first 20 rows into the same number (> 1) of cells wins; when
+    several do (e.g. ``0;1,5;2``: decimal commas), the caller must say.
+    """
+    present = [d for d in DELIMITERS if d in lines[0]]
+    if len(present) <= 1:
+        return present[0] if present else ","
+    sample = lines[:20]
+    fits = [d for d in present if len({len(r) for r in csv.reader(sample, delimiter=d)}) == 1]
+    if len(fits) == 1:
+        return fits[0]
+    raise DemoFileError(
+        f"{path}: cannot tell the delimiter ({' or '.join(map(repr, fits or present))}); give "
+        "it with --delimiter (Python: `delimiter=`)"
+    )
+
+
+def _read_csv(path: str, delimiter: str | None, header: bool) -> _Table:
     if os.path.getsize(path) > MAX_CSV_BYTES:
         raise DemoFileError(f"{path}: CSV file larger than {MAX_CSV_BYTES} bytes")
     try:
@@ -120,61 +185,47 @@ def _read_csv(path: str) -> _Table:
         raise DemoFileError(f"{path}: not a UTF-8 text CSV file") from None
     if "\x00" in text:
         raise DemoFileError(f"{path}: not a text CSV file (contains NUL bytes)")
+    # (line number, text) of every line that is neither blank nor a '#' comment
+    kept = [
+        (i, line)
+        for i, line in enumerate(text.splitlines(), start=1)
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
+    if not kept:
+        what = "a header row and data rows" if header else "data rows"
+        raise DemoFileError(f"{path}: empty CSV file (expected {what})")
+    delim = delimiter if delimiter is not None else _sniff(path, [s for _, s in kept])
     try:
-        # (line number, cells) for every non-blank row
-        reader = csv.reader(io.StringIO(text), strict=True)
-        rows = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]
+        rows = list(csv.reader([s for _, s in kept], delimiter=delim, strict=True))
     except csv.Error as exc:
         raise DemoFileError(f"{path}: unreadable CSV ({exc})") from None
-    if not rows:
-        raise DemoFileError(f"{path}: empty CSV file (expected a header row and data rows)")
-    header_line, header = rows[0]
-    names = tuple(c.strip() for c in header)
-    if all(_looks_numeric(c) for c in names):
-        raise DemoFileError(
-            f"{path}: the first row holds numbers; CSV demonstrations need a header row naming "
-            "the columns"
-        )
-    if any(not c for c in names):
-        col = names.index("") + 1
-        raise DemoFileError(
-            f"{path}: header row (line {header_line}) has an empty name in column {col}"
-        )
-    dup = sorted({c for c in names if names.count(c) > 1})
-    if dup:
-        raise DemoFileError(f"{path}: header row names column(s) {dup} more than once")
-    body = rows[1:]
-    for line, r in body:
-        if len(r) != len(names):
+    if len(rows) != len(kept):
+        raise DemoFileError(f"{path}: unreadable CSV (a quoted cell spans lines)")
+    lines = [i for i, _ in kept]
+    names: tuple[str, ...] | None = None
+    n_cols = len(rows[0])
+    if header:
+        names = tuple(c.strip() for c in rows[0])
+        if all(_looks_numeric(c) for c in names):
             raise DemoFileError(
-                f"{path}: row at line {line} has {len(r)} cells, the header has {len(names)}"
+                f"{path}: the first row holds numbers; CSV demonstrations need a header row "
+                "naming the columns, or --no-header (Python: `header=False`)"
             )
-    cells = [r for _, r in body]
-    try:
-        data = np.array(cells, dtype=np.float64).reshape(len(cells), len(names))
-    except ValueError:
-        for line, r in body:  # only on failure: find the first bad cell for the message
-            for j, c in enumerate(r):
-                if not _looks_numeric(c):
-                    what = "an empty cell" if not c.strip() else f"text {c.strip()!r}"
-                    raise DemoFileError(
-                        f"{path}: line {line}, column {names[j]!r}: {what}, expected a number"
-                    ) from None
-        raise  # pragma: no cover - np.array failed although every cell parses
-    table = _Table(path, data, names, None, tuple(line for line, _ in body))
-    _check_finite(table)
-    return table
-
-
-def _check_finite(tab: _Table) -> None:
-    bad = ~np.isfinite(tab.data)
-    if bad.any():
-        i, j = (int(v) for v in np.argwhere(bad)[0])
-        col = repr(tab.names[j]) if tab.names is not None else str(j)
-        raise DemoFileError(
-            f"{tab.path}: {tab.where(i)}, column {col}: {tab.data[i, j]} "
-            f"({int(bad.sum())} NaN or inf value(s) in the file); demonstrations must be finite"
-        )
+        if any(not c for c in names):
+            col = names.index("") + 1
+            raise DemoFileError(
+                f"{path}: header row (line {lines[0]}) has an empty name in column {col}"
+            )
+        dup = sorted({c for c in names if names.count(c) > 1})
+        if dup:
+            raise DemoFileError(f"{path}: header row names column(s) {dup} more than once")
+        rows, lines = rows[1:], lines[1:]
+    for line, r in zip(lines, rows, strict=True):
+        if len(r) != n_cols:
+            first = "the header has" if header else f"line {kept[0][0]} has"
+            raise DemoFileError(f"{path}: row at line {line} has {len(r)} cells, {first} {n_cols}")
+    cells = np.array(rows, dtype=str).reshape(len(rows), n_cols)
+    return _Table(path, cells, names, None, tuple(lines))
 
 
 # --------------------------------------------------------------------------- NPY / NPZ
@@ -293,48 +344,79 @@ def _read_array(path: str, ext: str) -> _Table:
             f"{path}: times have {times.shape[0]} entries but the data has {data.shape[0]} rows"
         )
     table = _Table(path, data, names, times, None)
-    _check_finite(table)
     if times is not None and not np.all(np.isfinite(times)):
         raise DemoFileError(f"{path}: times must be finite")
     return table
 
 
-def _read_table(path: str) -> _Table:
+def _read_table(path: str, delimiter: str | None, header: bool) -> _Table:
     ext = _format(path)
     _check_exists(path)
-    return _read_csv(path) if ext == ".csv" else _read_array(path, ext)
+    return _read_csv(path, delimiter, header) if ext == ".csv" else _read_array(path, ext)
 
 
 # --------------------------------------------------------------------------- columns
+def _as_index(key: str | int) -> int | None:
+    if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+        return int(key)
+    try:
+        return int(str(key))
+    except ValueError:
+        return None
+
+
 def _column(tab: _Table, key: str | int, what: str) -> int:
     """Index of column ``key``: a header name, else an integer index."""
     if tab.names is not None and isinstance(key, str) and key in tab.names:
         return tab.names.index(key)
-    idx: int | None = None
-    if isinstance(key, int):
-        idx = key
-    else:
-        try:
-            idx = int(key)
-        except ValueError:
-            idx = None
+    idx = _as_index(key)
     if idx is None:
         have = list(tab.names) if tab.names is not None else None
         hint = f"columns: {have}" if have else "the file has no column names; use an index"
         raise DemoFileError(f"{tab.path}: no {what} {key!r} ({hint})")
-    n = tab.data.shape[1]
+    n = tab.n_columns
     if not -n <= idx < n:
         raise DemoFileError(f"{tab.path}: {what} index {idx} out of range for {n} columns")
     return idx % n
 
 
-def _increasing(t: FloatArray, tab: _Table, what: str) -> None:
-    if t.shape[0] > 1 and not np.all(np.diff(t) > 0):
-        i = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+_SORT_HINT = "sort_time=True (--sort-time) sorts the rows by time and drops duplicate rows"
+
+
+def _increasing(
+    t: FloatArray, tab: _Table, what: str, rows: NDArray[np.intp], was_sorted: bool
+) -> None:
+    """``t`` (the file's rows ``rows``, in this order) must be strictly increasing."""
+    if t.shape[0] < 2 or np.all(np.diff(t) > 0):
+        return
+    i = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+    if was_sorted:  # only repeated times with different values are left
+        a, b = sorted((int(rows[i - 1]), int(rows[i])))
         raise DemoFileError(
-            f"{tab.path}: {what} must be strictly increasing, but {tab.where(i)} has "
-            f"{t[i]:g} after {t[i - 1]:g}"
+            f"{tab.path}: {what} has {t[i]:g} at both {tab.where(a)} and {tab.where(b)}, with "
+            "different values; time stamps must be unique"
         )
+    raise DemoFileError(
+        f"{tab.path}: {what} must be strictly increasing, but {tab.where(int(rows[i]))} has "
+        f"{t[i]:g} after {t[i - 1]:g}; {_SORT_HINT}"
+    )
+
+
+def _sorted_rows(t: FloatArray, y: FloatArray) -> tuple[NDArray[np.intp], int]:
+    """Rows in time order with exact duplicates of (t, y) dropped; and how many were dropped."""
+    both = np.column_stack([t, y])
+    order = np.lexsort(both.T[::-1])  # by time, ties by the values
+    ordered = both[order]
+    keep = np.ones(order.shape[0], dtype=bool)
+    keep[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    return order[keep], int(order.shape[0] - keep.sum())
+
+
+class _Split(NamedTuple):
+    positions: FloatArray
+    times: FloatArray | None
+    names: tuple[str, ...] | None
+    n_dropped: int
 
 
 def _split(
@@ -343,12 +425,12 @@ def _split(
     dt: float | None,
     columns: Sequence[str | int] | None,
     explicit: bool,
-) -> tuple[FloatArray, FloatArray | None, tuple[str, ...] | None]:
-    """Positions, times (or None) and DoF names of one table.
+    sort_time: bool,
+) -> _Split:
+    """Positions, times (or None), DoF names and dropped duplicate rows of one table.
 
     ``explicit``: the caller chose ``columns`` (rather than matching them to an earlier file).
     """
-    n_cols = tab.data.shape[1]
     sel = None if columns is None else [_column(tab, c, "column") for c in columns]
     if sel is not None and len(set(sel)) != len(sel):
         raise DemoFileError(f"{tab.path}: columns {list(columns)} name a column twice")  # type: ignore[arg-type]
@@ -387,43 +469,86 @@ def _split(
         elif found:
             tcol = found[0]
     if sel is None:
-        sel = [j for j in range(n_cols) if j != tcol]
+        sel = [j for j in range(tab.n_columns) if j != tcol]
     if not sel:
         raise DemoFileError(f"{tab.path}: no DoF columns left besides the time column")
-    if tab.data.shape[0] < 2:
-        raise DemoFileError(
-            f"{tab.path}: needs at least 2 rows (time steps), got {tab.data.shape[0]}"
-        )
+    if tab.n_rows < 2:
+        raise DemoFileError(f"{tab.path}: needs at least 2 rows (time steps), got {tab.n_rows}")
+    y = tab.values(sel)
     if tcol is not None:
-        times = tab.data[:, tcol]
-        label = repr(tab.names[tcol]) if tab.names is not None else str(tcol)
-        _increasing(times, tab, f"time column {label}")
-    elif times is not None:
-        _increasing(times, tab, "times 't'")
+        times = tab.values([tcol])[:, 0]
+        what = f"time column {tab.label(tcol)}"
+    else:
+        what = "times 't'"
+    rows = np.arange(tab.n_rows)
+    dropped = 0
+    if sort_time:
+        if times is None:
+            raise DemoFileError(
+                f"{tab.path}: sort_time (--sort-time) needs sample times; the file has no "
+                "time column (give --time-column NAME)"
+            )
+        rows, dropped = _sorted_rows(times, y)
+        times, y = times[rows], y[rows]
+        if y.shape[0] < 2:
+            raise DemoFileError(
+                f"{tab.path}: needs at least 2 distinct rows (time steps), got {y.shape[0]}"
+            )
+    if times is not None:
+        _increasing(times, tab, what, rows, bool(sort_time))
     names = None if tab.names is None else tuple(tab.names[j] for j in sel)
-    return tab.data[:, sel], times, names
+    return _Split(y, times, names, dropped)
+
+
+def _check_index_only(key: str | int, what: str) -> None:
+    if _as_index(key) is None:
+        raise ValueError(
+            f"with `header=False` (--no-header) {what} are addressed by index (0, 1, ...), "
+            f"got the name {key!r}"
+        )
+
+
+class _Read(NamedTuple):
+    demos: Demonstrations
+    n_dropped: tuple[int, ...]  # duplicate rows dropped by sort_time, per file
 
 
 def read_demos(
     paths: Sequence[str | os.PathLike[str]],
     *,
+    delimiter: str | None = None,
+    header: bool = True,
     time_column: str | int | None = None,
-    dt: float | None = None,
     columns: Sequence[str | int] | None = None,
+    sort_time: bool = False,
+    dt: float | None = None,
     progress: bool = False,
 ) -> Demonstrations:
-    """Read one demonstration per file (CSV with a header row, ``.npy`` or ``.npz``).
+    """Read one demonstration per file (CSV, ``.npy`` or ``.npz``).
 
     Parameters
     ----------
-    paths : the files, one demonstration each.
-    time_column : name (or index) of the column holding the sample times, excluded from the
-        DoFs. Default: a column named ``t`` or ``time`` if there is one (and no ``dt``).
-    dt : a common sampling period in seconds (times ``0, dt, 2 dt, ...``); exclusive with
+    paths : sequence of str or os.PathLike
+        The files, one demonstration each.
+    delimiter : {',', ';', '\\t'} or None, default None
+        The CSV cell delimiter; None detects it (among these three) from the first lines.
+    header : bool, default True
+        Whether the first CSV row (after ``#`` comments) names the columns. With False the
+        columns are addressed by index and the DoFs have no names.
+    time_column : str or int, optional
+        Name (or index) of the column holding the sample times, excluded from the DoFs.
+        Default: a column named ``t`` or ``time`` if there is one (and no ``dt``).
+    columns : sequence of str or int, optional
+        Names (or indices) of the DoF columns, in the order wanted. Only these and the time
+        column are parsed and checked. Default: every column but the time column.
+    sort_time : bool, default False
+        Sort the rows by time and drop exact duplicate rows. Without it, times that do not
+        increase are an error naming the row.
+    dt : float, optional
+        A common sampling period in seconds (times ``0, dt, 2 dt, ...``); exclusive with
         ``time_column``.
-    columns : names (or indices) of the DoF columns, in the order wanted. Default: every
-        column but the time column.
-    progress : show a progress bar on stderr while reading (needs the optional ``tqdm``).
+    progress : bool, default False
+        Show a progress bar on stderr while reading (needs the optional ``tqdm``).
 
     Returns
     -------
@@ -435,10 +560,14 @@ def read_demos(
     ------
     FileNotFoundError
         A file that does not exist.
-    DemoFileError (a ValueError)
-        An unknown extension, unreadable CSV or array file, a missing header, text or empty
-        cells (naming the file, line and column), NaN or inf values, fewer than 2 rows,
-        non-increasing times, unknown columns, or files whose columns do not match.
+    DemoFileError
+        (a ValueError) An unknown extension, unreadable CSV or array file, a missing header,
+        text or empty cells in a column read (naming the file, line and column), NaN or inf
+        values, fewer than 2 rows, non-increasing times, unknown columns, or files whose
+        columns do not match.
+    ValueError
+        A delimiter other than ``,`` ``;`` tab, a column name with ``header=False``, or a
+        non-positive ``dt``.
 
     Examples
     --------
@@ -446,28 +575,64 @@ def read_demos(
     >>> d = tempfile.mkdtemp()
     >>> for i, a in enumerate((1.0, 2.0)):
     ...     with open(os.path.join(d, f"demo{i}.csv"), "w") as f:
-    ...         _ = f.write(f"t,x,y\\n0,0,0\\n0.5,{a},1\\n1.0,{2 * a},2\\n")
+    ...         _ = f.write(f"# reach {i}\\nt;x;y\\n0;0;0\\n0.5;{a};1\\n1.0;{2 * a};2\\n")
     >>> r = read_demos([os.path.join(d, "demo0.csv"), os.path.join(d, "demo1.csv")])
     >>> r.n_demos, r.dof_names, r.demos[1][:, 0].tolist(), r.times[0].tolist()
     (2, ('x', 'y'), [0.0, 2.0, 4.0], [0.0, 0.5, 1.0])
     """
+    return _read_demos(
+        paths,
+        delimiter=delimiter,
+        header=header,
+        time_column=time_column,
+        columns=columns,
+        sort_time=sort_time,
+        dt=dt,
+        progress=progress,
+    ).demos
+
+
+def _read_demos(
+    paths: Sequence[str | os.PathLike[str]],
+    *,
+    delimiter: str | None = None,
+    header: bool = True,
+    time_column: str | int | None = None,
+    columns: Sequence[str | int] | None = None,
+    sort_time: bool = False,
+    dt: float | None = None,
+    progress: bool = False,
+) -> _Read:
+    """:func:`read_demos`, also telling how many duplicate rows ``sort_time`` dropped."""
     if isinstance(paths, (str, bytes, os.PathLike)) or not isinstance(paths, Sequence):
         raise TypeError(f"`paths` must be a sequence of file names, got {type(paths).__name__}")
     files = [os.fspath(p) for p in paths]
     if not files:
         raise ValueError("`paths` must name at least one demonstration file")
+    if delimiter is not None and delimiter not in DELIMITERS:
+        raise ValueError(f"`delimiter` must be one of ',', ';', '\\t' or None, got {delimiter!r}")
+    if not isinstance(header, (bool, np.bool_)):
+        raise TypeError(f"`header` must be True or False, got {type(header).__name__}")
+    if not isinstance(sort_time, (bool, np.bool_)):
+        raise TypeError(f"`sort_time` must be True or False, got {type(sort_time).__name__}")
     if time_column is not None and dt is not None:
         raise ValueError("give at most one of `time_column` and `dt`")
     step = None if dt is None else check_scalar(dt, "dt", low=0.0, low_inclusive=False)
     cols = None if columns is None else list(columns)
     if cols is not None and not cols:
         raise ValueError("`columns` must name at least one column")
+    if not header:
+        for c in cols or ():
+            _check_index_only(c, "columns")
+        if time_column is not None:
+            _check_index_only(time_column, "the time column")
     demos: list[FloatArray] = []
     times: list[FloatArray | None] = []
+    dropped: list[int] = []
     names: tuple[str, ...] | None = None
     first_named: str | None = None
     for path in _progress(files, progress):
-        tab = _read_table(path)
+        tab = _read_table(path, delimiter, bool(header))
         use = cols
         if use is None and names is not None and tab.names is not None:
             # match later files by the first named file's columns (any order)
@@ -485,7 +650,7 @@ def read_demos(
                     + (f"unexpected {extra}" if extra else "")
                 )
             use = list(names)
-        y, t, n = _split(tab, time_column, step, use, cols is not None)
+        y, t, n, n_drop = _split(tab, time_column, step, use, cols is not None, bool(sort_time))
         if demos and y.shape[1] != demos[0].shape[1]:
             raise DemoFileError(
                 f"{path}: has {y.shape[1]} DoF columns, expected {demos[0].shape[1]} like "
@@ -500,6 +665,7 @@ def read_demos(
                 )
         demos.append(_ro(y))
         times.append(None if t is None else _ro(t))
+        dropped.append(n_drop)
     out_times: tuple[FloatArray, ...] | None
     if step is not None:
         out_times = tuple(_ro(np.arange(y.shape[0]) * step) for y in demos)
@@ -514,7 +680,7 @@ def read_demos(
             f"{files[i]}: has no sample times but {files[j]} has; give every file a time "
             "column, or a common `dt`"
         )
-    return Demonstrations(tuple(demos), out_times, names, tuple(files))
+    return _Read(Demonstrations(tuple(demos), out_times, names, tuple(files)), tuple(dropped))
 
 
 def _progress(files: list[str], show: bool) -> Iterable[str]:
