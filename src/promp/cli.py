@@ -95,6 +95,20 @@ examples:
   promp plot via.json -o via.png
   promp plot reach.json --demos examples/data/reach/*.csv -o reach.png --n-samples 10 --seed 1"""
 
+_EXPORT_EPILOG = """\
+Output: a CSV table with one row per step t = 0, DT, 2 DT, ... up to the model's duration.
+Columns: t, then for each DoF NAME (the model's DoF names, or q0, q1, ...):
+  NAME, NAME_std, NAME_vel, NAME_vel_std   mean and std of position and velocity
+With --controller, also the stochastic feedback controller's terms per step (seed Section III),
+so that a robot loop runs u = K y + k with the state y = [q_0..q_D-1, qd_0..qd_D-1]:
+  K_<i>_<j>   gain from state entry j (0..2D-1) to the control of DoF i (0..D-1)
+  k_<i>       feed-forward term of DoF i
+Numbers are written with 17 significant digits (exact float64 round trip).
+
+examples:
+  promp export reach.json --dt 0.002 -o plan.csv
+  promp export via.json --dt 0.002 -o plan.csv --controller"""
+
 _REPRODUCE_HELP = "reproduce the paper's experiments (see 'promp reproduce --help')"
 
 
@@ -352,6 +366,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--title", help="figure title (default: the model file name)")
     p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser(
+        "export",
+        help="write the mean/std per time step (and controller gains) to a CSV file",
+        description="Export a model's per-step position and velocity mean and std, and with "
+        "--controller the feedback gains and feed-forward terms, for a robot controller.",
+        epilog=_EXPORT_EPILOG,
+        formatter_class=fmt,
+    )
+    p.add_argument("model", metavar="MODEL", help="model file")
+    p.add_argument("-o", "--output", required=True, metavar="CSV", help="table to write (.csv)")
+    p.add_argument(
+        "--dt", type=_positive_float, required=True, metavar="DT", help="time step in seconds"
+    )
+    p.add_argument(
+        "--controller",
+        action="store_true",
+        help="add the feedback gains K_<i>_<j> and feed-forward terms k_<i> per step",
+    )
+    p.set_defaults(func=_cmd_export)
 
     # `promp reproduce ...` is dispatched in `main` before parsing (its arguments belong to
     # promp.experiments.reproduce); registered here for the command list.
@@ -777,6 +811,54 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+MAX_EXPORT_STEPS = 10_000_000
+"""``export`` refuses grids with more steps than this (a too small ``--dt``)."""
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    _check_output(args.output, (".csv",))
+    model = _load_model(args.model)
+    _unbatched(model, args.model, "export")
+    duration = float(model.duration or 0.0)
+    if args.dt > duration:
+        raise CLIError(f"--dt {args.dt:g} is longer than the model's duration {duration:g} s")
+    n_steps = int(np.floor(duration / args.dt * (1 + 1e-12))) + 1
+    if n_steps > MAX_EXPORT_STEPS:
+        raise CLIError(
+            f"--dt {args.dt:g} gives {n_steps} steps over {duration:g} s (at most "
+            f"{MAX_EXPORT_STEPS}); use a larger --dt"
+        )
+    t = np.arange(n_steps) * args.dt
+    dist = model.trajectory(t)
+    d = model.n_dofs
+    names = model.dof_names or tuple(f"q{i}" for i in range(d))
+    parts = [
+        dist.position_mean,
+        dist.position_std,
+        dist.velocity_mean,
+        dist.velocity_std,
+    ]  # each (n_steps, D); columns interleaved DoF by DoF below
+    per_dof = np.stack(parts, axis=2).reshape(n_steps, 4 * d)
+    header = ["t"] + [f"{n}{s}" for n in names for s in ("", "_std", "_vel", "_vel_std")]
+    columns = [t[:, None], per_dof]
+    if args.controller:
+        from .control import FeedbackController
+
+        ctl = FeedbackController.from_trajectory(dist)
+        columns += [ctl.K.reshape(n_steps, 2 * d * d), ctl.k]
+        header += [f"K_{i}_{j}" for i in range(d) for j in range(2 * d)]
+        header += [f"k_{i}" for i in range(d)]
+    table = np.concatenate(columns, axis=1)
+    import csv
+
+    with open(args.output, "w", newline="", encoding="utf-8") as f:
+        csv.writer(f).writerow(header)
+        np.savetxt(f, table, delimiter=",", fmt="%.17g")
+    extra = " with controller gains" if args.controller else ""
+    print(f"wrote {args.output}: {n_steps} steps x {len(header)} columns{extra}, dt {args.dt:g} s")
+    return EXIT_OK
+
+
 def _cmd_reproduce(argv: list[str]) -> int:
     name = "promp.experiments.reproduce"
     try:
@@ -845,7 +927,8 @@ def _run(args: list[str]) -> int:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_OK
     if ns.command is None:
         raise CLIError(
-            "choose a command: fit, info, condition, sample, plot or reproduce (see 'promp --help')"
+            "choose a command: fit, info, condition, sample, plot, export or reproduce "
+            "(see 'promp --help')"
         )
     return int(ns.func(ns))
 
