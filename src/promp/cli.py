@@ -88,12 +88,16 @@ examples:
 
 _PLOT_EPILOG = f"""\
 Mean +/- 2 std per DoF, a few samples, the demonstrations (time-normalised to the model's
-duration) and the via-points of 'promp condition'.
+duration) and the via-points of 'promp condition' (positions as crosses, velocities as short
+segments of the desired slope); --prior draws another model (e.g. the unconditioned one) in
+grey beneath; --xy draws a 2-DoF model as a path in the plane with its uncertainty ellipses.
 Demonstrations are read as in 'promp fit'; {_TIMES_HELP}
 
 examples:
   promp plot via.json -o via.png
-  promp plot reach.json --demos examples/data/reach/*.csv -o reach.png --n-samples 10 --seed 1"""
+  promp plot reach.json --demos examples/data/reach/*.csv -o reach.png --n-samples 10 --seed 1
+  promp plot via.json --prior reach.json -o via.png
+  promp plot letter.json --xy --demos letter*.csv -o letter.png"""
 
 _EXPORT_EPILOG = """\
 Output: a CSV table with one row per step t = 0, DT, 2 DT, ... up to the model's duration.
@@ -365,6 +369,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=_seed, default=0, metavar="S", help="random seed of the samples (default: 0)"
     )
     p.add_argument("--title", help="figure title (default: the model file name)")
+    p.add_argument(
+        "--prior",
+        metavar="PRIOR",
+        help="a model file drawn in grey beneath, e.g. the unconditioned primitive",
+    )
+    p.add_argument(
+        "--xy",
+        action="store_true",
+        help="2-DoF models: draw the path in the plane with uncertainty ellipses",
+    )
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser(
@@ -774,6 +788,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise CLIError(f"--n-samples must be >= 0, got {args.n_samples}")
     model = _load_model(args.model)
     _unbatched(model, args.model, "plot")
+    prior = None
+    if args.prior is not None:
+        if not os.path.exists(args.prior):
+            raise CLIError(f"--prior: model file not found: {args.prior!r}")
+        prior = _load_model(args.prior)
+        _unbatched(prior, args.prior, "plot --prior")
+        if prior.n_dofs != model.n_dofs:
+            raise CLIError(
+                f"--prior {args.prior!r} has {_dof_label(prior)}, the model has {_dof_label(model)}"
+            )
+    if args.xy and model.n_dofs != 2:
+        raise CLIError(f"--xy needs a model with 2 DoFs, {args.model!r} has {_dof_label(model)}")
     demos = times = None
     if args.demos:
         data = _read(args, args.demos)
@@ -791,16 +817,23 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         ):
             order = [data.dof_names.index(n) for n in model.dof_names]
             demos = [y[:, order] for y in demos]
-    from .plotting import plot_primitive
+    from . import plotting
 
-    fig = plot_primitive(
-        model,
-        demos=demos,
-        demo_times=times,
-        n_samples=args.n_samples,
-        rng=args.seed,
-        title=args.title or os.path.basename(args.model),
-    )
+    title = args.title or os.path.basename(args.model)
+    if args.xy:
+        fig = plotting.plot_xy(
+            model, demos=demos, prior=prior, n_samples=args.n_samples, rng=args.seed, title=title
+        )
+    else:
+        fig = plotting.plot_primitive(
+            model,
+            demos=demos,
+            demo_times=times,
+            prior=prior,
+            n_samples=args.n_samples,
+            rng=args.seed,
+            title=title,
+        )
     try:
         fig.savefig(args.output, dpi=120)
     finally:
