@@ -9,6 +9,7 @@ from .control import (
     closed_loop_moments,
     simulate,
 )
+from .demonstrations import Demonstrations
 from .demos_io import read_demos
 from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
@@ -23,6 +24,7 @@ __version__ = "0.1.0"
 __all__ = [
     "DMP",
     "DMPSimulation",
+    "Demonstrations",
     "ClosedLoopMoments",
     "FeedbackController",
     "Rollouts",

@@ -561,7 +561,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     bar = _em_progress(many and args.method == "em")
     try:
         model = ProMP.fit(
-            list(data.demos),
+            list(data.positions),
             basis,
             times=list(data.times),
             method=args.method,
@@ -808,7 +808,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
                 f"{data.paths[0]}: demonstrations have {data.n_dofs} DoF columns, "
                 f"the model has {_dof_label(model)}"
             )
-        demos, times = list(data.demos), data.times
+        demos, times = list(data.positions), data.times
         if (
             data.dof_names is not None
             and model.dof_names is not None
