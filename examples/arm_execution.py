@@ -1,4 +1,8 @@
-"""Execute a ProMP feedback controller on the simulated 7-DoF arm, with and without a push.
+"""
+Feedback control on a simulated 7-DoF arm
+=========================================
+
+Execute a ProMP feedback controller on the simulated 7-DoF arm, with and without a push.
 
 Fits a joint-space ProMP to generated arm demonstrations, derives the discrete stochastic
 feedback controller, runs it on the MuJoCo arm through inverse dynamics, pushes the arm at

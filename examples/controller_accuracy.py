@@ -1,4 +1,8 @@
-"""How well each controller design reproduces a distribution, exactly and by Monte Carlo.
+"""
+Accuracy of the controller designs
+==================================
+
+How well each controller design reproduces a distribution, exactly and by Monte Carlo.
 
 Run: python examples/controller_accuracy.py [--rollouts N]
 Prints the markdown table quoted in docs/controller.md.

@@ -1,4 +1,8 @@
-"""Leave-one-out evaluation of promp's learners on the 30 LASA handwriting shapes.
+"""
+Leave-one-out evaluation on LASA handwriting
+============================================
+
+Leave-one-out evaluation of promp's learners on the 30 LASA handwriting shapes.
 
 Run: python examples/lasa_evaluation.py [--out FIGURE.png] [--shapes A,B,...] [--n-basis K]
 Prints the markdown table quoted in docs/lasa.md and writes a figure of a few shapes: the
@@ -98,7 +102,7 @@ def plot_shapes(names: tuple[str, ...], n_basis: int, out: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split("\n")[0])
     ap.add_argument("--out", default="lasa.png", help="figure file (PNG)")
     ap.add_argument("--shapes", default=None, help="comma-separated shapes (default all 30)")
     ap.add_argument("--figure-shapes", default=",".join(FIGURE_SHAPES))

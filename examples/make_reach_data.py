@@ -1,4 +1,8 @@
-"""Generate the sample recordings ``examples/data/reach/demo0.csv ... demo7.csv``.
+"""
+Generate the sample reach recordings
+====================================
+
+Generate the sample recordings ``examples/data/reach/demo0.csv ... demo7.csv``.
 
 Eight demonstrations of a 3-joint reach (shoulder, elbow, wrist; radians), each from its own
 recording: different durations (1.6 to 2.4 s), sampling rates (15 to 25 Hz) and start times
@@ -35,7 +39,7 @@ def reach(gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "data", "reach"))
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)

@@ -1,4 +1,8 @@
-"""Fit a ProMP to generated demonstrations, condition it on a via-point, and plot it.
+"""
+Quickstart: fit, condition and plot a ProMP
+===========================================
+
+Fit a ProMP to generated demonstrations, condition it on a via-point, and plot it.
 
 Run: python examples/quickstart.py [--out FIGURE.png]
 """

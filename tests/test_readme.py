@@ -1,4 +1,5 @@
-"""Every ```python and ```bash block of README.md runs as written from the repository root.
+"""Every ```python and ```bash block of README.md and of the how-to pages (docs/howto/*.md)
+runs as written from the repository root.
 
 The blocks of the ``## Quickstart`` section are left out (they install the package and rerun
 the paper's experiments, minutes of work that CI does on its own). Every other block runs, in
@@ -47,6 +48,11 @@ def readme_blocks(text: str) -> list[Block]:
 
 
 BLOCKS = readme_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
+HOWTO = {
+    p.name: readme_blocks(p.read_text(encoding="utf-8"))
+    for p in sorted((ROOT / "docs" / "howto").glob("*.md"))
+}
+HOWTO_BLOCKS = [(name, b) for name, blocks in HOWTO.items() for b in blocks]
 
 
 def test_blocks_found() -> None:
@@ -79,8 +85,7 @@ def _env(work: Path) -> dict[str, str]:
     return env
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[f"{b.language}-line{b.line}" for b in BLOCKS])
-def test_readme_block_runs(block: Block, workdir: Path) -> None:
+def _run(block: Block, workdir: Path, source: str) -> None:
     if block.language == "python":
         argv = [sys.executable, "-c", block.code]
     else:
@@ -89,6 +94,25 @@ def test_readme_block_runs(block: Block, workdir: Path) -> None:
         argv, cwd=workdir, env=_env(workdir), capture_output=True, text=True, timeout=300
     )
     assert proc.returncode == 0, (
-        f"README.md line {block.line} ({block.section}) failed with exit code "
+        f"{source} line {block.line} ({block.section}) failed with exit code "
         f"{proc.returncode}:\n{proc.stderr[-3000:]}"
     )
+
+
+@pytest.mark.parametrize("block", BLOCKS, ids=[f"{b.language}-line{b.line}" for b in BLOCKS])
+def test_readme_block_runs(block: Block, workdir: Path) -> None:
+    _run(block, workdir, "README.md")
+
+
+def test_howto_pages_have_blocks() -> None:
+    assert len(HOWTO) >= 7
+    assert sum(b.language == "python" for _, b in HOWTO_BLOCKS) >= 6
+
+
+@pytest.mark.parametrize(
+    ("page", "block"),
+    HOWTO_BLOCKS,
+    ids=[f"{name}-{b.language}-line{b.line}" for name, b in HOWTO_BLOCKS],
+)
+def test_howto_block_runs(page: str, block: Block, workdir: Path) -> None:
+    _run(block, workdir, f"docs/howto/{page}")
