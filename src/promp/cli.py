@@ -220,7 +220,13 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
 
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    """The ``promp`` argument parser (its subcommands set ``func``)."""
+    """Build the ``promp`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; each subcommand sets ``func``, the function that runs it.
+    """
     fmt = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
         prog="promp",
@@ -916,11 +922,18 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the ``promp`` command line; return the exit code (0 ok, 2 bad input).
+    """Run the ``promp`` command line and return its exit code.
 
     Parameters
     ----------
-    argv : the arguments without the program name (default: ``sys.argv[1:]``).
+    argv : list of str, optional
+        The arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input (after one ``promp: error:`` line on stderr), 130 when
+        interrupted.
 
     Examples
     --------

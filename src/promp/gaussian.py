@@ -15,8 +15,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
+
+from ._lazy import lazy_module
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

@@ -26,10 +26,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from ._lazy import lazy_module
 from .gaussian import symmetrize
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

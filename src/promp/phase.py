@@ -18,9 +18,11 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import PchipInterpolator
 
+from ._lazy import lazy_module
 from ._validation import check_array, check_increasing, check_int, check_scalar
+
+_interpolate = lazy_module("scipy.interpolate")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 
@@ -97,7 +99,7 @@ class SpeedProfilePhase:
             raise ValueError(f"`times` must start at 0, got {t[0]!r}")
         if np.any(s <= 0):
             raise ValueError(f"`speeds` must be > 0, got minimum {s.min()!r}")
-        spl = PchipInterpolator(t, s, extrapolate=False)
+        spl = _interpolate.PchipInterpolator(t, s, extrapolate=False)
         integ = spl.antiderivative()
         total = float(integ(t[-1]))
         for a in (t, s):
@@ -133,7 +135,7 @@ class SpeedProfilePhase:
         zz = (zz - zz[0]) / (zz[-1] - zz[0])
         knots = np.linspace(0.0, tt[-1], max(check_int(n_knots, "n_knots", low=1), 2))
         zk = np.interp(knots, tt, zz)
-        speed = PchipInterpolator(knots, zk).derivative()(knots)
+        speed = _interpolate.PchipInterpolator(knots, zk).derivative()(knots)
         floor = 1e-3 * float(np.max(speed))
         return cls(knots, np.maximum(speed, floor))
 
