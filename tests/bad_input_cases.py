@@ -45,7 +45,7 @@ from promp import (
     VonMisesBasis,
 )
 from promp.cli import main as cli_main
-from promp.demos_io import DemoFileError, read_demos
+from promp.io.demos import DemoFileError, read_demos
 
 # ------------------------------------------------------------------------------- the table
 

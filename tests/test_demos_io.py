@@ -1,4 +1,4 @@
-"""Tests for promp.demos_io: demonstrations from CSV, NPY and NPZ files."""
+"""Tests for promp.io.demos: demonstrations from CSV, NPY and NPZ files."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from promp.demos_io import DemoFileError, Demonstrations, read_demos
+from promp.io.demos import DemoFileError, Demonstrations, read_demos
 
 
 def write_csv(path: Path, header: list[str], data: np.ndarray) -> Path:
@@ -440,7 +440,7 @@ def test_sort_time_sorts_and_drops_exact_duplicates(tmp_path: Path) -> None:
         DemoFileError, match=r"must be strictly increasing, but line \d+ .*--sort-time"
     ):
         read_demos([f])
-    from promp.demos_io import _read_demos
+    from promp.io.demos import _read_demos
 
     got = _read_demos([f], sort_time=True)
     assert got.n_dropped == (3,)

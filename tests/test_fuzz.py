@@ -52,7 +52,7 @@ from promp import (
     VonMisesBasis,
 )
 from promp.cli import main as cli_main
-from promp.demos_io import read_demos
+from promp.io.demos import read_demos
 
 _HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
 settings.register_profile(

@@ -10,10 +10,10 @@ from .control import (
     simulate,
 )
 from .demonstrations import Demonstrations
-from .demos_io import read_demos
 from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
+from .io.demos import read_demos
 from .learning import ConvergenceWarning
 from .phase import LinearPhase, SpeedProfilePhase
 from .primitive import ProMP, ViaPoint, product

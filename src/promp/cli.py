@@ -29,8 +29,8 @@ import numpy as np
 
 from . import __version__
 from .basis import GaussianBasis, VonMisesBasis
-from .demos_io import Demonstrations, _read_demos
 from .io import load
+from .io.demos import Demonstrations, _read_demos
 from .primitive import ProMP, ViaPoint
 
 EXIT_OK = 0

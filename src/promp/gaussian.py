@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._lazy import lazy_module
+from ._linalg import clip_psd, psd_factor, symmetrize
 
 sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
@@ -33,23 +34,6 @@ class Gaussian(NamedTuple):
 
 class ConditioningError(ValueError):
     """Exact observations that contradict each other or the prior's support."""
-
-
-def symmetrize(a: FloatArray) -> FloatArray:
-    """``(A + A^T) / 2`` over the last two axes."""
-    return 0.5 * (a + np.swapaxes(a, -1, -2))
-
-
-def psd_factor(cov: FloatArray, *, rank_tol: float = 1e-12) -> FloatArray:
-    """A factor ``L`` with ``L L^T = cov`` for a symmetric PSD matrix, also when singular.
-
-    Uses ``eigh`` and clips eigenvalues below ``rank_tol * max_eig`` to zero, so round-off
-    negatives of a rank-deficient covariance never turn into NaN.
-    """
-    w, v = np.linalg.eigh(symmetrize(cov))
-    top = float(w[-1]) if w.size else 0.0
-    w = np.where(w > rank_tol * max(top, 0.0), w, 0.0)
-    return v * np.sqrt(w)
 
 
 def _robust_pinv_solve(
@@ -135,6 +119,7 @@ def condition(
     noise_cov: FloatArray,
     *,
     rcond: float = 1e-12,
+    cov_ht: FloatArray | None = None,
 ) -> Gaussian:
     """Posterior of ``x ~ N(mean, cov)`` after observing ``y = H x + e``, ``e ~ N(0, noise_cov)``.
 
@@ -146,6 +131,7 @@ def condition(
     y : (..., m) observations, broadcastable against ``mean``'s batch.
     noise_cov : (m, m) observation noise covariance (PSD; zero rows mean exact observations).
     rcond : relative cut-off below which the innovation covariance is treated as singular.
+    cov_ht : (n, m) ``cov @ h.T`` if the caller has it already (it is not computed again).
 
     Returns
     -------
@@ -172,7 +158,7 @@ def condition(
     (array([2., 0.]), array([[0., 0.],
            [0., 1.]]))
     """
-    ph = cov @ h.T  # (n, m)
+    ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
     s = symmetrize(h @ ph + noise_cov)
     # An observation's variance is round-off when it is tiny against |h_i|^2 max(diag Sigma),
     # the prior's scale, not against other observations' noise (a loose via-point must not
@@ -234,10 +220,36 @@ _NOT_PD = (
 
 
 def product(means: list[FloatArray], covs: list[FloatArray], exponents: FloatArray) -> Gaussian:
-    """Normalised product ``prod_i N(x | mu_i, Sigma_i)^{alpha_i}`` (information form).
+    """Normalised product ``prod_i N(x | mu_i, Sigma_i)^{alpha_i}`` (covariance form).
 
     Each factor with ``alpha_i > 0`` needs a full-rank covariance; factors with ``alpha_i = 0``
     are ignored. Means may be batched ``(..., n)``.
+
+    The factors ``N(mu_i, Sigma_i / alpha_i)`` are folded in pairwise without any inverse of a
+    covariance: with ``S = A + B = L L^T``, ``U = L^-1 A`` and ``V = L^-1 B``, the product of
+    ``N(a, A)`` and ``N(b, B)`` is ``N(V^T L^-1 a + U^T L^-1 b, U^T V)``. Only ``S`` is factored,
+    and it is at least as well conditioned as the better factor, so a factor that is (nearly)
+    exact in some directions (conditioned on via-points with a tiny std) keeps those values to
+    round-off of the prior's scale; the information form loses them to ``cond(Sigma_i) eps``.
+
+    Parameters
+    ----------
+    means : list of ndarray
+        ``(..., n)`` mean of each factor.
+    covs : list of ndarray
+        ``(n, n)`` covariance of each factor.
+    exponents : ndarray
+        ``(n_factors,)`` exponents ``alpha_i >= 0``, not all zero.
+
+    Returns
+    -------
+    Gaussian
+        The normalised product.
+
+    Raises
+    ------
+    ValueError
+        An active factor's covariance is singular (its Cholesky factorisation fails).
 
     References
     ----------
@@ -250,22 +262,38 @@ def product(means: list[FloatArray], covs: list[FloatArray], exponents: FloatArr
     >>> g.mean, g.cov
     (array([0.5]), array([[0.5]]))
     """
-    n = covs[0].shape[-1]
-    lam = np.zeros((n, n))
-    eta: FloatArray | float = 0.0
+    mean: FloatArray | None = None
+    cov = np.zeros((0, 0))
     for i, (m, c, a) in enumerate(zip(means, covs, exponents, strict=True)):
         if a == 0:
             continue
-        li, ei = precision_and_shift(m, c, f"primitives[{i}]")
-        lam = lam + a * li
-        eta = eta + a * ei
-    try:
-        c = sla.cho_factor(symmetrize(lam), lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        raise ValueError(_NOT_PD) from None
-    cov = symmetrize(sla.cho_solve(c, np.eye(n), check_finite=False))
-    mean = np.asarray(eta) @ cov
-    return Gaussian(mean, cov)
+        try:
+            sla.cho_factor(c, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                f"`primitives[{i}]` has a singular covariance, so its information form does not "
+                "exist; fit it with the EM learner (its prior keeps the covariance full rank) or "
+                "add variance"
+            ) from None
+        ci = c / a
+        if mean is None:
+            mean, cov = np.asarray(m, dtype=np.float64), ci
+            continue
+        try:
+            lf = np.linalg.cholesky(symmetrize(cov + ci))
+        except np.linalg.LinAlgError:
+            raise ValueError(_NOT_PD) from None
+        u = sla.solve_triangular(lf, cov, lower=True, check_finite=False)
+        v = sla.solve_triangular(lf, ci, lower=True, check_finite=False)
+        n = lf.shape[0]
+        shape = np.broadcast_shapes(mean.shape, np.shape(m))
+        wa = sla.solve_triangular(lf, mean.reshape(-1, n).T, lower=True, check_finite=False)
+        wb = sla.solve_triangular(lf, np.reshape(m, (-1, n)).T, lower=True, check_finite=False)
+        mean = (v.T @ wa + u.T @ wb).T.reshape(shape)  # (batch, n) -> (..., n)
+        cov = clip_psd(u.T @ v)
+    if mean is None:
+        raise ValueError("`exponents` must not all be zero")
+    return Gaussian(np.ascontiguousarray(mean), cov)
 
 
 def batched_product(
@@ -315,15 +343,58 @@ def batched_product(
 
 
 def sample(
-    mean: FloatArray, cov: FloatArray, n_samples: int, rng: np.random.Generator
+    mean: FloatArray,
+    cov: FloatArray,
+    n_samples: int,
+    rng: np.random.Generator,
+    *,
+    factor: FloatArray | None = None,
 ) -> FloatArray:
     """Draw ``(n_samples, n)`` (or ``(n_samples, ..., n)`` for a batched mean) samples.
 
-    The factor is eigenvalue-clipped, so singular covariances are fine.
+    The factor is eigenvalue-clipped (:func:`psd_factor`), so singular covariances are fine;
+    pass ``factor`` (any ``F`` with ``F F^T = cov``) when it is known already.
     """
-    factor = psd_factor(cov)
-    z = rng.standard_normal((n_samples,) + mean.shape)
-    return mean + z @ factor.T
+    f = psd_factor(cov) if factor is None else factor
+    z = rng.standard_normal((n_samples,) + mean.shape[:-1] + (f.shape[1],))
+    return mean + z @ f.T
+
+
+def logpdf_lowrank(
+    quad_noise: float, logdet_noise: float, core: FloatArray, b: FloatArray, m: int
+) -> float:
+    """``log N(r | 0, N + U U^T)`` from its Woodbury pieces, so structure can be kept outside.
+
+    Parameters
+    ----------
+    quad_noise : float
+        ``r^T N^-1 r``.
+    logdet_noise : float
+        ``log det N``.
+    core : ndarray
+        ``(k, k)``: ``I + U^T N^-1 U`` (symmetric positive definite).
+    b : ndarray
+        ``(k,)``: ``U^T N^-1 r``.
+    m : int
+        Dimension of ``r``.
+
+    Returns
+    -------
+    float
+        The log-density.
+
+    Raises
+    ------
+    ValueError
+        ``core`` is not positive definite (it cannot be, for a positive noise).
+    """
+    try:
+        c = sla.cho_factor(symmetrize(core), lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        raise ValueError("the Woodbury core I + U^T N^-1 U is not positive definite") from None
+    quad = float(quad_noise - b @ sla.cho_solve(c, b, check_finite=False))
+    logdet = float(logdet_noise + 2.0 * np.sum(np.log(np.diag(c[0]))))
+    return -0.5 * (quad + logdet + m * np.log(2.0 * np.pi))
 
 
 def logpdf_woodbury(
@@ -350,13 +421,13 @@ def logpdf_woodbury(
     """
     inv_n = 1.0 / noise_var
     ut = u.T * inv_n  # (r, m)
-    core = np.eye(u.shape[1]) + ut @ u
-    c = sla.cho_factor(symmetrize(core), lower=True, check_finite=False)
-    b = ut @ residual
-    quad = float(residual @ (inv_n * residual) - b @ sla.cho_solve(c, b, check_finite=False))
-    logdet = float(np.sum(np.log(noise_var)) + 2.0 * np.sum(np.log(np.diag(c[0]))))
-    m = residual.shape[0]
-    return -0.5 * (quad + logdet + m * np.log(2.0 * np.pi))
+    return logpdf_lowrank(
+        float(residual @ (inv_n * residual)),
+        float(np.sum(np.log(noise_var))),
+        np.eye(u.shape[1]) + ut @ u,
+        ut @ residual,
+        residual.shape[0],
+    )
 
 
 def logpdf(x: FloatArray, mean: FloatArray, cov: FloatArray) -> FloatArray:

@@ -50,6 +50,8 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import frozen_copy as _readonly
+from promp._linalg import psd_factor
 from promp._validation import (
     check_array,
     check_covariance,
@@ -58,7 +60,6 @@ from promp._validation import (
     check_scalar,
     check_std,
 )
-from promp._validation import frozen_copy as _readonly
 from promp.sim._mujoco import import_mujoco
 
 if TYPE_CHECKING:
@@ -542,8 +543,7 @@ class ArmSimulator:
             noise = np.zeros((n_steps, d))
         else:
             sigma_u = check_covariance(control_noise, "control_noise", d)
-            w, v = np.linalg.eigh(sigma_u / dt)
-            root = v * np.sqrt(np.clip(w, 0.0, None))
+            root = psd_factor(sigma_u / dt, rank_tol=0.0)
             noise = gen.standard_normal((n_steps, d)) @ root.T
 
         if acceleration_profile == "zoh":

@@ -30,9 +30,9 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import check_scalar
-from ._validation import frozen_copy as _ro
-from .demonstrations import Demonstrations
+from .._validation import check_scalar
+from .._validation import frozen_copy as _ro
+from ..demonstrations import Demonstrations
 
 FloatArray = NDArray[np.float64]
 
