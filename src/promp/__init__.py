@@ -1,50 +1,64 @@
-"""promp: Probabilistic Movement Primitives (Paraschos, Neumann, Peters, Humanoids 2013)."""
+"""promp: Probabilistic Movement Primitives (Paraschos, Neumann, Peters, Humanoids 2013).
 
-from ._validation import PlausibilityWarning
-from .basis import GaussianBasis, VonMisesBasis
-from .control import (
-    ClosedLoopMoments,
-    FeedbackController,
-    Rollouts,
-    closed_loop_moments,
-    simulate,
-)
-from .demonstrations import Demonstrations
-from .dmp import DMP, DMPSimulation, simulate_dmp
-from .gaussian import ConditioningError
-from .io import ModelFileError, load
-from .io.demos import read_demos
-from .learning import ConvergenceWarning
-from .phase import LinearPhase, SpeedProfilePhase
-from .primitive import ProMP, ViaPoint, product
-from .trajectory import TrajectoryDistribution, blend
+The public names load lazily (PEP 562): ``import promp`` imports only this file, and
+``promp.ProMP`` imports the module that defines it on first use, so that the ``promp`` command
+starts fast. ``__all__`` and ``dir(promp)`` list every name; ``from promp import *`` and
+``promp.NAME`` behave as with eager imports. To export a name, add one line to ``_EXPORTS``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "DMP",
-    "DMPSimulation",
-    "Demonstrations",
-    "ClosedLoopMoments",
-    "FeedbackController",
-    "Rollouts",
-    "closed_loop_moments",
-    "simulate",
-    "simulate_dmp",
-    "ConditioningError",
-    "ConvergenceWarning",
-    "GaussianBasis",
-    "LinearPhase",
-    "ModelFileError",
-    "PlausibilityWarning",
-    "ProMP",
-    "SpeedProfilePhase",
-    "TrajectoryDistribution",
-    "ViaPoint",
-    "VonMisesBasis",
-    "__version__",
-    "blend",
-    "load",
-    "product",
-    "read_demos",
-]
+# public name -> the module (relative to promp) that defines it
+_EXPORTS: dict[str, str] = {
+    "DMP": ".dmp",
+    "DMPSimulation": ".dmp",
+    "Demonstrations": ".demonstrations",
+    "ClosedLoopMoments": ".control",
+    "FeedbackController": ".control",
+    "Rollouts": ".control",
+    "closed_loop_moments": ".control",
+    "simulate": ".control",
+    "simulate_dmp": ".dmp",
+    "ConditioningError": ".gaussian",
+    "ConvergenceWarning": ".learning",
+    "GaussianBasis": ".basis",
+    "LinearPhase": ".phase",
+    "ModelFileError": ".io",
+    "PlausibilityWarning": "._validation",
+    "ProMP": ".primitive",
+    "SpeedProfilePhase": ".phase",
+    "TrajectoryDistribution": ".trajectory",
+    "ViaPoint": ".primitive",
+    "VonMisesBasis": ".basis",
+    "blend": ".trajectory",
+    "load": ".io",
+    "product": ".primitive",
+    "read_demos": ".io.demos",
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module_name = _EXPORTS.get(name)
+    if module_name is None:
+        try:  # a submodule, e.g. promp.gaussian, as eager imports used to provide
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if name == "load":  # model files of kind "promp" load once ProMP has registered itself
+        importlib.import_module(".primitive", __name__)
+    value = getattr(importlib.import_module(module_name, __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -23,15 +23,17 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
-from .basis import GaussianBasis, VonMisesBasis
-from .io import load
-from .io.demos import Demonstrations, _read_demos
-from .primitive import ProMP, ViaPoint
+from ._lazy import lazy_module
+
+if TYPE_CHECKING:
+    from .io.demos import Demonstrations
+    from .primitive import ProMP
+
+# `promp --help` imports neither numpy nor the library: each command imports what it uses
+np = lazy_module("numpy")
 
 EXIT_OK = 0
 EXIT_ERROR = 2
@@ -475,6 +477,13 @@ def _check_output(path: str, suffixes: Sequence[str] | None = None) -> None:
         raise CLIError(f"cannot write {path!r}: it is a directory")
 
 
+def load(path: str) -> Any:
+    """Read a model file (:func:`promp.load`, imported on first use)."""
+    from . import load as load_file
+
+    return load_file(path)
+
+
 def _load_model(path: str) -> ProMP:
     if not os.path.exists(path):
         raise CLIError(f"model file not found: {path!r}")
@@ -498,6 +507,8 @@ def _dof_label(model: ProMP) -> str:
 
 
 def _read(args: argparse.Namespace, paths: Sequence[str], progress: bool = False) -> Demonstrations:
+    from .io.demos import _read_demos
+
     cols = None if args.columns is None else _names(args.columns, "--columns")
     read = _read_demos(
         paths,
@@ -557,6 +568,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"{data.paths[0]}: no sample times (no 't' or 'time' column); give "
             "--time-column NAME or --dt DT"
         )
+    from .basis import GaussianBasis, VonMisesBasis
+    from .primitive import ProMP
+
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
     if many:
         _status(
@@ -731,6 +745,8 @@ def _cmd_condition(args: argparse.Namespace) -> int:
     for name, val, text in (("--std", std, args.std), ("--velocity-std", vstd, args.velocity_std)):
         if np.any(np.asarray(val) < 0):
             raise CLIError(f"{name} must be >= 0, got {text}")
+    from .primitive import ViaPoint
+
     vps: list[ViaPoint] = []
     if args.at is not None:
         pos = (

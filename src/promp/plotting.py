@@ -162,7 +162,8 @@ def plot_primitive(
         band(ax, tt, dist.position_mean[:, d], dist.position_std[:, d], "C0", "ProMP")
         for i, s in enumerate(samples if samples is not None else ()):
             ax.plot(tt, s[:, d], color="C1", lw=0.8, alpha=0.7, label="samples" if i == 0 else None)
-        pos_label, vel_label = "position via-point", "velocity via-point"
+        pos_label: str | None = "position via-point"
+        vel_label: str | None = "velocity via-point"
         for vp in model.via_points:
             idx = model._dof_index(vp.dofs, "dofs")
             if d not in idx:

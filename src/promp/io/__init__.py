@@ -6,11 +6,10 @@ itself in with :func:`register_kind` (see :mod:`promp.io.model`).
 
 Modules: :mod:`promp.io.codec` (plain data and float64 arrays to JSON and back, bit-exact and
 checked), :mod:`promp.io.model` (the file: format, version, kind, size limit),
-:mod:`promp.io.demos` (demonstrations from CSV / NPY / NPZ files: :func:`read_demos`).
+:mod:`promp.io.demos` (demonstrations from CSV / NPY / NPZ files; :func:`promp.read_demos`).
 """
 
 from .codec import ModelFileError, decode, encode
-from .demos import DemoFileError, read_demos
 from .model import (
     DEFAULT_KIND,
     FORMAT,
@@ -23,14 +22,12 @@ from .model import (
 
 __all__ = [
     "DEFAULT_KIND",
-    "DemoFileError",
     "FORMAT",
     "VERSION",
     "ModelFileError",
     "decode",
     "encode",
     "load",
-    "read_demos",
     "register_kind",
     "registered_kinds",
     "save_model",
