@@ -67,7 +67,8 @@ sphinx_gallery_conf = {
 # ---------------------------------------------------------------------------- API reference
 PACKAGES = {
     "promp": "The public names of ``import promp``.",
-    "promp.io": "Model files and demonstration files.",
+    "promp.io": "Model files: the JSON codec and the versioned, kind-tagged file format.",
+    "promp.io.demos": "Demonstration files: CSV, ``.npy`` and ``.npz`` (:func:`promp.read_demos`).",
     "promp.datasets": "Demonstration data: LASA handwriting and synthetic generators.",
     "promp.sim": "Simulation on a MuJoCo arm (the ``sim`` extra).",
     "promp.plotting": "Figures (the ``plot`` extra).",

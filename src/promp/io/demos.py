@@ -1,9 +1,13 @@
-"""Demonstrations from files: CSV tables with a header row, and ``.npy`` / ``.npz`` arrays.
+"""Demonstrations from files: CSV tables, and ``.npy`` / ``.npz`` arrays.
 
 One file holds one demonstration, time first: ``(n_steps, n_dofs)``.
 
-* **CSV** (``.csv``): a header row naming the columns, then one row per time step; cells are
-  numbers (no empty cells, no NaN or inf). The column names become the DoF names.
+* **CSV** (``.csv``): a header row naming the columns (or none, with ``header=False``: columns
+  are then addressed by index), then one row per time step. The delimiter is ``,``, ``;`` or
+  tab, detected from the first rows unless given; lines starting with ``#`` are comments; a
+  UTF-8 BOM and CRLF line endings are accepted. Only the selected columns and the time column
+  are parsed and checked: their cells must be finite numbers. The column names become the DoF
+  names.
 * **NPY** (``.npy``): a 2-D numeric array ``(n_steps, n_dofs)``; columns are addressed by index.
 * **NPZ** (``.npz``): either a single 2-D array, or an array ``positions (n_steps, n_dofs)``
   with optional ``t (n_steps,)`` times and ``dof_names (n_dofs,)`` strings.
@@ -12,6 +16,8 @@ Sample times, in order of precedence: ``time_column`` (a column name, or an inde
 without names); ``dt`` (a common sampling period); otherwise a CSV column or NPZ array named
 ``t`` or ``time`` when present; otherwise none (``times`` is ``None``). Files are matched by
 column name: later files may order their columns differently, but must hold the same ones.
+Times must increase strictly; ``sort_time=True`` sorts the rows by time and drops exact
+duplicate rows first.
 
 Arrays are read with ``numpy.load(..., allow_pickle=False)``: a file can never run code.
 """
@@ -33,6 +39,8 @@ from numpy.typing import NDArray
 from .._validation import check_scalar
 from .._validation import frozen_copy as _ro
 from ..demonstrations import Demonstrations
+
+__all__ = ["DELIMITERS", "TIME_NAMES", "DemoFileError", "read_demos"]
 
 FloatArray = NDArray[np.float64]
 
