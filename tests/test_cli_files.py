@@ -86,7 +86,7 @@ def test_fit_delimiter_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         ),
         (
             ["--no-header", "--time-column", "t"],
-            r"^promp: error: with `header=False` \(--no-header\) the time column are addressed",
+            r"^promp: error: with `header=False` \(--no-header\) the time column is addressed",
         ),
     ],
 )

@@ -407,7 +407,7 @@ def test_no_header_rejects_names(tmp_path: Path) -> None:
         ValueError, match=r"`header=False` \(--no-header\) columns are addressed by index.*'x'"
     ):
         read_demos([f], header=False, columns=["x"])
-    with pytest.raises(ValueError, match=r"the time column are addressed by index.*'t'"):
+    with pytest.raises(ValueError, match=r"the time column is addressed by index.*'t'"):
         read_demos([f], header=False, time_column="t")
 
 

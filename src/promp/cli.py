@@ -237,9 +237,10 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example session:\n"
         "  promp fit examples/data/reach/*.csv -o reach.json\n"
         "  promp info reach.json\n"
-        "  promp condition reach.json -o via.json --at 0.6 --position 1.0,-0.3 --std 0.01\n"
+        "  promp condition reach.json -o via.json --at 1.0 --position 0.5,0.1,0.16 --std 0.02\n"
         "  promp sample via.json -n 20 -o samples.csv --seed 0\n"
-        "  promp plot via.json --demos examples/data/reach/*.csv -o via.png\n\n"
+        "  promp plot via.json --demos examples/data/reach/*.csv -o via.png\n"
+        "  promp export via.json --dt 0.002 -o plan.csv --controller\n\n"
         "'promp COMMAND --help' describes each command.",
         formatter_class=fmt,
     )

@@ -485,8 +485,7 @@ def _split(
 def _check_index_only(key: str | int, what: str) -> None:
     if _as_index(key) is None:
         raise ValueError(
-            f"with `header=False` (--no-header) {what} are addressed by index (0, 1, ...), "
-            f"got the name {key!r}"
+            f"with `header=False` (--no-header) {what} by index (0, 1, ...), got the name {key!r}"
         )
 
 
@@ -606,9 +605,9 @@ def _read_demos(
         raise ValueError("`columns` must name at least one column")
     if not header:
         for c in cols or ():
-            _check_index_only(c, "columns")
+            _check_index_only(c, "columns are addressed")
         if time_column is not None:
-            _check_index_only(time_column, "the time column")
+            _check_index_only(time_column, "the time column is addressed")
     demos: list[FloatArray] = []
     times: list[FloatArray | None] = []
     dropped: list[int] = []
