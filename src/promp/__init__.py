@@ -16,6 +16,7 @@ __version__ = "0.1.0"
 # public name -> the module (relative to promp) that defines it
 _EXPORTS: dict[str, str] = {
     "DMP": ".dmp",
+    "DMPController": ".dmp",
     "DMPSimulation": ".dmp",
     "Demonstrations": ".demonstrations",
     "ClosedLoopMoments": ".control",
