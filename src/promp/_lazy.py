@@ -3,33 +3,27 @@
 scipy costs several times numpy's own import; most ``promp`` invocations (``--help``, ``info``,
 ``export`` of a stored model) never call it. ``sla = lazy_module("scipy.linalg")`` at the top of
 a module stands for ``import scipy.linalg as sla``: the real import happens at the first
-attribute access (``sla.cho_solve``), and an attribute access costs one dictionary lookup more.
+attribute access (``sla.cho_solve``); each attribute is then kept on the stand-in, so later
+accesses cost what a module attribute costs.
 """
 
 from __future__ import annotations
 
 import importlib
-from types import ModuleType
 from typing import Any
 
 
 class _LazyModule:
-    __slots__ = ("_name", "_module")
-
     def __init__(self, name: str) -> None:
-        self._name = name
-        self._module: ModuleType | None = None
+        self.__dict__["_name"] = name
 
-    def __getattr__(self, attr: str) -> Any:
-        module = self._module
-        if module is None:
-            module = importlib.import_module(self._name)
-            self._module = module
-        return getattr(module, attr)
+    def __getattr__(self, attr: str) -> Any:  # only for attributes not fetched yet
+        value = getattr(importlib.import_module(self._name), attr)
+        self.__dict__[attr] = value  # later look-ups are plain attribute look-ups
+        return value
 
     def __repr__(self) -> str:
-        state = "loaded" if self._module is not None else "not loaded yet"
-        return f"<lazy module {self._name!r} ({state})>"
+        return f"<lazy module {self._name!r}>"
 
 
 def lazy_module(name: str) -> Any:

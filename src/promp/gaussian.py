@@ -18,7 +18,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._lazy import lazy_module
-from ._linalg import clip_psd, psd_factor, symmetrize
+from ._linalg import (
+    cholesky_lower,
+    clip_psd,
+    eigvalsh_small,
+    psd_factor,
+    symmetrize,
+    tri_solve_lower,
+)
 
 sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
@@ -59,11 +66,15 @@ def _robust_pinv_solve(
     directions are left to the noise, which is the limit of ``S^-1`` as the noise shrinks.
     """
     m = s.shape[0]
-    diag = np.diag(s)
+    diag = s.diagonal()
     if ref is None:
         ref = np.full(m, float(np.max(np.abs(diag))) if m else 0.0)
-    noise = np.zeros((m, m)) if noise is None else noise
     live = diag > rcond * np.maximum(ref, 1e-300)
+    if m and live.all():  # the usual case: all rows observe something, S positive definite
+        fast = _cholesky_solve(s, rhs, diag, ref, rcond)
+        if fast is not None:
+            return fast
+    noise = np.zeros((m, m)) if noise is None else noise
     idx = np.flatnonzero(live)
     d = np.sqrt(diag[idx])
     ss = s[np.ix_(idx, idx)] / np.outer(d, d)
@@ -109,6 +120,28 @@ def _robust_pinv_solve(
         _, sv, vt = np.linalg.svd(null[noisy])
         null = null @ vt[int(np.sum(sv > 1e-6)) :].T
     return x, null, root, ill
+
+
+def _cholesky_solve(
+    s: FloatArray, rhs: FloatArray, diag: FloatArray, ref: FloatArray, rcond: float
+) -> tuple[FloatArray, FloatArray, FloatArray, bool] | None:
+    """:func:`_robust_pinv_solve` where every row is live and the Jacobi-scaled ``S`` has a
+    Cholesky factor with pivots above ``rcond``; None otherwise (the caller takes the robust
+    path). The same LAPACK calls as that path (``potrf``, ``trtrs``, ``syevd``), made directly:
+    for the few rows of a via-point the wrappers' overhead is most of the cost."""
+    d = np.sqrt(diag)
+    ss = s / (d[:, None] * d)
+    lf = cholesky_lower(ss)
+    if lf is None or np.abs(lf.diagonal()).min() ** 2 <= rcond:
+        return None
+    rs = rhs / d[:, None]
+    root = tri_solve_lower(lf, rs)
+    x = tri_solve_lower(lf, root, transpose=True) / d[:, None]
+    with np.errstate(over="ignore", divide="ignore"):  # a loose row's huge ratio is fine
+        rel = diag / ref
+    # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i rel_i (m x m: cheap)
+    ill = bool(eigvalsh_small(ss)[0] * rel.min() < 1e-6)
+    return x, np.zeros((s.shape[0], 0)), root, ill
 
 
 def condition(
@@ -158,18 +191,37 @@ def condition(
     (array([2., 0.]), array([[0., 0.],
            [0., 1.]]))
     """
+    post, _, _ = condition_with_innovation(mean, cov, h, y, noise_cov, rcond=rcond, cov_ht=cov_ht)
+    return post
+
+
+def condition_with_innovation(
+    mean: FloatArray,
+    cov: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    noise_cov: FloatArray,
+    *,
+    rcond: float = 1e-12,
+    cov_ht: FloatArray | None = None,
+) -> tuple[Gaussian, FloatArray, FloatArray]:
+    """:func:`condition`, also returning the innovation ``y - H mean (..., m)`` and its
+    variance ``diag(H cov H^T + noise_cov) (m,)`` (for plausibility checks, at no extra cost).
+    """
     ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
-    s = symmetrize(h @ ph + noise_cov)
+    hp = h @ ph
+    s = hp + noise_cov
+    s = 0.5 * (s + s.T)
     # An observation's variance is round-off when it is tiny against |h_i|^2 max(diag Sigma),
     # the prior's scale, not against other observations' noise (a loose via-point must not
     # make an exact one look singular); or when it breaks Cauchy-Schwarz, |Sigma h|^2 <=
     # lambda_max h Sigma h^T, as only the round-off left by earlier exact via-points does.
-    top = float(np.max(np.abs(np.diag(cov)), initial=0.0))
-    ref = np.einsum("ij,ij->i", h, h) * top
-    broken = np.einsum("ji,ji->i", ph, ph) > 4.0 * cov.shape[0] * top * np.maximum(
-        np.einsum("ij,ji->i", h, ph), 0.0
-    )
-    ref = np.where(broken, np.inf, ref)
+    # (Array methods and ufuncs only: this runs on every via-point, often with a few rows.)
+    top = float(np.abs(cov.diagonal()).max()) if cov.shape[0] else 0.0
+    ref = (h * h).sum(axis=1) * top
+    broken = (ph * ph).sum(axis=0) > 4.0 * cov.shape[0] * top * np.maximum(hp.diagonal(), 0.0)
+    if broken.any():
+        ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma
     gain = gain_t.T  # (n, m)
     innov = y - mean @ h.T  # (..., m)
@@ -188,12 +240,12 @@ def condition(
     # is PSD to round-off of Sigma even when the gain is huge (an expanded Joseph form is not).
     new_cov = root.T @ root
     np.subtract(cov, new_cov, out=new_cov)
-    new_cov = symmetrize(new_cov)
+    new_cov = 0.5 * (new_cov + new_cov.T)
     if ill:  # observations of what earlier exact ones (all but) pinned down: few digits survive,
         # so project onto the PSD cone (O(n^3), only then)
         w, v = np.linalg.eigh(new_cov)
         new_cov = symmetrize((v * np.maximum(w, 0.0)) @ v.T)
-    return Gaussian(new_mean, new_cov)
+    return Gaussian(new_mean, new_cov), innov, s.diagonal().copy()
 
 
 def precision_and_shift(

@@ -15,7 +15,7 @@ Conventions (said once, used everywhere):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import InitVar, dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import conditioning, gaussian
 from ._linalg import adopt as _adopt
+from ._linalg import freeze, psd_factor, symmetrize_inplace
 from ._linalg import frozen_copy as _ro
-from ._linalg import psd_factor, symmetrize_inplace
 from ._validation import (
     check_array,
     check_covariance,
@@ -60,14 +60,27 @@ class ProMP:
     Parameters
     ----------
     basis : GaussianBasis or VonMisesBasis
-    weight_mean : (n_weights,) or batched (n_batch, n_weights), ``n_weights = n_dofs * n_basis``.
-    weight_cov : (n_weights, n_weights) symmetric PSD.
+        The basis functions over the phase (``n_basis`` per DoF).
+    weight_mean : array_like
+        Shape ``(n_weights,)``, or ``(n_batch, n_weights)`` for a batch sharing one covariance;
+        ``n_weights = n_dofs * n_basis``, ordered DoF by DoF.
+    weight_cov : array_like
+        Shape ``(n_weights, n_weights)``: symmetric positive semi-definite.
     duration : float, optional
         Nominal duration in seconds (a linear phase). Give ``phase`` instead for a non-linear
         speed profile.
     phase : LinearPhase or SpeedProfilePhase, optional
-    observation_noise : (n_dofs,) standard deviations of the position observation noise, optional.
-    dof_names : names of the DoFs, optional.
+        The phase ``z(t)``; overrides ``duration``.
+    observation_noise : array_like, optional
+        Shape ``(n_dofs,)``: standard deviations of the position observation noise.
+    dof_names : sequence of str, optional
+        Names of the DoFs, distinct.
+    via_points : tuple of ViaPoint, default ()
+        The via-points this primitive was conditioned on (kept for plots and model files).
+    fit_info : dict, optional
+        What the learner reported (method, iterations, convergence, log-likelihood).
+    _validate : bool, default True
+        Internal: False for results of promp's own operations (no re-validation).
 
     Examples
     --------
@@ -349,7 +362,18 @@ class ProMP:
         return conditioning.check_t(t, self.basis, self._phase(), name)
 
     def features(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Basis values and their first and second *time* derivatives, each ``(n, n_basis)``.
+        """Basis values and their first and second *time* derivatives.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        psi, dpsi, ddpsi : ndarray
+            Each ``(n_steps, n_basis)``: ``psi(z(t))``, ``d psi / dt`` and ``d^2 psi / dt^2``.
 
         Examples
         --------
@@ -383,12 +407,15 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times in seconds, strictly increasing (within ``[0, duration]`` unless
-            the basis is periodic).
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
 
         Returns
         -------
         TrajectoryDistribution
+            Mean ``(..., n_steps, 2 n_dofs)`` and covariance ``(n_steps, 2 n_dofs, 2 n_dofs)``
+            of ``[q, qd]`` per step, with the cross-covariance and time derivatives.
 
         Examples
         --------
@@ -399,12 +426,9 @@ class ProMP:
         >>> d.mean.shape, d.cov.shape, d.position_mean[0]
         ((4, 4), (4, 4, 4), array([1., 1.]))
         """
-        tt = check_times(t)
-        tt = self._check_t(tt)
-        p0, p1, p2 = self._features(tt, 2)
+        tt = freeze(conditioning.within_movement(check_times(t), self.basis, self._phase()))
+        b, db = conditioning.state_features(self.basis, self._phase(), tt)  # (n, 2, K)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
-        b = np.stack([p0, p1], axis=1)  # (n, 2, K)
-        db = np.stack([p1, p2], axis=1)
         s4 = self._cov4()
         # T1[t, a, d, e, l] = sum_k B[t, a, k] S[d, k, e, l]
         t1 = (b.reshape(2 * n, k) @ s4.transpose(1, 0, 2, 3).reshape(k, d * d * k)).reshape(
@@ -417,8 +441,8 @@ class ProMP:
             return out.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
 
         cov = contract(t1, b)
-        x = contract(t1, db)  # B S dB^T
-        cov_dot = x + np.swapaxes(x, 1, 2)
+        x = freeze(contract(t1, db))  # B S dB^T
+        cov_dot = x + x.transpose(0, 2, 1)
         cross = contract(t1[:-1], b[1:]) if n > 1 else np.zeros((0, 2 * d, 2 * d))
         m3 = self._mean3()
         mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
@@ -426,18 +450,20 @@ class ProMP:
         noise = None
         if self.observation_noise is not None:
             var = self.observation_noise**2
-            dz = np.median(self._phase().dz(tt))
+            ph = self._phase()
+            dz = 1.0 / ph.duration if type(ph) is LinearPhase else np.median(ph.dz(tt))
             # velocity noise of a finite difference at the basis' resolution
-            noise = np.concatenate([var, var * (dz * self.n_basis) ** 2])
+            noise = freeze(np.concatenate([var, var * (dz * self.n_basis) ** 2]))
+        # fresh arrays of ours, frozen: the distribution shares them (the lean path)
         return TrajectoryDistribution(
             tt,
-            mean,
-            cov,
-            cross,
-            mean_dot,
-            cov_dot,
+            freeze(mean),
+            freeze(cov),
+            freeze(cross),
+            freeze(mean_dot),
+            freeze(cov_dot),
             noise,
-            rate_cov=np.swapaxes(x, 1, 2),
+            rate_cov=x.transpose(0, 2, 1),
             _validate=False,
         )
 
@@ -446,6 +472,17 @@ class ProMP:
 
         Time-major order: index ``i * n_dofs + d`` is DoF ``d`` at ``t[i]``. Memory grows as
         ``(n_steps * n_dofs)^2``; it exists only on this request.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(n_steps * n_dofs, n_steps * n_dofs)``, exactly symmetric.
 
         Examples
         --------
@@ -464,7 +501,18 @@ class ProMP:
         return symmetrize_inplace((p0 @ a2).reshape(n * d, n * d))
 
     def mean_positions(self, t: ArrayLike) -> FloatArray:
-        """Mean positions ``(..., n_steps, n_dofs)``.
+        """Mean positions at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        ndarray
+            Shape ``(..., n_steps, n_dofs)`` (a leading batch dimension when batched).
 
         Examples
         --------
@@ -490,14 +538,21 @@ class ProMP:
 
         Parameters
         ----------
-        t : (n_steps,) times.
-        n_samples : number of trajectories.
-        rng : Generator, int seed or None.
-        with_noise : add the observation noise.
+        t : array_like
+            Shape ``(n_steps,)``: times in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+        n_samples : int
+            Number of trajectories, >= 1.
+        rng : numpy.random.Generator or int or None, optional
+            Source of randomness (``numpy.random.default_rng``).
+        with_noise : bool, default False
+            Add the observation noise.
 
         Returns
         -------
-        (n_samples, n_steps, n_dofs), or (n_batch, n_samples, n_steps, n_dofs) when batched.
+        ndarray
+            Shape ``(n_samples, n_steps, n_dofs)``, or ``(n_batch, n_samples, n_steps,
+            n_dofs)`` when batched.
 
         Examples
         --------
@@ -542,8 +597,16 @@ class ProMP:
 
         Parameters
         ----------
-        positions : (n_steps, n_dofs)
-        t : (n_steps,) times of the observations.
+        positions : array_like
+            Shape ``(n_steps, n_dofs)``: the observed positions.
+        t : array_like
+            Shape ``(n_steps,)``: times of the observations in seconds, strictly increasing (within
+            ``[0, duration]`` unless the basis is periodic).
+
+        Returns
+        -------
+        float
+            ``log p(positions)`` under the primitive and its observation noise.
 
         Examples
         --------
@@ -593,6 +656,31 @@ class ProMP:
         ``position`` of shape ``(n_targets, n_selected)`` conditions on many targets at once and
         returns a batched primitive (one gain, one matrix product). See :class:`ViaPoint`.
 
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        position : array_like, optional
+            Shape ``(n_selected,)`` or ``(n_targets, n_selected)``: desired positions.
+        velocity : array_like, optional
+            Desired velocities, shaped like ``position``.
+        position_std : float or array_like, default 0.0
+            Desired accuracy of the positions (0: exact).
+        velocity_std : float or array_like, default 0.0
+            Desired accuracy of the velocities (0: exact).
+        dofs : sequence of int or str, optional
+            The DoFs the targets refer to (default: all).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive (batched for many targets).
+
+        Warns
+        -----
+        PlausibilityWarning
+            A target more than 5 prior standard deviations from the primitive's mean.
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -612,6 +700,16 @@ class ProMP:
 
     def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
         """Condition on several via-points in one joint solve.
+
+        Parameters
+        ----------
+        via_points : sequence of ViaPoint
+            The via-points (a single ViaPoint is accepted too).
+
+        Returns
+        -------
+        ProMP
+            The conditioned primitive; its ``via_points`` gain these.
 
         Raises
         ------
@@ -683,7 +781,8 @@ class ProMP:
 
         See Also
         --------
-        condition, condition_on
+        condition : A position and/or velocity at one time.
+        condition_on : Several via-points.
 
         Examples
         --------
@@ -702,10 +801,38 @@ class ProMP:
         return self._new(weight_mean=post.mean, weight_cov=post.cov)
 
     def _new(self, **changes: Any) -> ProMP:
-        return replace(self, _validate=False, **changes)
+        """A new value from results of promp's own operations: the lean path.
+
+        Nothing is validated again and frozen arrays are shared, not copied (every operation
+        hands over fresh arrays it has frozen, or arrays of this value); the cached weight
+        factor is kept when the covariance is.
+        """
+        new = object.__new__(type(self))
+        vals = {name: getattr(self, name) for name in _FIELDS}
+        vals.update(changes)
+        vals["duration"] = float(vals["phase"].duration)
+        vals["weight_mean"] = _adopt(vals["weight_mean"])
+        vals["weight_cov"] = _adopt(vals["weight_cov"])
+        if vals["observation_noise"] is not None:
+            vals["observation_noise"] = _adopt(vals["observation_noise"])
+        cached = self.__dict__.get("_factor_cache")
+        if cached is not None and vals["weight_cov"] is self.weight_cov:
+            vals["_factor_cache"] = cached
+        new.__dict__.update(vals)  # a frozen dataclass: its fields live in __dict__
+        return new
 
     def retimed(self, duration: float) -> ProMP:
         """The same primitive executed over ``duration`` seconds (speed scaled).
+
+        Parameters
+        ----------
+        duration : float
+            The new duration in seconds, > 0.
+
+        Returns
+        -------
+        ProMP
+            The retimed primitive (via-point times scaled with it).
 
         Examples
         --------
@@ -724,6 +851,17 @@ class ProMP:
     def with_phase(self, phase: Phase) -> ProMP:
         """The same primitive executed with another phase (e.g. a non-linear speed profile).
 
+        Parameters
+        ----------
+        phase : LinearPhase or SpeedProfilePhase
+            The new phase.
+
+        Returns
+        -------
+        ProMP
+            The primitive on the new phase (its via-points are dropped: their times refer to
+            the old one).
+
         Examples
         --------
         >>> import numpy as np, promp
@@ -738,6 +876,16 @@ class ProMP:
 
     def unbatched(self, index: int) -> ProMP:
         """Member ``index`` of a batched primitive.
+
+        Parameters
+        ----------
+        index : int
+            In ``[-n_batch, n_batch)``.
+
+        Returns
+        -------
+        ProMP
+            The unbatched member.
 
         Examples
         --------
@@ -757,7 +905,13 @@ class ProMP:
 
     # ---------------------------------------------------------------------- files
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`."""
+        """Plain data (arrays and builtins) describing the primitive; see :mod:`promp.io`.
+
+        Returns
+        -------
+        dict
+            Basis, phase, weights, noise, names, fit info and via-points.
+        """
         return {
             "basis": self.basis.to_dict(),
             "phase": self._phase().to_dict(),
@@ -781,7 +935,18 @@ class ProMP:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ProMP:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            As :meth:`to_dict` returns it (arrays may be lists).
+
+        Returns
+        -------
+        ProMP
+            The validated primitive.
+        """
         if not isinstance(d.get("basis"), dict) or not isinstance(d.get("phase"), dict):
             raise TypeError("`basis` and `phase` must be objects")
         return cls(
@@ -798,6 +963,11 @@ class ProMP:
     def save(self, path: str) -> None:
         """Write a versioned model file (JSON, no pickle); see :func:`promp.load`.
 
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Where to write.
+
         Examples
         --------
         >>> import numpy as np, promp, tempfile, os
@@ -813,6 +983,21 @@ class ProMP:
     @classmethod
     def load(cls, path: str) -> ProMP:
         """Read a model file written by :meth:`save` (see :func:`promp.load`).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The model file.
+
+        Returns
+        -------
+        ProMP
+            The primitive.
+
+        Raises
+        ------
+        ModelFileError
+            Not a model file of this kind, corrupt or hostile content.
 
         Examples
         --------
@@ -833,16 +1018,30 @@ class ProMP:
         return model
 
 
+_FIELDS = tuple(f.name for f in fields(ProMP))
+
+
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
     """Co-activate primitives: ``p(w) ~ prod_i p_i(w)^{alpha_i}`` (seed eq. 12).
 
     All primitives need the same basis, phase and DoFs, and full-rank covariances (the EM
     learner guarantees this).
 
+    The product is formed in covariance form, without inverses of the factors' covariances
+    (:func:`promp.gaussian.product`), so a factor conditioned to high accuracy keeps its
+    via-points.
+
     Parameters
     ----------
-    primitives : sequence of ProMP.
-    activations : (n_primitives,) exponents >= 0, not all zero (default ones).
+    primitives : sequence of ProMP
+        Unbatched primitives with the same basis, phase and DoFs.
+    activations : array_like, optional
+        Shape ``(n_primitives,)``: exponents >= 0, not all zero (default ones).
+
+    Returns
+    -------
+    ProMP
+        The product, with the via-points of all factors.
 
     Examples
     --------
