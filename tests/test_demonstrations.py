@@ -7,7 +7,7 @@ import pytest
 
 from promp import Demonstrations
 from promp.datasets import Demonstrations as DatasetsDemonstrations
-from promp.demos_io import Demonstrations as FileDemonstrations
+from promp.io.demos import Demonstrations as FileDemonstrations
 
 
 def test_one_type_everywhere() -> None:

@@ -25,7 +25,7 @@ import pytest
 import promp
 from promp import GaussianBasis, ModelFileError, ProMP
 from promp.cli import main as cli_main
-from promp.demos_io import DemoFileError, read_demos
+from promp.io.demos import DemoFileError, read_demos
 
 
 class _Payload:

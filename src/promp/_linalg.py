@@ -11,7 +11,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import lapack
+
+from ._lazy import lazy_module
+
+lapack = lazy_module("scipy.linalg.lapack")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

@@ -23,16 +23,18 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
-from .basis import GaussianBasis, VonMisesBasis
-from .demos_io import Demonstrations, read_demos
-from .io import load
-from .learning import em_seconds_estimate
-from .primitive import ProMP, ViaPoint
+from ._lazy import lazy_module
+
+if TYPE_CHECKING:
+    from .conditioning import ViaPoint
+    from .io.demos import Demonstrations
+    from .primitive import ProMP
+
+# `promp --help` imports neither numpy nor the library: each command imports what it uses
+np = lazy_module("numpy")
 
 EXIT_OK = 0
 EXIT_ERROR = 2
@@ -48,13 +50,15 @@ array) named 't' or 'time'. Files are matched by column name."""
 
 _FIT_EPILOG = f"""\
 Demonstration files, one per demonstration:
-  .csv  a header row naming the columns, then one row per time step
+  .csv  a header row naming the columns (or --no-header), then one row per time step;
+        delimiter ',', ';' or tab (detected, or --delimiter); '#' comment lines are skipped
   .npy  a numeric array (n_steps, n_dofs)
   .npz  one array (n_steps, n_dofs), or 'positions' with optional 't' and 'dof_names'
 {_TIMES_HELP}
 
 examples:
-  promp fit demos/*.csv -o reach.json
+  promp fit examples/data/reach/*.csv -o reach.json
+  promp fit log*.csv -o reach.json --no-header --time-column 0 --columns 1,2,3 --sort-time
   promp fit run1.csv run2.csv run3.csv -o reach.json --time-column stamp --columns x,y
   promp fit demo_*.npy -o reach.json --dt 0.01 --n-basis 15 --method two_stage"""
 
@@ -91,12 +95,30 @@ examples:
 
 _PLOT_EPILOG = f"""\
 Mean +/- 2 std per DoF, a few samples, the demonstrations (time-normalised to the model's
-duration) and the via-points of 'promp condition'.
+duration) and the via-points of 'promp condition' (positions as crosses, velocities as short
+segments of the desired slope); --prior draws another model (e.g. the unconditioned one) in
+grey beneath; --xy draws a 2-DoF model as a path in the plane with its uncertainty ellipses.
 Demonstrations are read as in 'promp fit'; {_TIMES_HELP}
 
 examples:
   promp plot via.json -o via.png
-  promp plot reach.json --demos demos/*.csv -o reach.png --n-samples 10 --seed 1"""
+  promp plot reach.json --demos examples/data/reach/*.csv -o reach.png --n-samples 10 --seed 1
+  promp plot via.json --prior reach.json -o via.png
+  promp plot letter.json --xy --demos letter*.csv -o letter.png"""
+
+_EXPORT_EPILOG = """\
+Output: a CSV table with one row per step t = 0, DT, 2 DT, ... up to the model's duration.
+Columns: t, then for each DoF NAME (the model's DoF names, or q0, q1, ...):
+  NAME, NAME_std, NAME_vel, NAME_vel_std   mean and std of position and velocity
+With --controller, also the stochastic feedback controller's terms per step (seed Section III),
+so that a robot loop runs u = K y + k with the state y = [q_0..q_D-1, qd_0..qd_D-1]:
+  K_<i>_<j>   gain from state entry j (0..2D-1) to the control of DoF i (0..D-1)
+  k_<i>       feed-forward term of DoF i
+Numbers are written with 17 significant digits (exact float64 round trip).
+
+examples:
+  promp export reach.json --dt 0.002 -o plan.csv
+  promp export via.json --dt 0.002 -o plan.csv --controller"""
 
 _REPRODUCE_HELP = "reproduce the paper's experiments (see 'promp reproduce --help')"
 
@@ -216,18 +238,25 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
 
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    """The ``promp`` argument parser (its subcommands set ``func``)."""
+    """Build the ``promp`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; each subcommand sets ``func``, the function that runs it.
+    """
     fmt = argparse.RawDescriptionHelpFormatter
     parser = _Parser(
         prog="promp",
         description="Probabilistic Movement Primitives from the command line: learn a "
         "primitive from demonstrations, condition it on via-points, sample and plot it.",
         epilog="example session:\n"
-        "  promp fit demos/*.csv -o reach.json\n"
+        "  promp fit examples/data/reach/*.csv -o reach.json\n"
         "  promp info reach.json\n"
-        "  promp condition reach.json -o via.json --at 0.6 --position 1.0,-0.3 --std 0.01\n"
+        "  promp condition reach.json -o via.json --at 1.0 --position 0.5,0.1,0.16 --std 0.02\n"
         "  promp sample via.json -n 20 -o samples.csv --seed 0\n"
-        "  promp plot via.json --demos demos/*.csv -o via.png\n\n"
+        "  promp plot via.json --demos examples/data/reach/*.csv -o via.png\n"
+        "  promp export via.json --dt 0.002 -o plan.csv --controller\n\n"
         "'promp COMMAND --help' describes each command.",
         formatter_class=fmt,
     )
@@ -384,12 +413,52 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=_seed, default=0, metavar="S", help="random seed of the samples (default: 0)"
     )
     p.add_argument("--title", help="figure title (default: the model file name)")
+    p.add_argument(
+        "--prior",
+        metavar="PRIOR",
+        help="a model file drawn in grey beneath, e.g. the unconditioned primitive",
+    )
+    p.add_argument(
+        "--xy",
+        action="store_true",
+        help="2-DoF models: draw the path in the plane with uncertainty ellipses",
+    )
     p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser(
+        "export",
+        help="write the mean/std per time step (and controller gains) to a CSV file",
+        description="Export a model's per-step position and velocity mean and std, and with "
+        "--controller the feedback gains and feed-forward terms, for a robot controller.",
+        epilog=_EXPORT_EPILOG,
+        formatter_class=fmt,
+    )
+    p.add_argument("model", metavar="MODEL", help="model file")
+    p.add_argument("-o", "--output", required=True, metavar="CSV", help="table to write (.csv)")
+    p.add_argument(
+        "--dt", type=_positive_float, required=True, metavar="DT", help="time step in seconds"
+    )
+    p.add_argument(
+        "--controller",
+        action="store_true",
+        help="add the feedback gains K_<i>_<j> and feed-forward terms k_<i> per step",
+    )
+    p.set_defaults(func=_cmd_export)
 
     # `promp reproduce ...` is dispatched in `main` before parsing (its arguments belong to
     # promp.experiments.reproduce); registered here for the command list.
     sub.add_parser("reproduce", help=_REPRODUCE_HELP, add_help=False)
     return parser
+
+
+_DELIMITER_NAMES = {",": ",", ";": ";", "tab": "\t", "\\t": "\t", "\t": "\t"}
+
+
+def _delimiter(text: str) -> str:
+    try:
+        return _DELIMITER_NAMES[text]
+    except KeyError:
+        raise argparse.ArgumentTypeError(f"expected ',', ';' or 'tab', got {text!r}") from None
 
 
 def _add_demo_options(p: argparse.ArgumentParser) -> None:
@@ -405,7 +474,26 @@ def _add_demo_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--columns",
         metavar="A,B,...",
-        help="DoF columns to use, in order (names or indices; default: all others)",
+        help="DoF columns to use, in order (names or indices; default: all others); only "
+        "these and the time column are read",
+    )
+    p.add_argument(
+        "--delimiter",
+        type=_delimiter,
+        metavar="D",
+        help="CSV delimiter: ',', ';' or 'tab' (default: detected)",
+    )
+    p.add_argument(
+        "--no-header",
+        dest="header",
+        action="store_false",
+        help="CSV files without a header row: address columns by index (e.g. --time-column 0 "
+        "--columns 1,2,3)",
+    )
+    p.add_argument(
+        "--sort-time",
+        action="store_true",
+        help="sort rows by time and drop exact duplicate rows (reported on stderr)",
     )
 
 
@@ -423,6 +511,13 @@ def _check_output(path: str, suffixes: Sequence[str] | None = None) -> None:
         raise CLIError(f"cannot write {path!r}: directory {os.path.dirname(path)!r} does not exist")
     if os.path.isdir(path):
         raise CLIError(f"cannot write {path!r}: it is a directory")
+
+
+def load(path: str) -> Any:
+    """Read a model file (:func:`promp.load`, imported on first use)."""
+    from . import load as load_file
+
+    return load_file(path)
 
 
 def _load_model(path: str) -> ProMP:
@@ -448,10 +543,31 @@ def _dof_label(model: ProMP) -> str:
 
 
 def _read(args: argparse.Namespace, paths: Sequence[str], progress: bool = False) -> Demonstrations:
+    from .io.demos import _read_demos
+
     cols = None if args.columns is None else _names(args.columns, "--columns")
-    return read_demos(
-        paths, time_column=args.time_column, dt=args.dt, columns=cols, progress=progress
+    read = _read_demos(
+        paths,
+        delimiter=args.delimiter,
+        header=args.header,
+        time_column=args.time_column,
+        columns=cols,
+        sort_time=args.sort_time,
+        dt=args.dt,
+        progress=progress,
     )
+    if args.sort_time:
+        total = sum(read.n_dropped)
+        where = ", ".join(
+            f"{os.path.basename(p)}: {n}"
+            for p, n in zip(read.demos.paths, read.n_dropped, strict=True)
+            if n
+        )
+        _status(
+            f"--sort-time: sorted {read.demos.n_demos} file(s) by time, dropped {total} "
+            f"duplicate row(s)" + (f" ({where})" if where else "")
+        )
+    return read.demos
 
 
 class _EMBar:
@@ -493,10 +609,14 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"{data.paths[0]}: no sample times (no 't' or 'time' column); give "
             "--time-column NAME or --dt DT"
         )
+    from .basis import GaussianBasis, VonMisesBasis
+    from .learning import em_seconds_estimate
+    from .primitive import ProMP
+
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
     max_iter = 300 if args.max_iter is None else args.max_iter
     slow = args.method == "em" and (
-        em_seconds_estimate([len(y) for y in data.demos], data.n_dofs, args.n_basis, max_iter)
+        em_seconds_estimate([len(y) for y in data.positions], data.n_dofs, args.n_basis, max_iter)
         > PROGRESS_MIN_SECONDS
     )
     if many or slow:
@@ -508,7 +628,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     bar = _em_progress(slow, max_iter)
     try:
         model = ProMP.fit(
-            list(data.demos),
+            list(data.positions),
             basis,
             times=list(data.times),
             method=args.method,
@@ -657,6 +777,8 @@ def _cmd_condition(args: argparse.Namespace) -> int:
     for name, val, text in (("--std", std, args.std), ("--velocity-std", vstd, args.velocity_std)):
         if np.any(np.asarray(val) < 0):
             raise CLIError(f"{name} must be >= 0, got {text}")
+    from .primitive import ViaPoint
+
     vps: list[ViaPoint] = []
     if args.at is not None:
         pos = (
@@ -760,6 +882,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise CLIError(f"--n-samples must be >= 0, got {args.n_samples}")
     model = _load_model(args.model)
     _unbatched(model, args.model, "plot")
+    prior = None
+    if args.prior is not None:
+        if not os.path.exists(args.prior):
+            raise CLIError(f"--prior: model file not found: {args.prior!r}")
+        prior = _load_model(args.prior)
+        _unbatched(prior, args.prior, "plot --prior")
+        if prior.n_dofs != model.n_dofs:
+            raise CLIError(
+                f"--prior {args.prior!r} has {_dof_label(prior)}, the model has {_dof_label(model)}"
+            )
+    if args.xy and model.n_dofs != 2:
+        raise CLIError(f"--xy needs a model with 2 DoFs, {args.model!r} has {_dof_label(model)}")
     demos = times = None
     if args.demos:
         data = _read(args, args.demos)
@@ -768,7 +902,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
                 f"{data.paths[0]}: demonstrations have {data.n_dofs} DoF columns, "
                 f"the model has {_dof_label(model)}"
             )
-        demos, times = list(data.demos), data.times
+        demos, times = list(data.positions), data.times
         if (
             data.dof_names is not None
             and model.dof_names is not None
@@ -777,16 +911,23 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         ):
             order = [data.dof_names.index(n) for n in model.dof_names]
             demos = [y[:, order] for y in demos]
-    from .plotting import plot_primitive
+    from . import plotting
 
-    fig = plot_primitive(
-        model,
-        demos=demos,
-        demo_times=times,
-        n_samples=args.n_samples,
-        rng=args.seed,
-        title=args.title or os.path.basename(args.model),
-    )
+    title = args.title or os.path.basename(args.model)
+    if args.xy:
+        fig = plotting.plot_xy(
+            model, demos=demos, prior=prior, n_samples=args.n_samples, rng=args.seed, title=title
+        )
+    else:
+        fig = plotting.plot_primitive(
+            model,
+            demos=demos,
+            demo_times=times,
+            prior=prior,
+            n_samples=args.n_samples,
+            rng=args.seed,
+            title=title,
+        )
     try:
         fig.savefig(args.output, dpi=120)
     finally:
@@ -794,6 +935,54 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
         plt.close(fig)
     print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+MAX_EXPORT_STEPS = 10_000_000
+"""``export`` refuses grids with more steps than this (a too small ``--dt``)."""
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    _check_output(args.output, (".csv",))
+    model = _load_model(args.model)
+    _unbatched(model, args.model, "export")
+    duration = float(model.duration or 0.0)
+    if args.dt > duration:
+        raise CLIError(f"--dt {args.dt:g} is longer than the model's duration {duration:g} s")
+    n_steps = int(np.floor(duration / args.dt * (1 + 1e-12))) + 1
+    if n_steps > MAX_EXPORT_STEPS:
+        raise CLIError(
+            f"--dt {args.dt:g} gives {n_steps} steps over {duration:g} s (at most "
+            f"{MAX_EXPORT_STEPS}); use a larger --dt"
+        )
+    t = np.arange(n_steps) * args.dt
+    dist = model.trajectory(t)
+    d = model.n_dofs
+    names = model.dof_names or tuple(f"q{i}" for i in range(d))
+    parts = [
+        dist.position_mean,
+        dist.position_std,
+        dist.velocity_mean,
+        dist.velocity_std,
+    ]  # each (n_steps, D); columns interleaved DoF by DoF below
+    per_dof = np.stack(parts, axis=2).reshape(n_steps, 4 * d)
+    header = ["t"] + [f"{n}{s}" for n in names for s in ("", "_std", "_vel", "_vel_std")]
+    columns = [t[:, None], per_dof]
+    if args.controller:
+        from .control import FeedbackController
+
+        ctl = FeedbackController.from_trajectory(dist)
+        columns += [ctl.K.reshape(n_steps, 2 * d * d), ctl.k]
+        header += [f"K_{i}_{j}" for i in range(d) for j in range(2 * d)]
+        header += [f"k_{i}" for i in range(d)]
+    table = np.concatenate(columns, axis=1)
+    import csv
+
+    with open(args.output, "w", newline="", encoding="utf-8") as f:
+        csv.writer(f).writerow(header)
+        np.savetxt(f, table, delimiter=",", fmt="%.17g")
+    extra = " with controller gains" if args.controller else ""
+    print(f"wrote {args.output}: {n_steps} steps x {len(header)} columns{extra}, dt {args.dt:g} s")
     return EXIT_OK
 
 
@@ -821,11 +1010,18 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the ``promp`` command line; return the exit code (0 ok, 2 bad input).
+    """Run the ``promp`` command line and return its exit code.
 
     Parameters
     ----------
-    argv : the arguments without the program name (default: ``sys.argv[1:]``).
+    argv : list of str, optional
+        The arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input (after one ``promp: error:`` line on stderr), 130 when
+        interrupted.
 
     Examples
     --------
@@ -865,7 +1061,8 @@ def _run(args: list[str]) -> int:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_OK
     if ns.command is None:
         raise CLIError(
-            "choose a command: fit, info, condition, sample, plot or reproduce (see 'promp --help')"
+            "choose a command: fit, info, condition, sample, plot, export or reproduce "
+            "(see 'promp --help')"
         )
     return int(ns.func(ns))
 

@@ -3,7 +3,7 @@
 A demonstration is time first: positions ``(n_steps_i, n_dofs)``, times ``(n_steps_i,)``. The
 demonstrations of one set share their DoFs but may differ in length. Besides positions (the
 only required part) a set may carry what produced it: sample times, DoF names and the files
-it was read from (:func:`promp.demos_io.read_demos`), or the velocities, commanded controls,
+it was read from (:func:`promp.io.demos.read_demos`), or the velocities, commanded controls,
 control noise, via-points, targets and phases of a generator (:mod:`promp.datasets`).
 
 This module sits at the bottom of the house: it imports only numpy and the validation helpers.

@@ -15,9 +15,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from ._lazy import lazy_module
 from ._linalg import (
     cholesky_lower,
     clip_psd,
@@ -26,6 +26,8 @@ from ._linalg import (
     symmetrize,
     tri_solve_lower,
 )
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

@@ -5,7 +5,8 @@
 itself in with :func:`register_kind` (see :mod:`promp.io.model`).
 
 Modules: :mod:`promp.io.codec` (plain data and float64 arrays to JSON and back, bit-exact and
-checked), :mod:`promp.io.model` (the file: format, version, kind, size limit).
+checked), :mod:`promp.io.model` (the file: format, version, kind, size limit),
+:mod:`promp.io.demos` (demonstrations from CSV / NPY / NPZ files; :func:`promp.read_demos`).
 """
 
 from .codec import ModelFileError, decode, encode

@@ -26,14 +26,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from .._lazy import lazy_module
 from ..gaussian import symmetrize
 from .prior import EMPrior, ResolvedPrior, resolve_prior
 from .reduction import row_space
 from .statistics import DemoStatistics, flat, residual_ss
 from .two_stage import FitResult, two_stage_centred
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 
