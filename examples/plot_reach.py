@@ -41,7 +41,7 @@ via = model.condition_on(
         promp.ViaPoint(model.duration, velocity=[0.0, 0.0, 0.0], velocity_std=0.01),
     ]
 )
-print(f"duration {model.duration:.3f} s, {model.fit_info['n_iter']} EM iterations")
+print(f"duration {model.duration:.3f} s, {model.fit_info.n_iter} EM iterations")
 
 # %%
 # Plot
