@@ -914,6 +914,217 @@ class ProMP:
 
         save_model(self, path)
 
+    # ---------------------------------------------------------------------- partial observations
+    # Thin wrappers over promp.phase_estimation (arrays in, arrays out; it imports no ProMP).
+    def estimate_phase(
+        self,
+        positions: ArrayLike,
+        t: ArrayLike,
+        *,
+        dofs: Sequence[int | str] | None = None,
+        durations: ArrayLike | None = None,
+        n_candidates: int = 50,
+    ) -> Any:
+        """Estimate the total duration (phase speed) of a partially observed movement.
+
+        The exact marginal likelihood of the observed samples (observation noise included) is
+        evaluated for every candidate duration, vectorised over the candidates, and combined
+        with the log-normal prior of the demonstrations' durations (``fit_info``; see
+        :func:`promp.phase_estimation.duration_prior`).
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_obs, n_selected)
+            Observed positions of the DoFs ``dofs``.
+        t : array_like, shape (n_obs,)
+            Their times in seconds since the movement's onset: ``t[0] >= 0``, strictly
+            increasing, any spacing, possibly a small part of the movement.
+        dofs : sequence of int or str, optional
+            The observed DoFs (indices or names); default all.
+        durations : array_like, shape (n_candidates,), optional
+            Explicit candidate durations (s, increasing); default a log-spaced grid over the
+            prior's +-3.5 log-std.
+        n_candidates : int
+            Size of the default grid.
+
+        Returns
+        -------
+        PhaseEstimate
+            MAP ``duration``, the candidates' ``posterior``, ``log_evidence`` and ``phase``.
+
+        Raises
+        ------
+        ValueError
+            Empty, negative or non-increasing ``t``, wrong shapes, unknown DoFs, no positive
+            observation noise, a batched primitive, or (``PhaseSupportError``) an observation
+            longer than every candidate duration.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> times = [np.linspace(0, d, 100) for d in (0.8, 1.0, 1.2, 1.1, 0.9)]
+        >>> demos = [np.c_[np.sin(np.pi * t / t[-1]), t / t[-1]] for t in times]
+        >>> p = promp.ProMP.fit(demos, promp.GaussianBasis(8), times=times)
+        >>> t = np.linspace(0, 0.6, 30)  # the first half of a 1.2 s movement
+        >>> est = p.estimate_phase(np.c_[np.sin(np.pi * t / 1.2), t / 1.2], t)
+        >>> bool(abs(est.duration - 1.2) < 0.05), round(float(est.posterior.sum()), 6)
+        (True, 1.0)
+        """
+        from .phase_estimation import check_observation, duration_prior, estimate
+
+        if self.batch_shape:
+            raise ValueError("estimate_phase needs an unbatched primitive")
+        if self.observation_noise is None or np.any(self.observation_noise <= 0):
+            raise ValueError(
+                "estimate_phase needs a positive `observation_noise` (fit the primitive with EM)"
+            )
+        idx = self._dof_index(dofs, "dofs")
+        y, tt = check_observation(positions, t, idx.size)
+        log_mean, log_std = duration_prior(self.fit_info, self._phase().duration)
+        return estimate(
+            self.basis,
+            self._phase(),
+            self.weight_mean,
+            self.weight_cov,
+            self.observation_noise,
+            idx,
+            y,
+            tt,
+            log_mean,
+            log_std,
+            durations=durations,
+            n_candidates=n_candidates,
+        )
+
+    def condition_on_observation(
+        self,
+        positions: ArrayLike,
+        t: ArrayLike,
+        *,
+        dofs: Sequence[int | str] | None = None,
+        duration: float | None = None,
+    ) -> ProMP:
+        """Retime to the movement's duration and condition on every observed sample jointly.
+
+        The result predicts the rest of the movement and every unobserved DoF: a primitive
+        fitted on human and robot DoFs together is an Interaction ProMP (observe the human's
+        DoFs, read the robot's).
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_obs, n_selected)
+            Observed positions of the DoFs ``dofs``.
+        t : array_like, shape (n_obs,)
+            Their times in seconds since the onset (``>= 0``, increasing, ``<= duration``).
+        dofs : sequence of int or str, optional
+            The observed DoFs (indices or names); default all.
+        duration : float, optional
+            Total duration in seconds; default the MAP estimate of :meth:`estimate_phase`.
+
+        Returns
+        -------
+        ProMP
+            Retimed to ``duration`` and conditioned with the observation noise (exactly, when
+            the primitive has no noise: then more samples than weights usually contradict).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`estimate_phase`; an observation beyond ``duration``;
+            ``ConditioningError`` for exact observations the weights cannot explain.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> times = [np.linspace(0, d, 100) for d in (0.8, 1.0, 1.2, 1.1, 0.9)]
+        >>> demos = [np.c_[np.sin(np.pi * t / t[-1]) * a, a * t / t[-1]]
+        ...          for t, a in zip(times, (1.0, 1.2, 0.8, 1.1, 0.9))]
+        >>> p = promp.ProMP.fit(demos, promp.GaussianBasis(8), times=times)
+        >>> t = np.linspace(0, 0.5, 25)  # observe DoF 0 only, of a 1.0 s movement, a = 1.2
+        >>> q = p.condition_on_observation(np.c_[1.2 * np.sin(np.pi * t)], t, dofs=[0])
+        >>> bool(abs(q.duration - 1.0) < 0.1), bool(abs(q.mean_positions([q.duration])[0, 1] - 1.2) < 0.1)
+        (True, True)
+        """
+        from .phase_estimation import check_observation, observation_posterior
+
+        if self.batch_shape:
+            raise ValueError("condition_on_observation needs an unbatched primitive")
+        idx = self._dof_index(dofs, "dofs")
+        y, tt = check_observation(positions, t, idx.size)
+        if duration is None:
+            duration = self.estimate_phase(y, tt, dofs=list(idx)).duration
+        q = self.retimed(check_scalar(duration, "duration", low=0.0, low_inclusive=False))
+        p0 = q._features(q._check_t(tt, "t"), 0)[0]
+        post = observation_posterior(
+            q.weight_mean, q.weight_cov, q._factor(), p0, y, idx, q.observation_noise
+        )
+        mean, cov = np.array(post.mean, dtype=float), np.array(post.cov, dtype=float)
+        mean.setflags(write=False)
+        cov.setflags(write=False)
+        return q._new(weight_mean=mean, weight_cov=cov)
+
+    def demo_log_likelihood(self, positions: ArrayLike, times: ArrayLike) -> float:
+        """Marginal log-density of a held-out demonstration on its own clock.
+
+        The demonstration may start at any time and last its own duration: it is mapped onto
+        the phase by its own time span, as :meth:`fit` saw the demonstrations (a periodic basis:
+        ``(t - t_0) / duration``). The duration itself is not scored.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_steps, n_dofs)
+            The demonstration.
+        times : array_like, shape (n_steps,)
+            Its sample times (strictly increasing, any start, at least 2).
+
+        Returns
+        -------
+        float
+            ``log N(vec Y | Psi mu_w, Psi Sigma_w Psi^T + sigma^2 I)`` at the normalised phases.
+
+        Raises
+        ------
+        ValueError
+            Bad shapes, fewer than 2 samples, no positive observation noise, a batched primitive.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> t = np.linspace(0, 1, 50)
+        >>> p = promp.ProMP.fit([np.c_[np.sin(np.pi * t) * a] for a in (0.9, 1.0, 1.1)],
+        ...                     promp.GaussianBasis(6), dt=t[1])
+        >>> s = np.linspace(3.0, 5.0, 80)  # the same shape, later and slower
+        >>> near = p.demo_log_likelihood(np.c_[np.sin(np.pi * (s - 3) / 2)], s)
+        >>> far = p.demo_log_likelihood(np.c_[np.cos(np.pi * (s - 3) / 2)], s)
+        >>> bool(near > far)
+        True
+        """
+        from .phase_estimation import basis_batch, log_marginals
+
+        if self.batch_shape:
+            raise ValueError("demo_log_likelihood needs an unbatched primitive")
+        if self.observation_noise is None or np.any(self.observation_noise <= 0):
+            raise ValueError("demo_log_likelihood needs a positive `observation_noise`")
+        tt = check_times(times, "times")
+        if tt.shape[0] < 2:
+            raise ValueError(f"`times` must have at least 2 samples, got {tt.shape[0]}")
+        y = check_array(positions, "positions", shape=(tt.shape[0], self.n_dofs))
+        span = self._phase().duration if self.basis.periodic else tt[-1] - tt[0]
+        z = self._phase().z((tt - tt[0]) * (self._phase().duration / span))
+        p = basis_batch(
+            self.basis, np.clip(z, 0.0, 1.0)[None] if not self.basis.periodic else z[None]
+        )
+        k = self.n_basis
+        return float(
+            log_marginals(
+                p,
+                y,
+                self.weight_mean.reshape(self.n_dofs, k),
+                self.weight_cov,
+                self.observation_noise**2,
+            )[0]
+        )
+
 
 def product(primitives: Sequence[ProMP], activations: ArrayLike | None = None) -> ProMP:
     """Co-activate primitives: ``p(w) ~ prod_i p_i(w)^{alpha_i}`` (seed eq. 12).

@@ -1,0 +1,453 @@
+"""Partial observations: phase (duration) estimation, conditioning on an observed prefix,
+recognition and held-out scoring (Maeda et al. 2017; Amor et al. 2014).
+
+Arrays in, arrays out: nothing here knows the :class:`promp.ProMP` class. Its methods
+(``estimate_phase``, ``condition_on_observation``, ``demo_log_likelihood``) hand over their
+parts (basis, phase, weight moments, noise) and wrap the results into new values, so data
+flows one way (this module imports no primitive).
+
+Model. A primitive with phase ``z(t)`` and nominal duration ``T0``, executed over ``T``
+seconds, has phase ``z_T(t) = z(t T0 / T)``. Observing DoFs ``S`` at times ``t_1..t_n`` with
+noise ``sigma_d``, the samples are jointly Gaussian given ``T``:
+
+    y = Phi_T w_S + e,   w_S ~ N(mu_S, Sigma_SS),   e ~ N(0, diag(sigma_d^2)),
+
+so ``log p(y | T)`` is exact, evaluated with the Woodbury identity in weight space
+(``(n_selected * n_basis)`` systems, never the ``(n_obs * n_selected)^2`` covariance), once per
+candidate ``T`` in one batched factorisation. The duration prior is log-normal (the
+demonstrations' durations, see :func:`duration_prior`), discretised on a log-spaced grid of
+candidates; the posterior over the grid and the evidence ``log sum_T p(T) p(y | T)`` follow.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import logsumexp
+
+from . import gaussian
+from ._validation import check_array, check_int, check_times
+from ._validation import frozen_copy as _ro
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_CANDIDATES = 50
+"""Candidate durations of :meth:`promp.ProMP.estimate_phase` by default."""
+PRIOR_SPAN = 3.5
+"""The candidate grid spans the prior's log-mean +- this many log-stds."""
+MIN_LOG_STD = 0.1
+"""Floor of the duration prior's log-std: equal-length demonstrations still allow +-10 %."""
+FALLBACK_LOG_STD = 0.25
+"""Log-std of the duration prior of a primitive without recorded demonstration durations."""
+
+__all__ = [
+    "PhaseEstimate",
+    "PhaseSupportError",
+    "duration_prior",
+    "recognize",
+]
+
+
+class PhaseSupportError(ValueError):
+    """No candidate duration can cover the observation (it lasts longer than all of them)."""
+
+
+@dataclass(frozen=True)
+class PhaseEstimate:
+    """Result of :meth:`promp.ProMP.estimate_phase`.
+
+    Attributes
+    ----------
+    duration : float
+        MAP total duration of the movement, seconds.
+    durations : ndarray, shape (n_candidates,)
+        The candidate durations, increasing.
+    posterior : ndarray, shape (n_candidates,)
+        Their posterior probabilities (sum to 1; 0 where a candidate is shorter than the
+        observation).
+    log_evidence : float
+        ``log p(observation)`` with the duration marginalised over the discretised prior.
+    phase : float
+        The phase ``z`` reached at the last observation under the MAP duration.
+    log_likelihoods : ndarray, shape (n_candidates,)
+        ``log p(observation | duration)`` per candidate (``-inf`` where it cannot cover).
+    log_prior : ndarray, shape (n_candidates,)
+        The discretised log-prior of the candidates (``logsumexp`` is 0).
+    """
+
+    duration: float
+    durations: FloatArray
+    posterior: FloatArray
+    log_evidence: float
+    phase: float
+    log_likelihoods: FloatArray
+    log_prior: FloatArray
+
+
+# --------------------------------------------------------------------------- duration prior
+def _info_get(info: Any, key: str) -> Any:
+    """``info[key]`` of a dict or ``info.key`` of a typed fit record; ``None`` if absent."""
+    if info is None:
+        return None
+    if isinstance(info, dict):
+        return info.get(key)
+    return getattr(info, key, None)
+
+
+def duration_prior(fit_info: Any, nominal: float) -> tuple[float, float]:
+    """Log-normal prior ``(log_mean, log_std)`` of a primitive's total duration.
+
+    Read from the fit record (``duration_log_mean`` and ``duration_log_std``, else the
+    demonstrations' ``durations``); without one, centred on the nominal duration with log-std
+    :data:`FALLBACK_LOG_STD`. The log-std is floored at :data:`MIN_LOG_STD`.
+
+    Parameters
+    ----------
+    fit_info : dict or object or None
+        A primitive's ``fit_info``.
+    nominal : float
+        The primitive's nominal duration, seconds (the fallback centre).
+
+    Returns
+    -------
+    tuple of float
+        ``(log_mean, log_std)`` of the duration in seconds.
+
+    Examples
+    --------
+    >>> m, s = duration_prior({"durations": [1.0, 1.0, 1.0]}, 2.0)
+    >>> round(float(m), 6), s
+    (0.0, 0.1)
+    """
+    mean, std = _info_get(fit_info, "duration_log_mean"), _info_get(fit_info, "duration_log_std")
+    if mean is None or std is None:
+        durs = _info_get(fit_info, "durations")
+        if durs is not None and len(durs) > 0 and np.all(np.asarray(durs, dtype=float) > 0):
+            logs = np.log(np.asarray(durs, dtype=float))
+            mean, std = float(logs.mean()), float(logs.std(ddof=1)) if logs.size > 1 else 0.0
+        else:
+            mean, std = float(np.log(nominal)), FALLBACK_LOG_STD
+    return float(mean), max(float(std), MIN_LOG_STD)
+
+
+def candidate_grid(
+    log_mean: float, log_std: float, n: int = DEFAULT_CANDIDATES
+) -> tuple[FloatArray, FloatArray]:
+    """Log-spaced candidate durations over the prior's +-:data:`PRIOR_SPAN` std, and their
+    discretised log-prior (normalised)."""
+    logs = np.linspace(log_mean - PRIOR_SPAN * log_std, log_mean + PRIOR_SPAN * log_std, n)
+    lp = -0.5 * ((logs - log_mean) / log_std) ** 2
+    return np.exp(logs), lp - logsumexp(lp)
+
+
+def prior_at(durations: FloatArray, log_mean: float, log_std: float) -> FloatArray:
+    """Log-normal log-density of ``log T`` at given candidates, normalised over them."""
+    lp = -0.5 * ((np.log(durations) - log_mean) / log_std) ** 2
+    return lp - logsumexp(lp)
+
+
+# --------------------------------------------------------------------------- checks
+def check_observation(
+    positions: ArrayLike, t: ArrayLike, n_selected: int
+) -> tuple[FloatArray, FloatArray]:
+    """Observation times (``>= 0``, strictly increasing) and ``(n_obs, n_selected)`` positions."""
+    tt = check_times(t, "t")
+    if tt[0] < 0:
+        raise ValueError(
+            f"`t` must be >= 0 (seconds since the movement's onset), got t[0]={float(tt[0])!r}"
+        )
+    y = check_array(positions, "positions", shape=(tt.shape[0], n_selected))
+    return y, tt
+
+
+def check_durations(durations: ArrayLike) -> FloatArray:
+    """Explicit candidate durations: 1-D, > 0, strictly increasing."""
+    d = check_times(durations, "durations")
+    if d[0] <= 0:
+        raise ValueError(f"`durations` must be > 0, got {float(d[0])!r}")
+    return d
+
+
+# --------------------------------------------------------------------------- the algebra
+def phases_for(phase: Any, t: FloatArray, durations: FloatArray) -> FloatArray:
+    """``z_T(t) = z(t T0 / T)`` for every candidate: ``(n_candidates, n_obs)``."""
+    scaled = t[None, :] * (phase.duration / durations)[:, None]
+    return np.asarray(phase.z(scaled.ravel()), dtype=float).reshape(scaled.shape)
+
+
+def basis_batch(basis: Any, z: FloatArray) -> FloatArray:
+    """Basis values ``(n_candidates, n_obs, n_basis)`` at phases ``z (n_candidates, n_obs)``."""
+    p = np.asarray(basis(z.ravel()), dtype=float).reshape(z.shape + (basis.n_basis,))
+    small = np.abs(p) < 1e-150  # subnormals make every BLAS product slow (see primitive)
+    if np.any(small):
+        p[small] = 0.0
+    return p
+
+
+def log_marginals(
+    p: FloatArray, y: FloatArray, mean_s: FloatArray, cov_ss: FloatArray, var_s: FloatArray
+) -> FloatArray:
+    """``log N(vec Y | Phi_c mu, Phi_c Sigma Phi_c^T + R)`` for a batch of basis matrices.
+
+    Parameters
+    ----------
+    p : ndarray, shape (n_candidates, n_obs, n_basis)
+        Basis values at the observation times, one matrix per candidate.
+    y : ndarray, shape (n_obs, n_selected)
+        Observed positions.
+    mean_s : ndarray, shape (n_selected, n_basis)
+        Weight mean of the selected DoFs.
+    cov_ss : ndarray, shape (n_selected * n_basis, n_selected * n_basis)
+        Their weight covariance (DoF by DoF).
+    var_s : ndarray, shape (n_selected,)
+        Observation noise variances, > 0.
+
+    Returns
+    -------
+    ndarray, shape (n_candidates,)
+        The log-densities (Woodbury identity, one batched Cholesky over the candidates).
+    """
+    c, n, k = p.shape
+    s = y.shape[1]
+    m = s * k
+    r = y[None] - np.einsum("cnk,dk->cnd", p, mean_s, optimize=True)  # (C, n, s)
+    gram = np.swapaxes(p, 1, 2) @ p  # (C, K, K)
+    b = (np.swapaxes(p, 1, 2) @ r) / var_s  # (C, K, s)
+    bvec = np.swapaxes(b, 1, 2).reshape(c, m)  # DoF by DoF
+    quad0 = np.einsum("cnd,cnd->c", r, r / var_s)
+    logdet_r = n * float(np.sum(np.log(var_s)))
+    dd = np.arange(s)
+    # Precision form M = Sigma^-1 + blockdiag(G / var) when Sigma_SS is well conditioned (the
+    # EM prior keeps it so); else the factor form I + L^T blockdiag(G / var) L (singular ok).
+    top = float(np.max(np.diag(cov_ss), initial=0.0))
+    chol = None
+    if top > 0:
+        try:
+            chol = np.linalg.cholesky(cov_ss)
+            if np.min(np.diag(chol)) ** 2 < 1e-9 * top:
+                chol = None
+        except np.linalg.LinAlgError:
+            chol = None
+    if chol is not None:
+        ci = sla.solve_triangular(chol, np.eye(m), lower=True, check_finite=False)
+        prec = ci.T @ ci
+        logdet_sigma = 2.0 * float(np.sum(np.log(np.diag(chol))))
+        big = np.broadcast_to(prec, (c, m, m)).copy()
+        v5 = big.reshape(c, s, k, s, k)
+        v5[:, dd, :, dd, :] += gram[None] / var_s[:, None, None, None]  # (s, C, K, K) view
+        rhs = bvec
+    else:
+        fac = gaussian.psd_factor(cov_ss)  # (m, m), zero columns where singular
+        f3 = fac.reshape(s, k, m)
+        gf = np.einsum("ckl,dlr->cdkr", gram, f3, optimize=True) / var_s[None, :, None, None]
+        big = np.einsum("dkr,cdks->crs", f3, gf, optimize=True)
+        big[:, np.arange(m), np.arange(m)] += 1.0
+        logdet_sigma = 0.0
+        rhs = bvec @ fac
+    try:
+        lc = np.linalg.cholesky(gaussian.symmetrize(big))
+    except np.linalg.LinAlgError:
+        raise ValueError(
+            "the observation's marginal covariance is not positive definite; the primitive's "
+            "weight covariance or observation noise is degenerate"
+        ) from None
+    sol = np.linalg.solve(lc, rhs[..., None])[..., 0]
+    quad = quad0 - np.einsum("cm,cm->c", sol, sol)
+    logdet = logdet_r + logdet_sigma + 2.0 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), 1)
+    return -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
+
+
+def estimate(
+    basis: Any,
+    phase: Any,
+    weight_mean: FloatArray,
+    weight_cov: FloatArray,
+    noise: FloatArray,
+    idx: NDArray[np.intp],
+    y: FloatArray,
+    t: FloatArray,
+    log_mean: float,
+    log_std: float,
+    durations: FloatArray | None = None,
+    n_candidates: int = DEFAULT_CANDIDATES,
+) -> PhaseEstimate:
+    """The duration posterior of one primitive's parts given an observation (see module).
+
+    Raises
+    ------
+    PhaseSupportError
+        When every candidate is shorter than the observation (stroke bases only).
+    """
+    if durations is None:
+        cand, lprior = candidate_grid(
+            log_mean, log_std, check_int(n_candidates, "n_candidates", low=1)
+        )
+    else:
+        cand = check_durations(durations)
+        lprior = prior_at(cand, log_mean, log_std)
+    k = basis.n_basis
+    d = weight_mean.shape[-1] // k
+    covers = np.ones(cand.shape, dtype=bool)
+    if not basis.periodic:
+        covers = cand >= t[-1] * (1.0 - 1e-12)
+    if not np.any(covers):
+        raise PhaseSupportError(
+            f"the observation lasts {float(t[-1]):.4g} s, longer than every candidate duration "
+            f"(at most {float(cand[-1]):.4g} s); give longer `durations`"
+        )
+    live = np.flatnonzero(covers)
+    z = phases_for(phase, t, cand[live])
+    if not basis.periodic:
+        z = np.minimum(z, 1.0)
+    p = basis_batch(basis, z)
+    mean_s = weight_mean.reshape(d, k)[idx]
+    cols = (idx[:, None] * k + np.arange(k)[None, :]).ravel()
+    cov_ss = weight_cov[np.ix_(cols, cols)]
+    ll = np.full(cand.shape, -np.inf)
+    ll[live] = log_marginals(p, y, mean_s, cov_ss, noise[idx] ** 2)
+    joint = lprior + ll
+    evidence = float(logsumexp(joint))
+    post = np.exp(joint - evidence)
+    best = int(np.argmax(post))
+    tmax = float(cand[best])
+    zlast = float(phase.z(np.array([t[-1] * phase.duration / tmax]))[0])
+    return PhaseEstimate(tmax, _ro(cand), _ro(post), evidence, zlast, _ro(ll), _ro(lprior))
+
+
+def observation_posterior(
+    weight_mean: FloatArray,
+    weight_cov: FloatArray,
+    factor: FloatArray,
+    p: FloatArray,
+    y: FloatArray,
+    idx: NDArray[np.intp],
+    noise: FloatArray | None,
+) -> gaussian.Gaussian:
+    """Weight posterior after observing ``y (n_obs, n_selected)`` of DoFs ``idx`` jointly.
+
+    ``p (n_obs, n_basis)`` is the basis at the observations' phases; ``factor`` a square root
+    of ``weight_cov`` (``L L^T``). With positive noise the posterior is
+    ``N(mu + L C^-1 L^T b, L C^-1 L^T)``, ``C = I + L^T H^T R^-1 H L`` (PSD by construction,
+    singular priors allowed); with zero or no noise the exact conditioning of
+    :func:`promp.gaussian.condition` (which refuses observations the weights cannot explain).
+    """
+    k = p.shape[1]
+    d = weight_mean.shape[-1] // k
+    s = idx.size
+    if noise is None or np.any(noise[idx] <= 0):
+        n = p.shape[0]
+        h = np.zeros((n, s, d, k))
+        h[:, np.arange(s), idx, :] = p[:, None, :]
+        h2 = h.reshape(n * s, d * k)
+        var = np.zeros((n, s)) if noise is None else np.broadcast_to(noise[idx] ** 2, (n, s))
+        return gaussian.condition(weight_mean, weight_cov, h2, y.ravel(), np.diag(var.ravel()))
+    var = noise[idx] ** 2
+    rr = factor.shape[1]
+    f3 = factor.reshape(d, k, rr)[idx]  # (s, K, r)
+    g = p.T @ p
+    core = np.eye(rr) + np.einsum("dkr,kl,dls->rs", f3, g, f3 / var[:, None, None], optimize=True)
+    resid = y - p @ weight_mean.reshape(d, k)[idx].T  # (n, s)
+    rhs = np.einsum("dkr,kd->r", f3, (p.T @ resid) / var)
+    try:
+        c = np.linalg.cholesky(gaussian.symmetrize(core))
+    except np.linalg.LinAlgError:
+        raise ValueError("the observation's posterior is degenerate (core not PD)") from None
+    u = sla.solve_triangular(c, factor.T, lower=True, check_finite=False)  # (r, nw)
+    v = sla.solve_triangular(c, rhs, lower=True, check_finite=False)
+    mean = weight_mean + u.T @ v
+    cov = gaussian.symmetrize(u.T @ u)
+    return gaussian.Gaussian(mean, cov)
+
+
+# --------------------------------------------------------------------------- recognition
+def recognize(
+    models: Sequence[Any],
+    positions: ArrayLike,
+    t: ArrayLike,
+    *,
+    dofs: Sequence[int | str] | None = None,
+    prior: ArrayLike | None = None,
+    n_candidates: int = DEFAULT_CANDIDATES,
+) -> FloatArray:
+    """Posterior probabilities over models of a partially observed movement (duration
+    marginalised), for action recognition from the first part of a movement.
+
+    Each model's evidence is the ``log_evidence`` of its ``estimate_phase``; the posterior is
+    ``prior_i exp(evidence_i)``, normalised. A model none of whose candidate durations covers
+    the observation gets probability 0.
+
+    Parameters
+    ----------
+    models : sequence of ProMP or ProMPMixture
+        The candidate movements (anything with an ``estimate_phase`` method).
+    positions : array_like, shape (n_obs, n_selected)
+        Observed positions of the DoFs ``dofs``.
+    t : array_like, shape (n_obs,)
+        Their times in seconds since the movement's onset (>= 0, increasing).
+    dofs : sequence of int or str, optional
+        Which DoFs are observed (indices or names); default all.
+    prior : array_like, shape (n_models,), optional
+        Prior probabilities of the models (>= 0, not all 0); default uniform.
+    n_candidates : int
+        Candidate durations per model.
+
+    Returns
+    -------
+    ndarray, shape (n_models,)
+        Posterior probabilities, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        No model can cover the observation, an empty model list, or a bad ``prior``.
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> t = np.linspace(0, 1, 50)
+    >>> up = promp.ProMP.fit([np.c_[t * a] for a in (0.9, 1.0, 1.1)], promp.GaussianBasis(5),
+    ...                      dt=t[1])
+    >>> down = promp.ProMP.fit([np.c_[-t * a] for a in (0.9, 1.0, 1.1)],
+    ...                        promp.GaussianBasis(5), dt=t[1])
+    >>> post = promp.recognize([up, down], np.c_[t[:15]], t[:15])
+    >>> bool(post[0] > 0.99)
+    True
+    """
+    if isinstance(models, (str, bytes)) or not isinstance(models, Sequence) or not models:
+        raise ValueError("`models` must be a non-empty sequence of primitives")
+    ms = list(models)
+    for i, m in enumerate(ms):
+        if not hasattr(m, "estimate_phase"):
+            raise TypeError(
+                f"`models[{i}]` must be a ProMP or ProMPMixture, got {type(m).__name__}"
+            )
+    if prior is None:
+        lp = np.zeros(len(ms))
+    else:
+        pr = check_array(prior, "prior", shape=(len(ms),))
+        if np.any(pr < 0) or not np.any(pr > 0):
+            raise ValueError(f"`prior` must be >= 0 and not all 0, got {pr}")
+        with np.errstate(divide="ignore"):
+            lp = np.log(pr / pr.sum())
+    ev = np.full(len(ms), -np.inf)
+    for i, m in enumerate(ms):
+        if lp[i] == -np.inf:
+            continue
+        try:
+            ev[i] = m.estimate_phase(
+                positions, t, dofs=dofs, n_candidates=n_candidates
+            ).log_evidence
+        except PhaseSupportError:
+            continue
+    if not np.any(np.isfinite(ev)):
+        raise ValueError(
+            "no model can cover the observation: it lasts longer than every model's candidate "
+            "durations"
+        )
+    joint = lp + ev
+    return np.exp(joint - logsumexp(joint))
