@@ -2,6 +2,7 @@
 
 from ._validation import PlausibilityWarning
 from .basis import GaussianBasis, VonMisesBasis
+from .contextual import ContextualProMP
 from .control import (
     ClosedLoopMoments,
     FeedbackController,
@@ -13,7 +14,9 @@ from .dmp import DMP, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
 from .learning import ConvergenceWarning
+from .mixture import ProMPMixture
 from .phase import LinearPhase, SpeedProfilePhase
+from .phase_estimation import PhaseEstimate, PhaseSupportError, recognize
 from .primitive import ProMP, ViaPoint, product
 from .trajectory import TrajectoryDistribution, blend
 
@@ -35,6 +38,11 @@ __all__ = [
     "ModelFileError",
     "PlausibilityWarning",
     "ProMP",
+    "ProMPMixture",
+    "ContextualProMP",
+    "PhaseEstimate",
+    "PhaseSupportError",
+    "recognize",
     "SpeedProfilePhase",
     "TrajectoryDistribution",
     "ViaPoint",

@@ -102,7 +102,7 @@ def save_model(model: ProMP, path: str | os.PathLike[str]) -> None:
     os.replace(tmp, path)
 
 
-def load(path: str | os.PathLike[str]) -> ProMP:
+def load(path: str | os.PathLike[str]) -> Any:
     """Read a model file written by :meth:`ProMP.save`.
 
     Raises
@@ -153,6 +153,12 @@ def load(path: str | os.PathLike[str]) -> ProMP:
     except RecursionError:
         raise ModelFileError(f"{p!r}: nesting too deep") from None
     try:
+        kind = data.get("kind")
+        if kind in ("promp-mixture", "contextual-promp"):  # values above ProMP (issue 12)
+            from .contextual import ContextualProMP
+            from .mixture import ProMPMixture
+
+            return (ProMPMixture if kind == "promp-mixture" else ContextualProMP).from_dict(data)
         basis, phase = data["basis"], data["phase"]
         if not isinstance(basis, dict) or not isinstance(phase, dict):
             raise TypeError("`basis` and `phase` must be objects")

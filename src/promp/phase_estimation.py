@@ -61,7 +61,7 @@ class PhaseSupportError(ValueError):
 class PhaseEstimate:
     """Result of :meth:`promp.ProMP.estimate_phase`.
 
-    Attributes
+    Parameters
     ----------
     duration : float
         MAP total duration of the movement, seconds.
@@ -273,7 +273,7 @@ def estimate(
     t: FloatArray,
     log_mean: float,
     log_std: float,
-    durations: FloatArray | None = None,
+    durations: ArrayLike | None = None,
     n_candidates: int = DEFAULT_CANDIDATES,
 ) -> PhaseEstimate:
     """The duration posterior of one primitive's parts given an observation (see module).
@@ -374,10 +374,10 @@ def recognize(
     prior: ArrayLike | None = None,
     n_candidates: int = DEFAULT_CANDIDATES,
 ) -> FloatArray:
-    """Posterior probabilities over models of a partially observed movement (duration
-    marginalised), for action recognition from the first part of a movement.
+    """Posterior probabilities over models of a partially observed movement.
 
-    Each model's evidence is the ``log_evidence`` of its ``estimate_phase``; the posterior is
+    Action recognition from the first part of a movement, the duration marginalised. Each
+    model's evidence is the ``log_evidence`` of its ``estimate_phase``; the posterior is
     ``prior_i exp(evidence_i)``, normalised. A model none of whose candidate durations covers
     the observation gets probability 0.
 

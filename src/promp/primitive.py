@@ -1042,7 +1042,8 @@ class ProMP:
         >>> p = promp.ProMP.fit(demos, promp.GaussianBasis(8), times=times)
         >>> t = np.linspace(0, 0.5, 25)  # observe DoF 0 only, of a 1.0 s movement, a = 1.2
         >>> q = p.condition_on_observation(np.c_[1.2 * np.sin(np.pi * t)], t, dofs=[0])
-        >>> bool(abs(q.duration - 1.0) < 0.1), bool(abs(q.mean_positions([q.duration])[0, 1] - 1.2) < 0.1)
+        >>> end = q.mean_positions([q.duration])[0]  # DoF 1 predicted from DoF 0
+        >>> bool(abs(q.duration - 1.0) < 0.1), bool(abs(end[1] - 1.2) < 0.1)
         (True, True)
         """
         from .phase_estimation import check_observation, observation_posterior
@@ -1103,7 +1104,8 @@ class ProMP:
 
         if self.batch_shape:
             raise ValueError("demo_log_likelihood needs an unbatched primitive")
-        if self.observation_noise is None or np.any(self.observation_noise <= 0):
+        noise = self.observation_noise
+        if noise is None or np.any(noise <= 0):
             raise ValueError("demo_log_likelihood needs a positive `observation_noise`")
         tt = check_times(times, "times")
         if tt.shape[0] < 2:
@@ -1121,7 +1123,7 @@ class ProMP:
                 y,
                 self.weight_mean.reshape(self.n_dofs, k),
                 self.weight_cov,
-                self.observation_noise**2,
+                noise**2,
             )[0]
         )
 

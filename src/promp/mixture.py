@@ -1,0 +1,1010 @@
+"""Mixtures of ProMPs (Ewerton et al., ICRA 2015): several movement patterns in one model.
+
+Model: demonstration ``i`` belongs to component ``j`` with probability ``pi_j``; given ``j``,
+its weights are ``w_i ~ N(B_j^T x_i, Sigma_j)`` and its samples ``y_i = P_i w_i + e``,
+``e ~ N(0, sigma_jd^2)``. Without a context ``x_i = [1]`` (``B_j`` is the component's mean);
+a contextual ProMP (:mod:`promp.contextual`) uses ``x_i = [c_i, 1]`` with a Gaussian
+``c_i ~ N(mu_cj, Sigma_ccj)`` per component, which together is a joint Gaussian (mixture) over
+context and weights. :func:`mixture_em` is the exact EM of that model with the weights
+latent: its E-step is the per-demonstration weight posterior and marginal likelihood of
+:func:`promp.learning.fit_em` for every component, its M-step responsibility-weighted means,
+covariances and noises. Every component keeps the MAP prior that one :meth:`promp.ProMP.fit` on
+all the demonstrations uses (``S0`` from the whole data's spread), so a component with few
+demonstrations still generalises; with one component the EM is exactly that fit.
+
+Seeding is k-means++ (Arthur and Vassilvitskii 2007) on the demonstrations' ridge weights (or
+contexts), followed by a few Lloyd iterations, all drawn from ``rng``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import logsumexp
+
+from . import gaussian
+from ._validation import (
+    check_array,
+    check_int,
+    check_rng,
+    check_scalar,
+    check_sequence,
+    check_times,
+)
+from ._validation import frozen_copy as _ro
+from .basis import Basis, check_basis
+from .learning import DemoStatistics, _flat, _residual_ss, _ridge_weights, _scale, demo_statistics
+from .phase_estimation import (
+    PhaseEstimate,
+    candidate_grid,
+    check_durations,
+    duration_prior,
+    prior_at,
+)
+from .primitive import ProMP, ViaPoint, _flush_tiny
+
+FloatArray = NDArray[np.float64]
+
+COLLAPSE = 1e-6
+"""A component whose summed responsibility falls below this many demonstrations collapsed."""
+
+
+# --------------------------------------------------------------------------- data
+@dataclass(frozen=True)
+class Prepared:
+    """Demonstrations mapped onto the phase as :meth:`ProMP.fit` does (linear, own span)."""
+
+    stats: DemoStatistics
+    durations: FloatArray
+    ys: list[FloatArray]
+    zs: list[FloatArray]
+
+
+def prepare(
+    demos: Sequence[ArrayLike], basis: Basis, times: Sequence[ArrayLike] | None, dt: float | None
+) -> Prepared:
+    """Validate demonstrations and their times; sufficient statistics on shared phase grids."""
+    basis = check_basis(basis)
+    ys = [
+        check_array(y, f"demos[{i}]", ndim=2) for i, y in enumerate(check_sequence(demos, "demos"))
+    ]
+    d = ys[0].shape[1]
+    for i, y in enumerate(ys):
+        if y.shape[1] != d:
+            raise ValueError(f"`demos[{i}]` has {y.shape[1]} DoFs, expected {d} like demos[0]")
+    if (times is None) == (dt is None):
+        raise ValueError("give exactly one of `times` (one array per demo) or `dt`")
+    if dt is not None:
+        step = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
+        ts = [np.arange(y.shape[0]) * step for y in ys]
+    else:
+        tl = check_sequence(times, "times")
+        if len(tl) != len(ys):
+            raise ValueError(f"`times` must have {len(ys)} arrays (one per demo), got {len(tl)}")
+        ts = [check_times(t, f"times[{i}]") for i, t in enumerate(tl)]
+    for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
+        if t.shape[0] != y.shape[0]:
+            raise ValueError(
+                f"`times[{i}]` has {t.shape[0]} entries but `demos[{i}]` has {y.shape[0]} steps"
+            )
+        if t.shape[0] < 2:
+            raise ValueError(f"`demos[{i}]` needs at least 2 steps, got {t.shape[0]}")
+    spans = np.array([t[-1] - t[0] for t in ts])
+    zs = [(t - t[0]) / (t[-1] - t[0]) for t in ts]
+    keys: dict[bytes, int] = {}
+    group = np.empty(len(ys), dtype=np.intp)
+    grids: list[FloatArray] = []
+    for i, z in enumerate(zs):  # one basis matrix per distinct grid, as ProMP.fit
+        key = np.round(z, 12).tobytes()
+        if key not in keys:
+            keys[key] = len(grids)
+            grids.append(_flush_tiny(basis(z)))
+        group[i] = keys[key]
+    return Prepared(demo_statistics(grids, group, ys), spans, ys, zs)
+
+
+# --------------------------------------------------------------------------- EM
+class ComponentCollapseError(ValueError):
+    """A mixture component lost all its demonstrations during EM (an empty cluster)."""
+
+
+@dataclass(frozen=True)
+class MixtureFit:
+    """Parameters found by :func:`mixture_em` (``J`` components, ``X`` regressors)."""
+
+    weights: FloatArray  # (J,)
+    coef: FloatArray  # (J, X, nw): weight mean B_j^T x
+    cov: FloatArray  # (J, nw, nw): Sigma_j (conditional on the context if any)
+    noise_var: FloatArray  # (J, D)
+    ctx_mean: FloatArray  # (J, n_context)
+    ctx_cov: FloatArray  # (J, n_context, n_context)
+    responsibilities: FloatArray  # (N, J)
+    log_likelihood: FloatArray  # (n_iter,)
+    n_iter: int
+    converged: bool
+
+
+def kmeanspp(
+    x: FloatArray, n: int, rng: np.random.Generator, n_lloyd: int = 10
+) -> NDArray[np.intp]:
+    """Hard k-means++ labels ``(N,)`` of the rows of ``x``: seeding, then Lloyd iterations."""
+    first = int(rng.integers(x.shape[0]))
+    centers = [x[first]]
+    d2 = np.sum((x - centers[0]) ** 2, axis=1)
+    for j in range(1, n):
+        total = float(d2.sum())
+        if not total > 0:
+            raise ValueError(
+                f"`n_components`={n}: only {j} distinct demonstrations to seed components from"
+            )
+        pick = int(rng.choice(x.shape[0], p=d2 / total))
+        centers.append(x[pick])
+        d2 = np.minimum(d2, np.sum((x - x[pick]) ** 2, axis=1))
+    c = np.stack(centers)
+    labels = np.zeros(x.shape[0], dtype=np.intp)
+    for _ in range(n_lloyd):
+        dist = np.sum(x * x, 1)[:, None] - 2 * x @ c.T + np.sum(c * c, 1)[None, :]
+        labels = np.argmin(dist, axis=1)
+        for j in range(n):  # components (a handful)
+            if np.any(labels == j):
+                c[j] = x[labels == j].mean(axis=0)
+    return labels
+
+
+def mixture_em(
+    stats: DemoStatistics,
+    n_components: int,
+    *,
+    contexts: FloatArray | None = None,
+    rng: np.random.Generator,
+    max_iter: int = 300,
+    tol: float = 1e-7,
+    prior_strength: float = 1.0,
+    prior_scale: float = 0.1,
+    noise_prior_strength: float = 1.0,
+    noise_floor: float = 1e-3,
+    ridge: float = 1e-8,
+) -> MixtureFit:
+    """EM for a (contextual) mixture of weight distributions with latent weights (see module).
+
+    Raises
+    ------
+    ValueError
+        A component collapses (its summed responsibility drops below :data:`COLLAPSE`
+        demonstrations), or a covariance becomes singular.
+    """
+    k, d, n = stats.n_basis, stats.n_dofs, stats.n_demos
+    nw, nj = k * d, n_components
+    scale = _scale(stats)
+    s0: FloatArray = np.kron(np.diag((prior_scale * scale) ** 2), np.eye(k)).astype(float)
+    nu0, alpha0 = float(prior_strength), float(noise_prior_strength)
+    beta0 = alpha0 * (noise_floor * scale) ** 2
+    nc = 0 if contexts is None else contexts.shape[1]
+    x = np.ones((n, 1)) if contexts is None else np.concatenate([contexts, np.ones((n, 1))], 1)
+    if contexts is not None:
+        c_var = contexts.var(axis=0)
+        c_var = np.where(c_var > 0, c_var, np.maximum(np.abs(contexts).max(0), 1.0) ** 2)
+        s0c = np.diag((prior_scale**2) * c_var)
+        reg = np.diag(np.concatenate([1e-6 * c_var, [0.0]]))
+    w_ridge = _ridge_weights(stats, ridge)  # (N, nw)
+    # ---- seeding: k-means++ on the weights (mixtures) or the contexts (contextual models)
+    labels: NDArray[np.intp]
+    if nj == 1:
+        labels = np.zeros(n, dtype=np.intp)
+    else:
+        if contexts is None:
+            feats = w_ridge / np.repeat(scale, k)[None, :]
+        else:
+            feats = (contexts - contexts.mean(0)) / np.sqrt(c_var)
+        labels = kmeanspp(feats, nj, rng)
+    resp = np.zeros((n, nj))
+    resp[np.arange(n), labels] = 1.0
+    noise0 = np.maximum(
+        np.maximum(_residual_ss(stats, w_ridge), 0.0).sum(0) / stats.n_obs.sum(),
+        (1e-9 * scale) ** 2,
+    )
+    noise = np.broadcast_to(np.maximum(noise0, beta0 / (alpha0 + 1)), (nj, d)).copy()
+    m_all = np.broadcast_to(w_ridge, (nj, n, nw))
+    coef, cov, ctx_mean, ctx_cov, weights = _m_step(
+        resp,
+        m_all,
+        np.zeros((nj, nw, nw)),
+        x,
+        nc,
+        s0,
+        nu0,
+        contexts,
+        s0c if contexts is not None else None,
+        reg if contexts is not None else None,
+    )
+    groups = stats.gram.shape[0]
+    members = [np.flatnonzero(stats.group == g) for g in range(groups)]
+    b_flat = _flat(stats.proj)
+    dd = np.arange(d)
+    eye = np.eye(nw)
+    hist: list[float] = []
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        ll = np.empty((n, nj))
+        m = np.empty((nj, n, nw))
+        vs: list[list[FloatArray]] = []
+        for j in range(nj):  # components (a handful); demos sharing a grid are one product
+            try:
+                cs = np.linalg.cholesky(cov[j])
+            except np.linalg.LinAlgError:
+                raise ValueError(
+                    f"EM: component {j}'s weight covariance became singular; increase "
+                    "`prior_strength` or `prior_scale`"
+                ) from None
+            cs_inv = sla.solve_triangular(cs, eye, lower=True)
+            sig_inv = cs_inv.T @ cs_inv
+            m0 = x @ coef[j]  # (N, nw) prior mean of each demo's weights
+            rhs = m0 @ sig_inv + b_flat / np.repeat(noise[j], k)[None, :]
+            u = _flat(
+                (
+                    stats.proj
+                    - np.einsum("nkl,ndl->nkd", stats.gram[stats.group], m0.reshape(n, d, k))
+                )
+                / noise[j]
+            )
+            uvu = np.empty(n)
+            logdet_lam = np.empty(groups)
+            vj = []
+            for g in range(groups):
+                lam = sig_inv.copy()
+                l4 = lam.reshape(d, k, d, k)
+                l4[dd, :, dd, :] += stats.gram[g][None] / noise[j][:, None, None]
+                try:
+                    lc = np.linalg.cholesky(gaussian.symmetrize(lam))
+                except np.linalg.LinAlgError:
+                    raise ValueError(
+                        "EM: posterior precision not positive definite; increase `noise_floor` "
+                        "or `prior_strength`"
+                    ) from None
+                lci = sla.solve_triangular(lc, eye, lower=True)
+                v = lci.T @ lci
+                vj.append(v)
+                logdet_lam[g] = 2 * np.sum(np.log(np.diag(lc)))
+                idx = members[g]
+                m[j, idx] = rhs[idx] @ v
+                uvu[idx] = np.einsum("ni,ni->n", u[idx] @ v, u[idx])
+            vs.append(vj)
+            r_ss = _residual_ss(stats, m0)
+            quad = (r_ss / noise[j]).sum(1) - uvu
+            logdet = (
+                stats.n_obs * np.sum(np.log(noise[j]))
+                + 2 * np.sum(np.log(np.diag(cs)))
+                + logdet_lam[stats.group]
+            )
+            ll[:, j] = -0.5 * (quad + logdet + stats.n_obs * d * np.log(2 * np.pi))
+            if contexts is not None:
+                ll[:, j] += gaussian.logpdf(contexts, ctx_mean[j], ctx_cov[j])
+        joint = np.log(weights)[None, :] + ll
+        norm = logsumexp(joint, axis=1)
+        resp = np.exp(joint - norm[:, None])
+        total = float(norm.sum())
+        hist.append(total)
+        if it > 1 and abs(total - hist[-2]) <= tol * (abs(total) + 1.0):
+            converged = True
+            break
+        counts = resp.sum(0)
+        if np.any(counts < COLLAPSE):
+            j = int(np.argmin(counts))
+            raise ComponentCollapseError(
+                f"mixture component {j} collapsed (no demonstrations left in it); use fewer "
+                "`n_components` or another `rng`"
+            )
+        vsum = np.zeros((nj, nw, nw))
+        trw = np.zeros((nj, d))
+        for j in range(nj):
+            for g in range(groups):
+                rg = float(resp[members[g], j].sum())
+                vsum[j] += rg * vs[j][g]
+                v4 = vs[j][g].reshape(d, k, d, k)[dd, :, dd, :]  # (D, K, K)
+                trw[j] += rg * np.einsum("dkl,kl->d", v4, stats.gram[g])
+        coef, cov, ctx_mean, ctx_cov, weights = _m_step(
+            resp,
+            m,
+            vsum,
+            x,
+            nc,
+            s0,
+            nu0,
+            contexts,
+            s0c if contexts is not None else None,
+            reg if contexts is not None else None,
+        )
+        for j in range(nj):
+            exp_ss = (resp[:, j, None] * _residual_ss(stats, m[j])).sum(0)
+            n_tot = float(resp[:, j] @ stats.n_obs)
+            noise[j] = (beta0 + 0.5 * (np.maximum(exp_ss, 0.0) + trw[j])) / (
+                alpha0 + 0.5 * n_tot + 1
+            )
+    return MixtureFit(
+        weights, coef, cov, noise, ctx_mean, ctx_cov, resp, np.array(hist), it, converged
+    )
+
+
+def _m_step(
+    resp: FloatArray,
+    m: FloatArray,
+    vsum: FloatArray,
+    x: FloatArray,
+    nc: int,
+    s0: FloatArray,
+    nu0: float,
+    contexts: FloatArray | None,
+    s0c: FloatArray | None,
+    reg: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    nj, n, nw = m.shape
+    counts = resp.sum(0)
+    coef = np.empty((nj, x.shape[1], nw))
+    cov = np.empty((nj, nw, nw))
+    ctx_mean = np.zeros((nj, nc))
+    ctx_cov = np.zeros((nj, nc, nc))
+    for j in range(nj):  # components (a handful)
+        r = resp[:, j]
+        if counts[j] < COLLAPSE:
+            raise ComponentCollapseError(
+                f"mixture component {j} is empty (no demonstrations assigned); use fewer "
+                "`n_components` or another `rng`"
+            )
+        xr = x * r[:, None]
+        lhs = xr.T @ x
+        if reg is not None:
+            lhs = lhs + counts[j] * reg
+        coef[j] = sla.solve(lhs, xr.T @ m[j], assume_a="pos")
+        dev = m[j] - x @ coef[j]
+        scatter = (dev * r[:, None]).T @ dev + vsum[j]
+        cov[j] = gaussian.symmetrize((nu0 * s0 + scatter) / (nu0 + counts[j]))
+        if contexts is not None and s0c is not None:
+            ctx_mean[j] = r @ contexts / counts[j]
+            dc = contexts - ctx_mean[j]
+            ctx_cov[j] = gaussian.symmetrize(
+                (nu0 * s0c + (dc * r[:, None]).T @ dc) / (nu0 + counts[j])
+            )
+    return coef, cov, ctx_mean, ctx_cov, counts / counts.sum()
+
+
+# --------------------------------------------------------------------------- the value
+def _check_components(components: Any, weights: Any) -> tuple[tuple[ProMP, ...], FloatArray]:
+    if isinstance(components, ProMP) or not isinstance(components, Sequence) or not components:
+        raise TypeError("`components` must be a non-empty sequence of ProMP")
+    comps = tuple(components)
+    for i, c in enumerate(comps):
+        if not isinstance(c, ProMP):
+            raise TypeError(f"`components[{i}]` must be a ProMP, got {type(c).__name__}")
+        if c.batch_shape:
+            raise ValueError(f"`components[{i}]` is batched; a mixture needs unbatched primitives")
+        if c.basis != comps[0].basis or c.n_dofs != comps[0].n_dofs:
+            raise ValueError(f"`components[{i}]` has another basis or DoF count than components[0]")
+    w = check_array(weights, "weights", shape=(len(comps),))
+    if np.any(w < 0) or not np.isclose(w.sum(), 1.0, atol=1e-9):
+        raise ValueError(f"`weights` must be >= 0 and sum to 1, got {w}")
+    return comps, _ro(w / w.sum())
+
+
+@dataclass(frozen=True, eq=False)
+class ProMPMixture:
+    """A mixture of ProMPs: ``p(w) = sum_j weights_j N(w | mu_j, Sigma_j)``.
+
+    Parameters
+    ----------
+    components : sequence of ProMP
+        The components (same basis and DoFs, unbatched).
+    weights : array_like, shape (n_components,)
+        Mixing weights, >= 0, summing to 1.
+    fit_info : dict, optional
+        What :meth:`fit` recorded (iterations, log-likelihood, durations, selection scores).
+
+    Examples
+    --------
+    >>> import numpy as np, promp
+    >>> t = np.linspace(0, 1, 50)
+    >>> demos = [np.c_[s * np.sin(np.pi * t) * a] for s in (1, -1) for a in (0.9, 1.0, 1.1)]
+    >>> mix = promp.ProMPMixture.fit(demos, promp.GaussianBasis(6), 2, dt=t[1], rng=0)
+    >>> np.round(np.sort(mix.weights), 3)
+    array([0.5, 0.5])
+    >>> sorted(np.round(c.mean_positions([0.5])[0, 0], 1) for c in mix.components)
+    [np.float64(-1.0), np.float64(1.0)]
+    """
+
+    components: tuple[ProMP, ...]
+    weights: FloatArray
+    fit_info: dict[str, Any] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        comps, w = _check_components(self.components, self.weights)
+        object.__setattr__(self, "components", comps)
+        object.__setattr__(self, "weights", w)
+
+    # ---------------------------------------------------------------------- shapes
+    @property
+    def n_components(self) -> int:
+        """Number of components."""
+        return len(self.components)
+
+    @property
+    def n_dofs(self) -> int:
+        """Degrees of freedom."""
+        return self.components[0].n_dofs
+
+    @property
+    def dof_names(self) -> tuple[str, ...] | None:
+        """Names of the DoFs (of the first component)."""
+        return self.components[0].dof_names
+
+    @property
+    def duration(self) -> float:
+        """Duration of the first component, seconds (all share it after fitting)."""
+        return float(self.components[0].duration)  # type: ignore[arg-type]
+
+    # ---------------------------------------------------------------------- learning
+    @classmethod
+    def fit(
+        cls,
+        demos: Sequence[ArrayLike],
+        basis: Basis,
+        n_components: int,
+        *,
+        times: Sequence[ArrayLike] | None = None,
+        dt: float | None = None,
+        rng: np.random.Generator | int | None = None,
+        dof_names: Sequence[str] | None = None,
+        max_iter: int = 300,
+        tol: float = 1e-7,
+        prior_strength: float = 1.0,
+        prior_scale: float = 0.1,
+    ) -> ProMPMixture:
+        """Learn a mixture of ProMPs by EM (k-means++ seeding from ``rng``).
+
+        Parameters
+        ----------
+        demos : sequence of array_like
+            ``(n_steps_i, n_dofs)`` demonstrations, or an ``(n_demos, n_steps, n_dofs)`` array.
+        basis : GaussianBasis or VonMisesBasis
+            The basis of every component.
+        n_components : int
+            Number of components, 1 <= n_components <= n_demos.
+        times : sequence of array_like, optional
+            One strictly increasing time array per demonstration (any start).
+        dt : float, optional
+            A common sampling period in seconds (instead of ``times``).
+        rng : Generator, int or None
+            Seed of the k-means++ seeding.
+        dof_names : sequence of str, optional
+            Names kept in the components.
+        max_iter, tol : int, float
+            EM stops when the relative log-likelihood change is below ``tol``.
+        prior_strength, prior_scale : float
+            The prior of :meth:`ProMP.fit`, from all the demonstrations' spread, per component.
+
+        Returns
+        -------
+        ProMPMixture
+            ``fit_info`` holds iterations, convergence, the log-likelihood, the
+            responsibilities and the demonstrations' durations.
+
+        Raises
+        ------
+        ValueError
+            ``n_components`` > demos or < 1, fewer distinct demos than components, a component
+            that collapses (empty), and the input errors of :meth:`ProMP.fit`.
+        """
+        prep = prepare(demos, basis, times, dt)
+        n = prep.stats.n_demos
+        nj = check_int(n_components, "n_components", low=1)
+        if nj > n:
+            raise ValueError(f"`n_components` must be <= the number of demos ({n}), got {nj}")
+        res = mixture_em(
+            prep.stats,
+            nj,
+            rng=check_rng(rng),
+            max_iter=check_int(max_iter, "max_iter", low=1),
+            tol=check_scalar(tol, "tol", low=0.0),
+            prior_strength=check_scalar(
+                prior_strength, "prior_strength", low=0.0, low_inclusive=False
+            ),
+            prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0, low_inclusive=False),
+        )
+        durations = [float(s) for s in prep.durations]
+        log_d = np.log(prep.durations)
+        dinfo = {
+            "durations": durations,
+            "duration_log_mean": float(log_d.mean()),
+            "duration_log_std": float(log_d.std(ddof=1)) if n > 1 else 0.0,
+        }
+        comps = tuple(
+            ProMP(
+                basis=basis,
+                weight_mean=res.coef[j, 0],
+                weight_cov=res.cov[j],
+                duration=float(np.mean(prep.durations)),
+                observation_noise=np.sqrt(res.noise_var[j]),
+                dof_names=None if dof_names is None else tuple(dof_names),
+                fit_info={
+                    "method": "mixture_em",
+                    "n_demos": float(res.responsibilities[:, j].sum()),
+                    **dinfo,
+                },
+            )
+            for j in range(nj)
+        )
+        info = {
+            "method": "mixture_em",
+            "n_demos": n,
+            "n_iter": res.n_iter,
+            "converged": res.converged,
+            "log_likelihood": float(res.log_likelihood[-1]),
+            "log_likelihood_history": res.log_likelihood.tolist(),
+            "responsibilities": res.responsibilities,
+            **dinfo,
+        }
+        return cls(comps, res.weights, info)
+
+    @classmethod
+    def select(
+        cls,
+        demos: Sequence[ArrayLike],
+        basis: Basis,
+        n_components: Sequence[int] = (1, 2, 3, 4),
+        *,
+        criterion: str = "cv",
+        n_folds: int = 5,
+        times: Sequence[ArrayLike] | None = None,
+        dt: float | None = None,
+        rng: np.random.Generator | int | None = None,
+        dof_names: Sequence[str] | None = None,
+    ) -> ProMPMixture:
+        """Choose ``n_components`` by held-out likelihood (``"cv"``) or ``"bic"``; fit it on all.
+
+        Parameters
+        ----------
+        demos : sequence of array_like
+            The demonstrations, as :meth:`fit`.
+        basis : GaussianBasis or VonMisesBasis
+            The basis of every component.
+        n_components : sequence of int
+            The candidates (each <= n_demos; for ``"cv"`` <= the demos of a training fold).
+        criterion : {"cv", "bic"}
+            ``"cv"``: mean held-out :meth:`demo_log_likelihood` over ``n_folds`` folds of the
+            demonstrations; ``"bic"``: the Bayesian information criterion with the demos as the
+            sample size (free parameters: means, covariances, noises, weights). A candidate
+            whose fit collapses a component scores ``-inf``.
+        n_folds : int
+            Folds of the cross-validation (<= n_demos).
+        times : sequence of array_like, optional
+            As :meth:`fit`.
+        dt : float, optional
+            As :meth:`fit`.
+        rng : Generator, int or None
+            Seeds the folds and every fit.
+        dof_names : sequence of str, optional
+            Names kept in the components.
+
+        Returns
+        -------
+        ProMPMixture
+            The best, refitted on all demonstrations; ``fit_info["selection"]`` holds each
+            candidate's score (higher is better; for BIC its negative).
+
+        Raises
+        ------
+        ValueError
+            A bad criterion, no candidates, or a candidate too large.
+        """
+        if criterion not in ("cv", "bic"):
+            raise ValueError(f"`criterion` must be 'cv' or 'bic', got {criterion!r}")
+        cands = [check_int(c, "n_components", low=1) for c in n_components]
+        if not cands:
+            raise ValueError("`n_components` must name at least one candidate")
+        ys = check_sequence(demos, "demos")
+        ts = None if times is None else check_sequence(times, "times")
+        n = len(ys)
+        gen = check_rng(rng)
+        scores: dict[int, float] = {}
+        if criterion == "bic":
+            for c in cands:
+                try:
+                    mix = cls.fit(ys, basis, c, times=ts, dt=dt, rng=gen, dof_names=dof_names)
+                except ComponentCollapseError:
+                    scores[c] = -np.inf
+                    continue
+                scores[c] = -mix._bic(n)
+        else:
+            nf = check_int(n_folds, "n_folds", low=2)
+            if nf > n:
+                raise ValueError(f"`n_folds` must be <= the number of demos ({n}), got {nf}")
+            folds = np.array_split(gen.permutation(n), nf)
+            for c in cands:
+                total = 0.0
+                for f in folds:
+                    held = set(f.tolist())
+                    train = [i for i in range(n) if i not in held]
+                    if c > len(train):
+                        raise ValueError(
+                            f"`n_components` candidate {c} exceeds a training fold's {len(train)} "
+                            "demos; use fewer folds or candidates"
+                        )
+                    try:
+                        mix = cls.fit(
+                            [ys[i] for i in train],
+                            basis,
+                            c,
+                            times=None if ts is None else [ts[i] for i in train],
+                            dt=dt,
+                            rng=gen,
+                        )
+                    except ComponentCollapseError:
+                        total = -np.inf
+                        break
+                    for i in f:
+                        ti = np.arange(len(ys[i])) * float(dt or 0.0) if ts is None else ts[i]
+                        total += mix.demo_log_likelihood(ys[i], ti)
+                scores[c] = total / n
+        best = max(scores, key=lambda c: scores[c])
+        out = cls.fit(ys, basis, best, times=ts, dt=dt, rng=gen, dof_names=dof_names)
+        info = dict(out.fit_info or {})
+        info["selection"] = {
+            "criterion": criterion,
+            "scores": {str(c): s for c, s in scores.items()},
+        }
+        return cls(out.components, out.weights, info)
+
+    def _bic(self, n_demos: int) -> float:
+        nw, d = self.components[0].n_weights, self.n_dofs
+        n_par = self.n_components * (nw + nw * (nw + 1) / 2 + d) + self.n_components - 1
+        ll = float((self.fit_info or {}).get("log_likelihood", np.nan))
+        return -2.0 * ll + n_par * math.log(n_demos)
+
+    # ---------------------------------------------------------------------- densities
+    def _component_log_likelihoods(self, positions: ArrayLike, times: ArrayLike) -> FloatArray:
+        return np.array([c.demo_log_likelihood(positions, times) for c in self.components])
+
+    def demo_log_likelihood(self, positions: ArrayLike, times: ArrayLike) -> float:
+        """Log-density of a held-out demonstration on its own clock (see ProMP's method).
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_steps, n_dofs)
+            The demonstration.
+        times : array_like, shape (n_steps,)
+            Its sample times (any start).
+
+        Returns
+        -------
+        float
+            ``log sum_j weights_j p_j(demo)``.
+        """
+        ll = self._component_log_likelihoods(positions, times)
+        with np.errstate(divide="ignore"):
+            return float(logsumexp(np.log(self.weights) + ll))
+
+    def responsibilities(self, positions: ArrayLike, times: ArrayLike) -> FloatArray:
+        """Posterior probability of each component for one demonstration.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_steps, n_dofs)
+            The demonstration.
+        times : array_like, shape (n_steps,)
+            Its sample times (any start).
+
+        Returns
+        -------
+        ndarray, shape (n_components,)
+            Probabilities summing to 1.
+        """
+        with np.errstate(divide="ignore"):
+            j = np.log(self.weights) + self._component_log_likelihoods(positions, times)
+        return np.exp(j - logsumexp(j))
+
+    def sample(
+        self, t: ArrayLike, n_samples: int, *, rng: np.random.Generator | int | None = None
+    ) -> FloatArray:
+        """Sample position trajectories: a component by its weight, then from it.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Times in seconds.
+        n_samples : int
+            Number of trajectories.
+        rng : Generator, int or None
+            Random source.
+
+        Returns
+        -------
+        ndarray, shape (n_samples, n_steps, n_dofs)
+            The samples, in the order drawn.
+        """
+        ns = check_int(n_samples, "n_samples", low=1)
+        gen = check_rng(rng)
+        who = gen.choice(self.n_components, size=ns, p=self.weights)
+        tt = check_times(t)
+        out = np.empty((ns, tt.shape[0], self.n_dofs))
+        for j in np.unique(who):  # components (a handful)
+            sel = np.flatnonzero(who == j)
+            out[sel] = self.components[j].sample(tt, sel.size, rng=gen)
+        return out
+
+    def moments(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Moment-matched position mean and std ``(n_steps, n_dofs)`` each, at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Times in seconds.
+
+        Returns
+        -------
+        tuple of ndarray
+            Mean and standard deviation of the mixture's positions per step and DoF.
+        """
+        means = np.stack([c.trajectory(t).position_mean for c in self.components])
+        var = np.stack([c.trajectory(t).position_std ** 2 for c in self.components])
+        w = self.weights[:, None, None]
+        mean = np.sum(w * means, 0)
+        second = np.sum(w * (var + means**2), 0)
+        return mean, np.sqrt(np.maximum(second - mean**2, 0.0))
+
+    # ---------------------------------------------------------------------- operations
+    def _reweighted(self, comps: Sequence[ProMP], log_ev: FloatArray) -> ProMPMixture:
+        with np.errstate(divide="ignore"):
+            j = np.log(self.weights) + log_ev
+        if not np.any(np.isfinite(j)):
+            raise ValueError("the observation has zero density under every component")
+        return ProMPMixture(tuple(comps), np.exp(j - logsumexp(j)), self.fit_info)
+
+    def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMPMixture:
+        """Condition every component on via-points; reweight by each one's evidence.
+
+        Parameters
+        ----------
+        via_points : sequence of ViaPoint
+            Unbatched via-points (see :meth:`ProMP.condition_on`).
+
+        Returns
+        -------
+        ProMPMixture
+            Conditioned components, weights ``prop. weights_j p_j(via-points)``.
+
+        Raises
+        ------
+        ValueError
+            Batched targets, or via-points with zero density under a component's exact rows.
+        """
+        if isinstance(via_points, ViaPoint):
+            via_points = [via_points]
+        vps = list(check_sequence(via_points, "via_points"))
+        log_ev = np.array([_via_evidence(c, vps) for c in self.components])
+        return self._reweighted([c.condition_on(vps) for c in self.components], log_ev)
+
+    def condition(
+        self,
+        t: float,
+        *,
+        position: ArrayLike | None = None,
+        velocity: ArrayLike | None = None,
+        position_std: ArrayLike = 0.0,
+        velocity_std: ArrayLike = 0.0,
+        dofs: Sequence[int | str] | None = None,
+    ) -> ProMPMixture:
+        """Condition on one via-point (see :meth:`condition_on`).
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        position, velocity : array_like, optional
+            Targets of the selected DoFs.
+        position_std, velocity_std : float or array_like
+            Their standard deviations.
+        dofs : sequence of int or str, optional
+            The DoFs the targets refer to.
+
+        Returns
+        -------
+        ProMPMixture
+            Conditioned and reweighted.
+        """
+        return self.condition_on(
+            [ViaPoint(t, position, velocity, position_std, velocity_std, dofs)]
+        )
+
+    def estimate_phase(
+        self,
+        positions: ArrayLike,
+        t: ArrayLike,
+        *,
+        dofs: Sequence[int | str] | None = None,
+        durations: ArrayLike | None = None,
+        n_candidates: int = 50,
+    ) -> PhaseEstimate:
+        """Duration posterior with the component marginalised (one shared candidate grid).
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_obs, n_selected)
+            Observed positions.
+        t : array_like, shape (n_obs,)
+            Their times since the onset, seconds.
+        dofs : sequence of int or str, optional
+            The observed DoFs.
+        durations : array_like, optional
+            Explicit candidate durations.
+        n_candidates : int
+            Size of the default grid.
+
+        Returns
+        -------
+        PhaseEstimate
+            As :meth:`ProMP.estimate_phase`, over the mixture.
+        """
+        lm, ls = duration_prior(self.fit_info or self.components[0].fit_info, self.duration)
+        if durations is None:
+            grid, lprior = candidate_grid(lm, ls, check_int(n_candidates, "n_candidates", low=1))
+        else:
+            grid = check_durations(durations)
+            lprior = prior_at(grid, lm, ls)
+        ests = [c.estimate_phase(positions, t, dofs=dofs, durations=grid) for c in self.components]
+        ll = np.stack([e.log_likelihoods for e in ests])  # (J, C)
+        with np.errstate(divide="ignore"):
+            joint = np.log(self.weights)[:, None] + ll
+        lik = logsumexp(joint, axis=0)  # (C,) mixture likelihood per candidate
+        total = lprior + lik
+        ev = float(logsumexp(total))
+        post = np.exp(total - ev)
+        best = int(np.argmax(post))
+        ph = self.components[0]._phase()
+        t_last = float(check_times(t)[-1])
+        zlast = float(ph.z(np.array([t_last * ph.duration / grid[best]]))[0])
+        return PhaseEstimate(
+            float(grid[best]), _ro(grid), _ro(post), ev, zlast, _ro(lik), _ro(lprior)
+        )
+
+    def condition_on_observation(
+        self,
+        positions: ArrayLike,
+        t: ArrayLike,
+        *,
+        dofs: Sequence[int | str] | None = None,
+        duration: float | None = None,
+    ) -> ProMPMixture:
+        """Retime every component to ``duration`` (default MAP) and condition on the samples.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_obs, n_selected)
+            Observed positions.
+        t : array_like, shape (n_obs,)
+            Their times since the onset, seconds.
+        dofs : sequence of int or str, optional
+            The observed DoFs.
+        duration : float, optional
+            Total duration; default the MAP of :meth:`estimate_phase`.
+
+        Returns
+        -------
+        ProMPMixture
+            Components conditioned as :meth:`ProMP.condition_on_observation`, weights updated
+            by each component's evidence at that duration.
+        """
+        if duration is None:
+            duration = self.estimate_phase(positions, t, dofs=dofs).duration
+        dur = check_scalar(duration, "duration", low=0.0, low_inclusive=False)
+        log_ev = np.array(
+            [
+                c.estimate_phase(positions, t, dofs=dofs, durations=[dur]).log_likelihoods[0]
+                for c in self.components
+            ]
+        )
+        comps = [
+            c.condition_on_observation(positions, t, dofs=dofs, duration=dur)
+            for c in self.components
+        ]
+        return self._reweighted(comps, log_ev)
+
+    # ---------------------------------------------------------------------- files
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data describing the mixture (``kind`` "promp-mixture").
+
+        Returns
+        -------
+        dict
+            Weights, the components' dicts and the fit information.
+        """
+        return {
+            "kind": "promp-mixture",
+            "weights": self.weights,
+            "components": [c.to_dict() for c in self.components],
+            "fit_info": self.fit_info,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ProMPMixture:
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            Output of :meth:`to_dict`.
+
+        Returns
+        -------
+        ProMPMixture
+            The mixture.
+        """
+        comps = d["components"]
+        if not isinstance(comps, list):
+            raise TypeError("`components` must be a list")
+        return cls(tuple(ProMP.from_dict(c) for c in comps), d["weights"], d.get("fit_info"))
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write a model file readable by :func:`promp.load`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file to write (JSON).
+        """
+        save_value(self.to_dict(), path)
+
+
+def save_value(body: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    """Write a model file holding ``body`` (a value's ``to_dict``) in promp's model format."""
+    from . import io
+
+    doc = {"format": io.FORMAT, "version": io.VERSION, "model": io._encode(body)}
+    tmp = f"{os.fspath(path)}.tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(doc, f, allow_nan=False)
+    os.replace(tmp, path)
+
+
+def _via_evidence(c: ProMP, vps: list[ViaPoint]) -> float:
+    """``log N(y | H mu, H Sigma H^T + R)`` of via-points under one component."""
+    rows, ys, var = [], [], []
+    d, k = c.n_dofs, c.n_basis
+    for i, vp in enumerate(vps):
+        if not isinstance(vp, ViaPoint):
+            raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
+        p0, p1 = c._features(c._check_t(vp.t, f"via_points[{i}].t"), 1)
+        idx = c._dof_index(vp.dofs, f"via_points[{i}].dofs")
+        for feat, target, std in (
+            (p0[0], vp.position, vp.position_std),
+            (p1[0], vp.velocity, vp.velocity_std),
+        ):
+            if target is None:
+                continue
+            tgt = np.atleast_1d(np.asarray(target, dtype=float))
+            if tgt.ndim != 1 or tgt.shape[0] != idx.size:
+                raise ValueError(
+                    f"`via_points[{i}]`: a mixture needs unbatched targets of {idx.size} value(s)"
+                )
+            h = np.zeros((idx.size, d, k))
+            h[np.arange(idx.size), idx, :] = feat
+            rows.append(h.reshape(idx.size, d * k))
+            ys.append(tgt)
+            var.append(np.broadcast_to(np.asarray(std, dtype=float) ** 2, (idx.size,)))
+    h_all = np.concatenate(rows)
+    s = h_all @ c.weight_cov @ h_all.T + np.diag(np.concatenate(var))
+    try:
+        return float(
+            gaussian.logpdf(np.concatenate(ys), h_all @ c.weight_mean, gaussian.symmetrize(s))
+        )
+    except ValueError:
+        raise ValueError(
+            "the via-points have no density under a component (exact targets where it has no "
+            "variance); give them a std > 0"
+        ) from None
