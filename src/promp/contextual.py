@@ -28,7 +28,7 @@ from . import gaussian
 from ._validation import check_array, check_int, check_rng, check_scalar, check_std
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
-from .mixture import ProMPMixture, mixture_em, prepare, save_value
+from .mixture import ProMPMixture, mixture_em_restarts, prepare, save_value
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .primitive import ProMP
 
@@ -152,6 +152,7 @@ class ContextualProMP:
         tol: float = 1e-7,
         prior_strength: float = 1.0,
         prior_scale: float = 0.1,
+        n_init: int = 1,
     ) -> ContextualProMP:
         """Learn the joint distribution of contexts and weights by EM.
 
@@ -175,6 +176,8 @@ class ContextualProMP:
             Names of the DoFs.
         max_iter, tol, prior_strength, prior_scale : int, float, float, float
             As :meth:`ProMPMixture.fit`.
+        n_init : int
+            EM runs from different seedings; the one of highest likelihood is kept.
 
         Returns
         -------
@@ -197,11 +200,12 @@ class ContextualProMP:
         nj = check_int(n_components, "n_components", low=1)
         if nj > n:
             raise ValueError(f"`n_components` must be <= the number of demos ({n}), got {nj}")
-        res = mixture_em(
+        res = mixture_em_restarts(
             prep.stats,
             nj,
+            check_int(n_init, "n_init", low=1),
+            check_rng(rng),
             contexts=ctx,
-            rng=check_rng(rng),
             max_iter=check_int(max_iter, "max_iter", low=1),
             tol=check_scalar(tol, "tol", low=0.0),
             prior_strength=check_scalar(

@@ -141,8 +141,8 @@ def kmeanspp(
     d2 = np.sum((x - centers[0]) ** 2, axis=1)
     for j in range(1, n):
         total = float(d2.sum())
-        if not total > 0:
-            raise ValueError(
+        if not total > 1e-20 * (float(np.sum(x * x)) + 1e-300):  # round-off of duplicates
+            raise ComponentCollapseError(
                 f"`n_components`={n}: only {j} distinct demonstrations to seed components from"
             )
         pick = int(rng.choice(x.shape[0], p=d2 / total))
@@ -334,6 +334,32 @@ def mixture_em(
     )
 
 
+def mixture_em_restarts(
+    stats: DemoStatistics, n_components: int, n_init: int, rng: np.random.Generator, **kw: Any
+) -> MixtureFit:
+    """The best (highest final log-likelihood) of ``n_init`` runs of :func:`mixture_em`.
+
+    Runs whose seeding or EM collapses a component are skipped; if all do, the last error
+    is raised.
+    """
+    best: MixtureFit | None = None
+    err: ComponentCollapseError | None = None
+    for _ in range(n_init):
+        try:
+            res = mixture_em(stats, n_components, rng=rng, **kw)
+        except ComponentCollapseError as exc:
+            err = exc
+            continue
+        if best is None or res.log_likelihood[-1] > best.log_likelihood[-1]:
+            best = res
+        if n_components == 1:  # deterministic: one run is all runs
+            break
+    if best is None:
+        assert err is not None
+        raise err
+    return best
+
+
 def _m_step(
     resp: FloatArray,
     m: FloatArray,
@@ -465,6 +491,7 @@ class ProMPMixture:
         tol: float = 1e-7,
         prior_strength: float = 1.0,
         prior_scale: float = 0.1,
+        n_init: int = 1,
     ) -> ProMPMixture:
         """Learn a mixture of ProMPs by EM (k-means++ seeding from ``rng``).
 
@@ -488,6 +515,8 @@ class ProMPMixture:
             EM stops when the relative log-likelihood change is below ``tol``.
         prior_strength, prior_scale : float
             The prior of :meth:`ProMP.fit`, from all the demonstrations' spread, per component.
+        n_init : int
+            EM runs from different seedings; the one of highest likelihood is kept.
 
         Returns
         -------
@@ -506,10 +535,11 @@ class ProMPMixture:
         nj = check_int(n_components, "n_components", low=1)
         if nj > n:
             raise ValueError(f"`n_components` must be <= the number of demos ({n}), got {nj}")
-        res = mixture_em(
+        res = mixture_em_restarts(
             prep.stats,
             nj,
-            rng=check_rng(rng),
+            check_int(n_init, "n_init", low=1),
+            check_rng(rng),
             max_iter=check_int(max_iter, "max_iter", low=1),
             tol=check_scalar(tol, "tol", low=0.0),
             prior_strength=check_scalar(
