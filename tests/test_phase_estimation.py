@@ -110,17 +110,26 @@ def test_map_duration_and_phase(model):
 
 
 def test_duration_prior_sources():
-    m, s = duration_prior({"durations": [1.0, 2.0, 4.0]}, 9.0)
+    d = [1.0, 2.0, 4.0]
+    m, s = duration_prior({"durations": d}, np.mean(d))
     assert_allclose(m, np.log(2.0))
-    assert_allclose(s, np.std(np.log([1.0, 2.0, 4.0]), ddof=1))
+    assert_allclose(s, np.std(np.log(d)))  # ML, as FitInfo
+    # a primitive retimed to twice its nominal duration: the prior moves with it
+    m2, _ = duration_prior({"durations": d}, 2 * np.mean(d))
+    assert_allclose(m2, np.log(4.0))
     assert duration_prior({"duration_log_mean": 0.3, "duration_log_std": 0.5}, 9.0) == (0.3, 0.5)
     assert duration_prior(None, 2.0) == (np.log(2.0), FALLBACK_LOG_STD)
-    assert duration_prior({"durations": [1.5]}, 2.0) == (np.log(1.5), MIN_LOG_STD)
+    assert duration_prior({"durations": [1.5]}, 1.5) == (np.log(1.5), MIN_LOG_STD)
 
     class Typed:  # a typed fit record (attributes) works like a dict
         durations = (1.0, 1.0)
 
-    assert duration_prior(Typed(), 3.0) == (0.0, MIN_LOG_STD)
+    assert duration_prior(Typed(), 1.0) == (0.0, MIN_LOG_STD)
+    info = promp.FitInfo.from_durations([1.0, 1.5])
+    assert_allclose(
+        duration_prior(info, 1.25),
+        (info.duration_log_mean, max(info.duration_log_std, MIN_LOG_STD)),
+    )
 
 
 def test_observation_longer_than_every_candidate(model):

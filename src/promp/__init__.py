@@ -11,9 +11,10 @@ from .control import (
     simulate,
 )
 from .dmp import DMP, DMPSimulation, simulate_dmp
+from .fitting import FitInfo
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
-from .learning import ConvergenceWarning
+from .learning import ConvergenceWarning, EMPrior
 from .mixture import ProMPMixture
 from .phase import LinearPhase, SpeedProfilePhase
 from .phase_estimation import PhaseEstimate, PhaseSupportError, recognize
@@ -33,6 +34,8 @@ __all__ = [
     "simulate_dmp",
     "ConditioningError",
     "ConvergenceWarning",
+    "EMPrior",
+    "FitInfo",
     "GaussianBasis",
     "LinearPhase",
     "ModelFileError",

@@ -28,6 +28,7 @@ from . import gaussian
 from ._validation import check_array, check_int, check_rng, check_scalar, check_std
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
+from .fitting import FitInfo, duration_distribution
 from .mixture import ProMPMixture, mixture_em_restarts, prepare, save_value
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .primitive import ProMP
@@ -220,7 +221,7 @@ class ContextualProMP:
         s_ww = res.cov + np.swapaxes(a, 1, 2) @ s_cw
         means = np.concatenate([res.ctx_mean, mu_w], axis=1)
         covs = np.block([[res.ctx_cov, s_cw], [np.swapaxes(s_cw, 1, 2), s_ww]])
-        log_d = np.log(prep.durations)
+        log_mean, log_std = duration_distribution(prep.durations)
         info = {
             "method": "contextual_em",
             "n_demos": n,
@@ -228,8 +229,8 @@ class ContextualProMP:
             "converged": res.converged,
             "log_likelihood": float(res.log_likelihood[-1]),
             "durations": prep.durations.tolist(),
-            "duration_log_mean": float(log_d.mean()),
-            "duration_log_std": float(log_d.std(ddof=1)) if n > 1 else 0.0,
+            "duration_log_mean": log_mean,
+            "duration_log_std": log_std,
         }
         return cls(
             basis=basis,
@@ -284,6 +285,14 @@ class ContextualProMP:
         h = np.exp(lh - logsumexp(lh))
         noise = self.observation_noise
 
+        fi = self.fit_info or {}
+        durs = fi.get("durations")
+        info = (
+            FitInfo.from_durations(durs, method=fi.get("method"), n_demos=fi.get("n_demos"))
+            if durs
+            else None
+        )
+
         def prim(mean: FloatArray, cov: FloatArray, nz: FloatArray | None) -> ProMP:
             return ProMP(
                 basis=self.basis,
@@ -292,7 +301,7 @@ class ContextualProMP:
                 phase=self.phase,
                 observation_noise=nz,
                 dof_names=self.dof_names,
-                fit_info=self.fit_info,
+                fit_info=info,
             )
 
         if not collapse:

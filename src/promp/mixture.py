@@ -41,6 +41,7 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .basis import Basis, check_basis
+from .fitting import FitInfo, duration_distribution
 from .learning import DemoStatistics, _flat, _residual_ss, _ridge_weights, _scale, demo_statistics
 from .phase_estimation import (
     PhaseEstimate,
@@ -547,12 +548,11 @@ class ProMPMixture:
             ),
             prior_scale=check_scalar(prior_scale, "prior_scale", low=0.0, low_inclusive=False),
         )
-        durations = [float(s) for s in prep.durations]
-        log_d = np.log(prep.durations)
+        log_mean, log_std = duration_distribution(prep.durations)
         dinfo = {
-            "durations": durations,
-            "duration_log_mean": float(log_d.mean()),
-            "duration_log_std": float(log_d.std(ddof=1)) if n > 1 else 0.0,
+            "durations": [float(s) for s in prep.durations],
+            "duration_log_mean": log_mean,
+            "duration_log_std": log_std,
         }
         comps = tuple(
             ProMP(
@@ -562,11 +562,14 @@ class ProMPMixture:
                 duration=float(np.mean(prep.durations)),
                 observation_noise=np.sqrt(res.noise_var[j]),
                 dof_names=None if dof_names is None else tuple(dof_names),
-                fit_info={
-                    "method": "mixture_em",
-                    "n_demos": float(res.responsibilities[:, j].sum()),
-                    **dinfo,
-                },
+                fit_info=FitInfo.from_durations(
+                    prep.durations,
+                    method="mixture_em",
+                    n_demos=int(np.sum(np.argmax(res.responsibilities, 1) == j)),
+                    n_iter=res.n_iter,
+                    converged=res.converged,
+                    noise_std=tuple(np.sqrt(res.noise_var[j]).tolist()),
+                ),
             )
             for j in range(nj)
         )

@@ -33,6 +33,7 @@ from scipy.special import logsumexp
 from . import gaussian
 from ._validation import check_array, check_int, check_times
 from ._validation import frozen_copy as _ro
+from .fitting import duration_distribution
 
 FloatArray = NDArray[np.float64]
 
@@ -103,8 +104,10 @@ def duration_prior(fit_info: Any, nominal: float) -> tuple[float, float]:
     """Log-normal prior ``(log_mean, log_std)`` of a primitive's total duration.
 
     Read from the fit record (``duration_log_mean`` and ``duration_log_std``, else the
-    demonstrations' ``durations``); without one, centred on the nominal duration with log-std
-    :data:`FALLBACK_LOG_STD`. The log-std is floored at :data:`MIN_LOG_STD`.
+    demonstrations' ``durations``) and rescaled by ``nominal / mean(durations)`` (the fit's
+    nominal duration is the mean duration, so a retimed primitive's prior moves with it);
+    without a record, centred on the nominal duration with log-std :data:`FALLBACK_LOG_STD`.
+    The log-std is floored at :data:`MIN_LOG_STD`.
 
     Parameters
     ----------
@@ -120,18 +123,20 @@ def duration_prior(fit_info: Any, nominal: float) -> tuple[float, float]:
 
     Examples
     --------
-    >>> m, s = duration_prior({"durations": [1.0, 1.0, 1.0]}, 2.0)
+    >>> m, s = duration_prior({"durations": [1.0, 1.0, 1.0]}, 1.0)
     >>> round(float(m), 6), s
     (0.0, 0.1)
     """
     mean, std = _info_get(fit_info, "duration_log_mean"), _info_get(fit_info, "duration_log_std")
+    durs = _info_get(fit_info, "durations")
+    known = durs is not None and len(durs) > 0 and bool(np.all(np.asarray(durs, dtype=float) > 0))
     if mean is None or std is None:
-        durs = _info_get(fit_info, "durations")
-        if durs is not None and len(durs) > 0 and np.all(np.asarray(durs, dtype=float) > 0):
-            logs = np.log(np.asarray(durs, dtype=float))
-            mean, std = float(logs.mean()), float(logs.std(ddof=1)) if logs.size > 1 else 0.0
+        if known:
+            mean, std = duration_distribution(durs)
         else:
             mean, std = float(np.log(nominal)), FALLBACK_LOG_STD
+    if known:  # the fit's nominal duration is the mean duration; a retimed primitive moves it
+        mean = float(mean) + float(np.log(nominal / np.mean(np.asarray(durs, dtype=float))))
     return float(mean), max(float(std), MIN_LOG_STD)
 
 
