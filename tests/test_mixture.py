@@ -137,7 +137,7 @@ def test_condition_reweights_by_evidence(mix):
         0.3, position=[0.8], velocity=[1.0], position_std=0.1, velocity_std=0.5, dofs=[0]
     )
     assert_allclose(q1.weights.sum(), 1.0)
-    with pytest.raises(ValueError, match="unbatched targets"):
+    with pytest.raises(ValueError, match="unbatched targets only"):
         mix.condition(0.5, position=np.zeros((2, 2)), position_std=0.1)
 
 

@@ -29,7 +29,8 @@ from ._validation import check_array, check_int, check_rng, check_scalar, check_
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
 from .fitting import FitInfo, duration_distribution
-from .mixture import ProMPMixture, mixture_em_restarts, prepare, save_value
+from .io import register_kind, save_model
+from .mixture import ProMPMixture, mixture_em_restarts, prepare
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .primitive import ProMP
 
@@ -372,4 +373,7 @@ class ContextualProMP:
         path : str or path-like
             The file to write (JSON).
         """
-        save_value(self.to_dict(), path)
+        save_model(self, path)
+
+
+register_kind("contextual-promp", ContextualProMP)

@@ -18,7 +18,6 @@ contexts), followed by a few Lloyd iterations, all drawn from ``rng``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -41,7 +40,9 @@ from ._validation import (
 )
 from ._validation import frozen_copy as _ro
 from .basis import Basis, check_basis
+from .conditioning import ViaPoint, flush_tiny, via_point_observations
 from .fitting import FitInfo, duration_distribution
+from .io import register_kind, save_model
 from .learning import DemoStatistics, _flat, _residual_ss, _ridge_weights, _scale, demo_statistics
 from .phase_estimation import (
     PhaseEstimate,
@@ -50,7 +51,7 @@ from .phase_estimation import (
     duration_prior,
     prior_at,
 )
-from .primitive import ProMP, ViaPoint, _flush_tiny
+from .primitive import ProMP
 
 FloatArray = NDArray[np.float64]
 
@@ -107,7 +108,7 @@ def prepare(
         key = np.round(z, 12).tobytes()
         if key not in keys:
             keys[key] = len(grids)
-            grids.append(_flush_tiny(basis(z)))
+            grids.append(flush_tiny(basis(z)))
         group[i] = keys[key]
     return Prepared(demo_statistics(grids, group, ys), spans, ys, zs)
 
@@ -991,53 +992,23 @@ class ProMPMixture:
         path : str or path-like
             The file to write (JSON).
         """
-        save_value(self.to_dict(), path)
-
-
-def save_value(body: dict[str, Any], path: str | os.PathLike[str]) -> None:
-    """Write a model file holding ``body`` (a value's ``to_dict``) in promp's model format."""
-    from . import io
-
-    doc = {"format": io.FORMAT, "version": io.VERSION, "model": io._encode(body)}
-    tmp = f"{os.fspath(path)}.tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(doc, f, allow_nan=False)
-    os.replace(tmp, path)
+        save_model(self, path)
 
 
 def _via_evidence(c: ProMP, vps: list[ViaPoint]) -> float:
     """``log N(y | H mu, H Sigma H^T + R)`` of via-points under one component."""
-    rows, ys, var = [], [], []
-    d, k = c.n_dofs, c.n_basis
-    for i, vp in enumerate(vps):
-        if not isinstance(vp, ViaPoint):
-            raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-        p0, p1 = c._features(c._check_t(vp.t, f"via_points[{i}].t"), 1)
-        idx = c._dof_index(vp.dofs, f"via_points[{i}].dofs")
-        for feat, target, std in (
-            (p0[0], vp.position, vp.position_std),
-            (p1[0], vp.velocity, vp.velocity_std),
-        ):
-            if target is None:
-                continue
-            tgt = np.atleast_1d(np.asarray(target, dtype=float))
-            if tgt.ndim != 1 or tgt.shape[0] != idx.size:
-                raise ValueError(
-                    f"`via_points[{i}]`: a mixture needs unbatched targets of {idx.size} value(s)"
-                )
-            h = np.zeros((idx.size, d, k))
-            h[np.arange(idx.size), idx, :] = feat
-            rows.append(h.reshape(idx.size, d * k))
-            ys.append(tgt)
-            var.append(np.broadcast_to(np.asarray(std, dtype=float) ** 2, (idx.size,)))
-    h_all = np.concatenate(rows)
-    s = h_all @ c.weight_cov @ h_all.T + np.diag(np.concatenate(var))
+    obs, _ = via_point_observations(vps, c.basis, c._phase(), c.n_dofs, c.dof_names, ())
+    if obs.value.ndim != 1:
+        raise ValueError("a mixture is conditioned on unbatched targets only")
+    h = obs.rows
+    s = gaussian.symmetrize(h @ c.weight_cov @ h.T + obs.noise)
     try:
-        return float(
-            gaussian.logpdf(np.concatenate(ys), h_all @ c.weight_mean, gaussian.symmetrize(s))
-        )
+        return float(gaussian.logpdf(obs.value, h @ c.weight_mean, s))
     except ValueError:
         raise ValueError(
             "the via-points have no density under a component (exact targets where it has no "
             "variance); give them a std > 0"
         ) from None
+
+
+register_kind("promp-mixture", ProMPMixture)
