@@ -249,6 +249,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="em: EM with a prior, also learns the observation noise (default); "
         "two_stage: least squares per demo, then mean and covariance",
     )
+    p.add_argument(
+        "--components",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="fit a mixture of N ProMPs by EM (default: 1, a single ProMP)",
+    )
+    p.add_argument(
+        "--seed", type=_seed, default=0, metavar="S", help="seed of a mixture's EM (default: 0)"
+    )
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser(
@@ -351,6 +361,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--title", help="figure title (default: the model file name)")
     p.set_defaults(func=_cmd_plot)
 
+    _add_predict_parser(sub, fmt)
+
     # `promp reproduce ...` is dispatched in `main` before parsing (its arguments belong to
     # promp.experiments.reproduce); registered here for the command list.
     sub.add_parser("reproduce", help=_REPRODUCE_HELP, add_help=False)
@@ -395,7 +407,13 @@ def _load_model(path: str) -> ProMP:
         raise CLIError(f"model file not found: {path!r}")
     if os.path.isdir(path):
         raise CLIError(f"{path!r} is a directory, not a model file")
-    return load(path)
+    model = load(path)
+    if not isinstance(model, ProMP):
+        raise CLIError(
+            f"{path!r} holds a {type(model).__name__}; this command needs a single ProMP "
+            "('promp predict' reads mixtures)"
+        )
+    return model
 
 
 def _unbatched(model: ProMP, path: str, what: str) -> None:
@@ -454,6 +472,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             "--time-column NAME or --dt DT"
         )
     basis = (GaussianBasis if args.basis == "gaussian" else VonMisesBasis)(args.n_basis)
+    if args.components > 1:
+        return _fit_mixture(args, data, basis)
     if many:
         _status(
             f"fitting {data.n_demos} demonstrations ({data.n_dofs} DoFs, {args.n_basis} "
@@ -705,6 +725,143 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+_PREDICT_EPILOG = f"""\
+Completes a partial recording (issue 12): estimates the movement's total duration from the
+observed part (printed on stderr), conditions the model on every observed sample, and writes
+the predicted mean and standard deviation of every DoF (observed or not) per step:
+columns t,<dof>_mean,<dof>_std,... on --steps times from 0 to the estimated duration.
+OBSERVED is read as in 'promp fit'; its DoF columns are matched to the model's DoF names (or
+give --dofs). Its times are seconds since the movement's onset. {_TIMES_HELP}
+
+examples:
+  promp predict reach.json first_half.csv -o completion.csv
+  promp predict handover.json human.csv -o robot.csv --columns hx,hy --steps 200
+  promp predict mixture.json partial.csv -o completion.csv --duration 2.5"""
+
+
+def _add_predict_parser(sub: Any, fmt: Any) -> None:
+    p = sub.add_parser(
+        "predict",
+        help="complete a partial recording (phase estimation + conditioning)",
+        description="Estimate the duration of a partially observed movement and predict its "
+        "rest and every unobserved DoF.",
+        epilog=_PREDICT_EPILOG,
+        formatter_class=fmt,
+    )
+    p.add_argument("model", metavar="MODEL", help="model file (a ProMP or a ProMP mixture)")
+    p.add_argument("observed", metavar="OBSERVED", help="the partial recording (.csv/.npy/.npz)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output .csv")
+    _add_demo_options(p)
+    p.add_argument(
+        "--dofs",
+        metavar="NAME_OR_INDEX,...",
+        help="the model DoFs the columns are (default: matched by name, else all)",
+    )
+    p.add_argument("--duration", type=_positive_float, metavar="T", help="known total duration (s)")
+    p.add_argument(
+        "--steps", type=_positive_int, default=100, metavar="M", help="output steps (default 100)"
+    )
+    p.set_defaults(func=_cmd_predict)
+
+
+def _fit_mixture(args: argparse.Namespace, data: Demonstrations, basis: Any) -> int:
+    from .mixture import ProMPMixture
+
+    if args.method != "em":
+        raise CLIError("--components needs --method em (a mixture is learned by EM)")
+    if args.components > data.n_demos:
+        raise CLIError(f"--components {args.components} exceeds the {data.n_demos} demonstrations")
+    assert data.times is not None
+    mix = ProMPMixture.fit(
+        list(data.demos),
+        basis,
+        args.components,
+        times=list(data.times),
+        rng=args.seed,
+        dof_names=data.dof_names,
+    )
+    mix.save(args.output)
+    info = mix.fit_info or {}
+    weights = ", ".join(f"{w:.3g}" for w in mix.weights)
+    print(
+        f"wrote {args.output}: {data.n_demos} demonstrations, {_dof_label(mix.components[0])}, "
+        f"mixture of {mix.n_components} (weights {weights}), {info.get('n_iter')} EM iterations"
+    )
+    return EXIT_OK
+
+
+def _cmd_predict(args: argparse.Namespace) -> int:
+    from .mixture import ProMPMixture
+
+    _check_output(args.output, (".csv",))
+    if not os.path.exists(args.model):
+        raise CLIError(f"model file not found: {args.model!r}")
+    model = load(args.model)
+    if not isinstance(model, (ProMP, ProMPMixture)):
+        raise CLIError(
+            f"{args.model!r} holds a {type(model).__name__}; predict needs a ProMP "
+            "or a ProMP mixture"
+        )
+    first = model if isinstance(model, ProMP) else model.components[0]
+    _unbatched(first, args.model, "predict")
+    data = _read(args, [args.observed])
+    if data.times is None:
+        raise CLIError(
+            f"{args.observed}: no sample times (no 't' or 'time' column); give "
+            "--time-column NAME or --dt DT"
+        )
+    y, t = data.demos[0], data.times[0]
+    if args.dofs is not None:
+        dofs: list[int | str] | None = _resolve_dofs(first, args.dofs)
+    elif data.dof_names is not None and first.dof_names is not None:
+        unknown = [n for n in data.dof_names if n not in first.dof_names]
+        if unknown:
+            raise CLIError(
+                f"{args.observed}: column {unknown[0]!r} is no DoF of the model "
+                f"({', '.join(first.dof_names)}); select columns with --columns or give --dofs"
+            )
+        dofs = list(data.dof_names)
+    else:
+        dofs = None
+    n_sel = first.n_dofs if dofs is None else len(dofs)
+    if y.shape[1] != n_sel:
+        raise CLIError(
+            f"{args.observed}: {y.shape[1]} DoF column(s), expected {n_sel} "
+            f"({_dof_label(first)}; select with --columns/--dofs)"
+        )
+    if args.duration is None:
+        est = model.estimate_phase(y, t, dofs=dofs)
+        duration = est.duration
+        spread = est.durations[est.posterior > 1e-3]
+        _status(
+            f"estimated duration {duration:.4g} s (posterior mass over {spread.min():.4g}.."
+            f"{spread.max():.4g} s; phase {est.phase:.3g} reached at t={t[-1]:.4g} s)"
+        )
+    else:
+        duration = args.duration
+        _status(f"duration {duration:.4g} s (given)")
+    cond = model.condition_on_observation(y, t, dofs=dofs, duration=duration)
+    if args.steps < 2:
+        raise CLIError(f"--steps must be >= 2, got {args.steps}")
+    grid = np.linspace(0.0, duration, args.steps)
+    if isinstance(cond, ProMP):
+        traj = cond.trajectory(grid)
+        mean, std = traj.position_mean, traj.position_std
+    else:
+        mean, std = cond.moments(grid)
+        _status("component weights " + ", ".join(f"{w:.3g}" for w in cond.weights))
+    names = first.dof_names or tuple(f"q{i}" for i in range(first.n_dofs))
+    table = np.concatenate([grid[:, None], np.stack([mean, std], axis=2).reshape(len(grid), -1)], 1)
+    header = ["t"] + [f"{n}_{k}" for n in names for k in ("mean", "std")]
+    import csv
+
+    with open(args.output, "w", newline="", encoding="utf-8") as f:
+        csv.writer(f).writerow(header)
+        np.savetxt(f, table, delimiter=",", fmt="%.12g")
+    print(f"wrote {args.output}: {args.steps} steps x {first.n_dofs} DoFs (mean, std)")
+    return EXIT_OK
+
+
 def _cmd_reproduce(argv: list[str]) -> int:
     name = "promp.experiments.reproduce"
     try:
@@ -773,7 +930,8 @@ def _run(args: list[str]) -> int:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_OK
     if ns.command is None:
         raise CLIError(
-            "choose a command: fit, info, condition, sample, plot or reproduce (see 'promp --help')"
+            "choose a command: fit, info, condition, sample, plot, predict or reproduce (see "
+            "'promp --help')"
         )
     return int(ns.func(ns))
 

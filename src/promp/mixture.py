@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,6 +32,7 @@ from scipy.special import logsumexp
 
 from . import gaussian
 from ._validation import (
+    PlausibilityWarning,
     check_array,
     check_int,
     check_rng,
@@ -822,7 +824,10 @@ class ProMPMixture:
             via_points = [via_points]
         vps = list(check_sequence(via_points, "via_points"))
         log_ev = np.array([_via_evidence(c, vps) for c in self.components])
-        return self._reweighted([c.condition_on(vps) for c in self.components], log_ev)
+        with warnings.catch_warnings():  # far from some components by design: they lose weight
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            comps = [c.condition_on(vps) for c in self.components]
+        return self._reweighted(comps, log_ev)
 
     def condition(
         self,
