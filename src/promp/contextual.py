@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 
 from . import gaussian
 from ._validation import check_array, check_int, check_rng, check_scalar, check_std
@@ -32,6 +31,7 @@ from .fitting import FitInfo, duration_distribution
 from .io import register_kind, save_model
 from .mixture import ProMPMixture, mixture_em_restarts, prepare
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
+from .phase_estimation import logsumexp
 from .primitive import ProMP
 
 FloatArray = NDArray[np.float64]

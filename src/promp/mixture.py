@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 
 from . import gaussian
 from ._validation import (
@@ -51,6 +50,7 @@ from .phase_estimation import (
     candidate_grid,
     check_durations,
     duration_prior,
+    logsumexp,
     prior_at,
 )
 from .primitive import ProMP
@@ -132,6 +132,7 @@ class MixtureFit:
     ctx_cov: FloatArray  # (J, n_context, n_context)
     responsibilities: FloatArray  # (N, J)
     log_likelihood: FloatArray  # (n_iter,)
+    log_posterior: FloatArray  # (n_iter,) the objective: log-likelihood plus log-prior
     n_iter: int
     converged: bool
 
@@ -235,12 +236,14 @@ def mixture_em(
     dd = np.arange(d)
     eye = np.eye(nw)
     hist: list[float] = []
+    lp_hist: list[float] = []
     converged = False
     it = 0
     for it in range(1, max_iter + 1):
         ll = np.empty((n, nj))
         m = np.empty((nj, n, nw))
         vs: list[list[FloatArray]] = []
+        lprior = 0.0  # the log-prior of fit_em per component (up to constants)
         for j in range(nj):  # components (a handful); demos sharing a grid are one product
             try:
                 cs = np.linalg.cholesky(cov[j])
@@ -251,6 +254,8 @@ def mixture_em(
                 ) from None
             cs_inv = sla.solve_triangular(cs, eye, lower=True)
             sig_inv = cs_inv.T @ cs_inv
+            lprior += -0.5 * nu0 * (2 * np.sum(np.log(np.diag(cs))) + float(np.sum(sig_inv * s0)))
+            lprior += float(np.sum(-(alpha0 + 1) * np.log(noise[j]) - beta0 / noise[j]))
             m0 = x @ coef[j]  # (N, nw) prior mean of each demo's weights
             rhs = m0 @ sig_inv + b_flat / np.repeat(noise[j], k)[None, :]
             u = _flat(
@@ -292,12 +297,22 @@ def mixture_em(
             ll[:, j] = -0.5 * (quad + logdet + stats.n_obs * d * np.log(2 * np.pi))
             if contexts is not None:
                 ll[:, j] += gaussian.logpdf(contexts, ctx_mean[j], ctx_cov[j])
+                cc = np.linalg.cholesky(ctx_cov[j])
+                lprior += (
+                    -0.5
+                    * nu0
+                    * (
+                        2 * np.sum(np.log(np.diag(cc)))
+                        + float(np.sum(sla.cho_solve((cc, True), s0c).diagonal()))
+                    )
+                )
         joint = np.log(weights)[None, :] + ll
         norm = logsumexp(joint, axis=1)
         resp = np.exp(joint - norm[:, None])
         total = float(norm.sum())
         hist.append(total)
-        if it > 1 and abs(total - hist[-2]) <= tol * (abs(total) + 1.0):
+        lp_hist.append(total + lprior)  # the objective EM increases
+        if it > 1 and abs(lp_hist[-1] - lp_hist[-2]) <= tol * (abs(lp_hist[-1]) + 1.0):
             converged = True
             break
         counts = resp.sum(0)
@@ -334,14 +349,25 @@ def mixture_em(
                 alpha0 + 0.5 * n_tot + 1
             )
     return MixtureFit(
-        weights, coef, cov, noise, ctx_mean, ctx_cov, resp, np.array(hist), it, converged
+        weights,
+        coef,
+        cov,
+        noise,
+        ctx_mean,
+        ctx_cov,
+        resp,
+        np.array(hist),
+        np.array(lp_hist),
+        it,
+        converged,
     )
 
 
 def mixture_em_restarts(
     stats: DemoStatistics, n_components: int, n_init: int, rng: np.random.Generator, **kw: Any
 ) -> MixtureFit:
-    """The best (highest final log-likelihood) of ``n_init`` runs of :func:`mixture_em`.
+    """The best (highest final log-posterior, EM's objective) of ``n_init`` runs of
+    :func:`mixture_em`.
 
     Runs whose seeding or EM collapses a component are skipped; if all do, the last error
     is raised.
@@ -354,7 +380,7 @@ def mixture_em_restarts(
         except ComponentCollapseError as exc:
             err = exc
             continue
-        if best is None or res.log_likelihood[-1] > best.log_likelihood[-1]:
+        if best is None or res.log_posterior[-1] > best.log_posterior[-1]:
             best = res
         if n_components == 1:  # deterministic: one run is all runs
             break

@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 
 from . import gaussian
 from ._validation import check_array, check_int, check_times
@@ -88,6 +87,17 @@ class PhaseEstimate:
     phase: float
     log_likelihoods: FloatArray
     log_prior: FloatArray
+
+
+def logsumexp(a: ArrayLike, axis: int | None = None) -> Any:
+    """``log sum exp(a)`` (over ``axis``), ``-inf`` for all ``-inf``; a lean scipy equivalent
+    (scipy's costs ~1 ms per call in its array-API layer, a recognition makes hundreds)."""
+    x = np.asarray(a, dtype=float)
+    top = np.max(x, axis=axis, keepdims=True)
+    top = np.where(np.isfinite(top), top, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(x - top), axis=axis, keepdims=True)) + top
+    return out.item() if axis is None else np.squeeze(out, axis=axis)
 
 
 # --------------------------------------------------------------------------- duration prior
@@ -238,32 +248,42 @@ def log_marginals(
                 chol = None
         except np.linalg.LinAlgError:
             chol = None
+    # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]]: its last row is
+    # (L^-1 b)^T, so the quadratic b^T M^-1 b needs no triangular solve. beta bounds b^T M^-1 b
+    # from above (M >= Sigma^-1, resp. M >= I), which keeps the border positive definite.
+    aug = np.empty((c, m + 1, m + 1))
     if chol is not None:
         ci = sla.solve_triangular(chol, np.eye(m), lower=True, check_finite=False)
-        prec = ci.T @ ci
+        prec = gaussian.symmetrize(ci.T @ ci)
         logdet_sigma = 2.0 * float(np.sum(np.log(np.diag(chol))))
-        big = np.broadcast_to(prec, (c, m, m)).copy()
-        v5 = big.reshape(c, s, k, s, k)
+        aug[:, :m, :m] = prec
+        v5 = aug[:, :m, :m].reshape(c, s, k, s, k)
         v5[:, dd, :, dd, :] += gram[None] / var_s[:, None, None, None]  # (s, C, K, K) view
         rhs = bvec
+        bound = np.einsum("cm,cm->c", rhs @ cov_ss, rhs)
     else:
         fac = gaussian.psd_factor(cov_ss)  # (m, m), zero columns where singular
         f3 = fac.reshape(s, k, m)
         gf = np.einsum("ckl,dlr->cdkr", gram, f3, optimize=True) / var_s[None, :, None, None]
-        big = np.einsum("dkr,cdks->crs", f3, gf, optimize=True)
-        big[:, np.arange(m), np.arange(m)] += 1.0
+        aug[:, :m, :m] = gaussian.symmetrize(np.einsum("dkr,cdks->crs", f3, gf, optimize=True))
+        aug[:, np.arange(m), np.arange(m)] += 1.0
         logdet_sigma = 0.0
         rhs = bvec @ fac
+        bound = np.einsum("cm,cm->c", rhs, rhs)
+    aug[:, :m, m] = rhs
+    aug[:, m, :m] = rhs
+    aug[:, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
     try:
-        lc = np.linalg.cholesky(gaussian.symmetrize(big))
+        lc = np.linalg.cholesky(aug)
     except np.linalg.LinAlgError:
         raise ValueError(
             "the observation's marginal covariance is not positive definite; the primitive's "
             "weight covariance or observation noise is degenerate"
         ) from None
-    sol = np.linalg.solve(lc, rhs[..., None])[..., 0]
+    sol = lc[:, m, :m]  # (L^-1 b)^T
     quad = quad0 - np.einsum("cm,cm->c", sol, sol)
-    logdet = logdet_r + logdet_sigma + 2.0 * np.sum(np.log(np.diagonal(lc, axis1=1, axis2=2)), 1)
+    diag = np.diagonal(lc, axis1=1, axis2=2)[:, :m]
+    logdet = logdet_r + logdet_sigma + 2.0 * np.sum(np.log(diag), axis=1)
     return -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
 
 

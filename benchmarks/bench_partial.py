@@ -1,0 +1,136 @@
+#!/usr/bin/env python
+"""Speed of the partial-observation operations of issue 12, on one core.
+
+Run from the repository root (``OMP_NUM_THREADS=1`` etc. are set here before numpy loads)::
+
+    PYTHONPATH=src python benchmarks/bench_partial.py            # prints a Markdown table
+    PYTHONPATH=src python benchmarks/bench_partial.py --quick    # fewer repeats, smaller EM
+
+Targets (the issue's):
+
+* ``estimate_phase`` over 50 candidate durations, 7-DoF 50-basis primitive, 300 observed
+  samples of 3 DoFs: <= 20 ms;
+* ``recognize`` over 30 LASA models (one per shape, 20 basis, 100 observed samples of 2 DoFs):
+  <= 50 ms;
+* ``ProMPMixture.fit`` at 200 demos x 7 DoFs x 1000 steps x 50 basis, 3 components: <= 3x one
+  ``ProMP.fit`` on the same data.
+
+Each cell is the median of repeated runs (``time.perf_counter``) after one warm-up; the EM row
+reports the ratio of medians and the iterations of both fits (EM iterations are the cost unit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
+    os.environ[_v] = "1"
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__)))
+from bench import make_data  # noqa: E402
+
+import promp  # noqa: E402
+
+
+def median_time(f, repeats: int) -> float:
+    """Median wall time of ``f()`` in seconds over ``repeats`` runs after one warm-up."""
+    f()
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def bench_estimate_phase(repeats: int) -> dict:
+    t, y = make_data(40, 7, 400, seed=1)
+    model = promp.ProMP.fit(list(y), promp.GaussianBasis(50), dt=t[1], max_iter=50)
+    obs_t = np.linspace(0.0, 0.5, 300)  # the first half, at the model's nominal duration
+    obs = model.mean_positions(obs_t)[:, :3]
+    sec = median_time(lambda: model.estimate_phase(obs, obs_t, dofs=[0, 1, 2]), repeats)
+    return {
+        "op": "estimate_phase: 50 candidates, 7 DoFs x 50 basis, 300 samples of 3 DoFs",
+        "median_ms": 1e3 * sec,
+        "target": "<= 20 ms",
+    }
+
+
+def bench_recognize(repeats: int) -> dict:
+    from promp.datasets import lasa_names, load_lasa
+
+    models = []
+    obs = None
+    for name in lasa_names():
+        shape = load_lasa(name)
+        demos = [y[::10] for y in shape.positions]
+        times = [t[::10] for t in shape.times]
+        models.append(promp.ProMP.fit(demos, promp.GaussianBasis(20), times=times))
+        if obs is None:
+            obs = (demos[0][:30], times[0][:30])  # 30 % of a demo (100 samples of 1000)
+    y, t = obs
+    sec = median_time(lambda: promp.recognize(models, y, t), repeats)
+    return {
+        "op": "recognize: 30 LASA models (20 basis), 30 samples of 2 DoFs",
+        "median_ms": 1e3 * sec,
+        "target": "<= 50 ms",
+    }
+
+
+def bench_mixture(repeats: int, quick: bool) -> dict:
+    n, d, steps, k = (60, 7, 300, 25) if quick else (200, 7, 1000, 50)
+    t, y = make_data(n, d, steps, seed=2)
+    demos = list(y)
+    b = promp.GaussianBasis(k)
+    fit_iters, mix_iters = [], []
+
+    def one():
+        fit_iters.append(promp.ProMP.fit(demos, b, dt=t[1]).fit_info.n_iter)
+
+    def mix():
+        mix_iters.append(promp.ProMPMixture.fit(demos, b, 3, dt=t[1], rng=0).fit_info["n_iter"])
+
+    a = median_time(one, repeats)
+    m = median_time(mix, repeats)
+    return {
+        "op": f"ProMPMixture.fit 3 components vs ProMP.fit: {n} demos x {d} DoFs x {steps} "
+        f"steps x {k} basis",
+        "median_ms": 1e3 * m,
+        "ratio": m / a,
+        "promp_fit_ms": 1e3 * a,
+        "iterations": (int(np.median(fit_iters)), int(np.median(mix_iters))),
+        "target": "<= 3x ProMP.fit",
+    }
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Run the three benchmarks and print a Markdown table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, a smaller EM size")
+    args = ap.parse_args(argv)
+    r = 3 if args.quick else 15
+    rows = [
+        bench_estimate_phase(r),
+        bench_recognize(r),
+        bench_mixture(1 if args.quick else 3, args.quick),
+    ]
+    print("| operation | median | target |")
+    print("|---|---|---|")
+    for row in rows:
+        cell = f"{row['median_ms']:.1f} ms"
+        if "ratio" in row:
+            cell += (
+                f" = {row['ratio']:.2f} x ProMP.fit ({row['promp_fit_ms']:.0f} ms; EM "
+                f"iterations {row['iterations'][0]} vs {row['iterations'][1]})"
+            )
+        print(f"| {row['op']} | {cell} | {row['target']} |")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
