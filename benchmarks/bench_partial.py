@@ -108,17 +108,27 @@ def bench_mixture(repeats: int, quick: bool) -> dict:
     }
 
 
+def dgemm_gflops() -> float:
+    """The machine's 1-thread dgemm rate now (1000 x 1000), a yardstick for shared machines."""
+    a = np.random.default_rng(0).standard_normal((1000, 1000))
+    sec = median_time(lambda: a @ a, 5)
+    return 2e9 / sec / 1e9
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     """Run the three benchmarks and print a Markdown table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, a smaller EM size")
     args = ap.parse_args(argv)
     r = 3 if args.quick else 15
+    print(f"dgemm (1000 x 1000, 1 thread): {dgemm_gflops():.1f} GFLOP/s at the start")
     rows = [
         bench_estimate_phase(r),
         bench_recognize(r),
         bench_mixture(1 if args.quick else 3, args.quick),
     ]
+    print(f"dgemm (1000 x 1000, 1 thread): {dgemm_gflops():.1f} GFLOP/s at the end")
+    print()
     print("| operation | median | target |")
     print("|---|---|---|")
     for row in rows:

@@ -225,3 +225,12 @@ def test_collapsing_component_is_an_error():
     m = np.zeros((2, 2, 1))
     with pytest.raises(ComponentCollapseError, match="component 1 is empty"):
         _m_step(resp, m, np.zeros((2, 1, 1)), np.ones((2, 1)), 0, np.eye(1), 1.0, None, None, None)
+
+
+def test_recognize_accepts_mixtures(data, mix):
+    demos, times, _ = data
+    single = promp.ProMP.fit(demos[:6], promp.GaussianBasis(6), times=times[:6])
+    y, t = demos[8][:20], times[8][:20]
+    post = promp.recognize([single, mix], y, t)
+    ev = np.array([m.estimate_phase(y, t).log_evidence for m in (single, mix)])
+    assert_allclose(post, np.exp(ev - logsumexp(ev)), rtol=1e-9)

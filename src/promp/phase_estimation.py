@@ -204,6 +204,87 @@ def basis_batch(basis: Any, z: FloatArray) -> FloatArray:
     return p
 
 
+def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
+    """Batched ``(ok, Sigma^-1, log|Sigma|)`` of covariances ``(M, m, m)`` by Cholesky.
+
+    ``ok`` is False where a covariance is singular or ill-conditioned (its smallest Cholesky
+    pivot squared below ``1e-9`` of its largest variance); those need the factor form.
+    """
+    n_mod, m = cov.shape[0], cov.shape[-1]
+    ok = np.ones(n_mod, dtype=bool)
+    chol = np.zeros_like(cov)
+    try:
+        chol[...] = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:  # rare: find the singular ones
+        for i in range(n_mod):
+            try:
+                chol[i] = np.linalg.cholesky(cov[i])
+            except np.linalg.LinAlgError:
+                ok[i] = False
+                chol[i] = np.eye(m)
+    piv = np.diagonal(chol, axis1=1, axis2=2)
+    top = np.max(np.diagonal(cov, axis1=1, axis2=2), axis=1)
+    ok &= (top > 0) & (np.min(piv, axis=1) ** 2 >= 1e-9 * np.where(top > 0, top, 1.0))
+    chol[~ok] = np.eye(m)
+    ci = sla.solve_triangular(chol, np.broadcast_to(np.eye(m), chol.shape), lower=True)
+    prec = gaussian.symmetrize(np.swapaxes(ci, 1, 2) @ ci)
+    return ok, prec, 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+
+
+def _bordered(
+    p: FloatArray,
+    y: FloatArray,
+    mean_c: FloatArray,
+    prec_c: FloatArray,
+    logdet_c: FloatArray,
+    cov_c: FloatArray,
+    var_c: FloatArray,
+) -> FloatArray:
+    """Log-marginals in precision form, every candidate with its own prior (see
+    :func:`log_marginals`): ``mean_c (C, s, K)``, ``prec_c``/``cov_c (C, m, m)``,
+    ``logdet_c (C,)`` = ``log|Sigma|``, ``var_c (C, s)``."""
+    c, n, k = p.shape
+    s = y.shape[1]
+    m = s * k
+    pt = np.swapaxes(p, 1, 2)
+    r = y[None] - p @ np.swapaxes(mean_c, 1, 2)  # (C, n, s)
+    gram = pt @ p  # (C, K, K)
+    b = (pt @ r) / var_c[:, None, :]  # (C, K, s)
+    rhs = np.swapaxes(b, 1, 2).reshape(c, m)  # DoF by DoF
+    quad0 = np.einsum("cnd,cnd->c", r, r / var_c[:, None, :])
+    logdet_r = n * np.sum(np.log(var_c), axis=1)
+    dd = np.arange(s)
+    # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
+    # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
+    # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it PD.
+    aug = np.empty((c, m + 1, m + 1))
+    aug[:, :m, :m] = prec_c
+    v5 = aug[:, :m, :m].reshape(c, s, k, s, k)  # a view (axes split)
+    v5[:, dd, :, dd, :] += gram[None] / var_c.T[:, :, None, None]  # (s, C, K, K)
+    bound = np.einsum("cm,cmn,cn->c", rhs, cov_c, rhs, optimize=True)
+    aug[:, :m, m] = rhs
+    aug[:, m, :m] = rhs
+    aug[:, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
+    lc = _cholesky(aug)
+    sol = lc[:, m, :m]  # (L^-1 b)^T
+    quad = quad0 - np.einsum("cm,cm->c", sol, sol)
+    diag = np.diagonal(lc, axis1=1, axis2=2)[:, :m]
+    logdet = logdet_r + logdet_c + 2.0 * np.sum(np.log(diag), axis=1)
+    out: FloatArray = -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
+    return out
+
+
+def _cholesky(a: FloatArray) -> FloatArray:
+    try:
+        out: FloatArray = np.linalg.cholesky(a)
+        return out
+    except np.linalg.LinAlgError:
+        raise ValueError(
+            "the observation's marginal covariance is not positive definite; the primitive's "
+            "weight covariance or observation noise is degenerate"
+        ) from None
+
+
 def log_marginals(
     p: FloatArray, y: FloatArray, mean_s: FloatArray, cov_ss: FloatArray, var_s: FloatArray
 ) -> FloatArray:
@@ -225,66 +306,47 @@ def log_marginals(
     Returns
     -------
     ndarray, shape (n_candidates,)
-        The log-densities (Woodbury identity, one batched Cholesky over the candidates).
+        The log-densities (Woodbury identity, one batched Cholesky over the candidates):
+        in precision form ``Sigma^-1 + blockdiag(G / var)`` when ``Sigma_SS`` is well
+        conditioned (the EM prior keeps it so), else in the factor form
+        ``I + L^T blockdiag(G / var) L`` (singular covariances allowed).
     """
     c, n, k = p.shape
     s = y.shape[1]
     m = s * k
+    ok, prec, logdet = precision_parts(cov_ss[None])
+    if ok[0]:
+        return _bordered(
+            p,
+            y,
+            np.broadcast_to(mean_s, (c, s, k)),
+            np.broadcast_to(prec[0], (c, m, m)),
+            np.broadcast_to(logdet, (c,)),
+            np.broadcast_to(cov_ss, (c, m, m)),
+            np.broadcast_to(var_s, (c, s)),
+        )
     r = y[None] - np.einsum("cnk,dk->cnd", p, mean_s, optimize=True)  # (C, n, s)
-    gram = np.swapaxes(p, 1, 2) @ p  # (C, K, K)
-    b = (np.swapaxes(p, 1, 2) @ r) / var_s  # (C, K, s)
-    bvec = np.swapaxes(b, 1, 2).reshape(c, m)  # DoF by DoF
+    gram = np.swapaxes(p, 1, 2) @ p
+    b = (np.swapaxes(p, 1, 2) @ r) / var_s
+    bvec = np.swapaxes(b, 1, 2).reshape(c, m)
     quad0 = np.einsum("cnd,cnd->c", r, r / var_s)
-    logdet_r = n * float(np.sum(np.log(var_s)))
-    dd = np.arange(s)
-    # Precision form M = Sigma^-1 + blockdiag(G / var) when Sigma_SS is well conditioned (the
-    # EM prior keeps it so); else the factor form I + L^T blockdiag(G / var) L (singular ok).
-    top = float(np.max(np.diag(cov_ss), initial=0.0))
-    chol = None
-    if top > 0:
-        try:
-            chol = np.linalg.cholesky(cov_ss)
-            if np.min(np.diag(chol)) ** 2 < 1e-9 * top:
-                chol = None
-        except np.linalg.LinAlgError:
-            chol = None
-    # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]]: its last row is
-    # (L^-1 b)^T, so the quadratic b^T M^-1 b needs no triangular solve. beta bounds b^T M^-1 b
-    # from above (M >= Sigma^-1, resp. M >= I), which keeps the border positive definite.
+    fac = gaussian.psd_factor(cov_ss)  # (m, m), zero columns where singular
+    f3 = fac.reshape(s, k, m)
+    gf = np.einsum("ckl,dlr->cdkr", gram, f3, optimize=True) / var_s[None, :, None, None]
     aug = np.empty((c, m + 1, m + 1))
-    if chol is not None:
-        ci = sla.solve_triangular(chol, np.eye(m), lower=True, check_finite=False)
-        prec = gaussian.symmetrize(ci.T @ ci)
-        logdet_sigma = 2.0 * float(np.sum(np.log(np.diag(chol))))
-        aug[:, :m, :m] = prec
-        v5 = aug[:, :m, :m].reshape(c, s, k, s, k)
-        v5[:, dd, :, dd, :] += gram[None] / var_s[:, None, None, None]  # (s, C, K, K) view
-        rhs = bvec
-        bound = np.einsum("cm,cm->c", rhs @ cov_ss, rhs)
-    else:
-        fac = gaussian.psd_factor(cov_ss)  # (m, m), zero columns where singular
-        f3 = fac.reshape(s, k, m)
-        gf = np.einsum("ckl,dlr->cdkr", gram, f3, optimize=True) / var_s[None, :, None, None]
-        aug[:, :m, :m] = gaussian.symmetrize(np.einsum("dkr,cdks->crs", f3, gf, optimize=True))
-        aug[:, np.arange(m), np.arange(m)] += 1.0
-        logdet_sigma = 0.0
-        rhs = bvec @ fac
-        bound = np.einsum("cm,cm->c", rhs, rhs)
+    aug[:, :m, :m] = gaussian.symmetrize(np.einsum("dkr,cdks->crs", f3, gf, optimize=True))
+    aug[:, np.arange(m), np.arange(m)] += 1.0
+    rhs = bvec @ fac
+    bound = np.einsum("cm,cm->c", rhs, rhs)  # M >= I
     aug[:, :m, m] = rhs
     aug[:, m, :m] = rhs
     aug[:, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-    try:
-        lc = np.linalg.cholesky(aug)
-    except np.linalg.LinAlgError:
-        raise ValueError(
-            "the observation's marginal covariance is not positive definite; the primitive's "
-            "weight covariance or observation noise is degenerate"
-        ) from None
-    sol = lc[:, m, :m]  # (L^-1 b)^T
+    lc = _cholesky(aug)
+    sol = lc[:, m, :m]
     quad = quad0 - np.einsum("cm,cm->c", sol, sol)
     diag = np.diagonal(lc, axis1=1, axis2=2)[:, :m]
-    logdet = logdet_r + logdet_sigma + 2.0 * np.sum(np.log(diag), axis=1)
-    return -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
+    logdet_all = n * float(np.sum(np.log(var_s))) + 2.0 * np.sum(np.log(diag), axis=1)
+    return -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
 
 
 def estimate(
@@ -460,13 +522,11 @@ def recognize(
         with np.errstate(divide="ignore"):
             lp = np.log(pr / pr.sum())
     ev = np.full(len(ms), -np.inf)
-    for i, m in enumerate(ms):
-        if lp[i] == -np.inf:
-            continue
+    n_cand = check_int(n_candidates, "n_candidates", low=1)
+    slow = _batched_evidence(ms, lp, positions, t, dofs, n_cand, ev)
+    for i in slow:  # mixtures, singular or batched primitives: their own estimate_phase
         try:
-            ev[i] = m.estimate_phase(
-                positions, t, dofs=dofs, n_candidates=n_candidates
-            ).log_evidence
+            ev[i] = ms[i].estimate_phase(positions, t, dofs=dofs, n_candidates=n_cand).log_evidence
         except PhaseSupportError:
             continue
     if not np.any(np.isfinite(ev)):
@@ -476,3 +536,71 @@ def recognize(
         )
     joint = lp + ev
     return np.exp(joint - logsumexp(joint))
+
+
+def _batched_evidence(
+    ms: list[Any],
+    lp: FloatArray,
+    positions: ArrayLike,
+    t: ArrayLike,
+    dofs: Sequence[int | str] | None,
+    n_candidates: int,
+    ev: FloatArray,
+) -> list[int]:
+    """Fill ``ev`` with the log-evidence of every plain primitive, all models sharing a basis
+    in one basis evaluation and one batched Cholesky (the same numbers as ``estimate_phase``);
+    return the indices left to ``estimate_phase``."""
+    slow: list[int] = []
+    groups: dict[tuple[Any, int], list[tuple[int, Any, Any, Any, FloatArray, FloatArray]]] = {}
+    for i, m in enumerate(ms):
+        if lp[i] == -np.inf:
+            continue
+        noise = getattr(m, "observation_noise", None)
+        if (
+            not hasattr(m, "weight_cov")
+            or len(getattr(m, "batch_shape", ())) > 0
+            or noise is None
+            or np.any(noise <= 0)
+        ):
+            slow.append(i)
+            continue
+        idx = m._dof_index(dofs, "dofs")
+        y, tt = check_observation(positions, t, idx.size)
+        phase = m._phase()
+        cand, lprior = candidate_grid(*duration_prior(m.fit_info, phase.duration), n_candidates)
+        if not m.basis.periodic:
+            live = cand >= tt[-1] * (1.0 - 1e-12)
+            if not np.any(live):
+                continue  # cannot cover the observation: probability 0
+            cand, lprior = cand[live], lprior[live]
+            z = np.minimum(phases_for(phase, tt, cand), 1.0)
+        else:
+            z = phases_for(phase, tt, cand)
+        groups.setdefault((m.basis, idx.size), []).append((i, m, idx, (y, tt), z, lprior))
+    for (basis, _), members in groups.items():
+        k = basis.n_basis
+        cols = [
+            (idx[:, None] * k + np.arange(k)[None, :]).ravel() for _, _, idx, _, _, _ in members
+        ]
+        cov = np.stack(
+            [
+                mm.weight_cov[np.ix_(c, c)]
+                for (_, mm, _, _, _, _), c in zip(members, cols, strict=True)
+            ]
+        )
+        ok, prec, logdet = precision_parts(cov)
+        use = [j for j in range(len(members)) if ok[j]]
+        slow += [members[j][0] for j in range(len(members)) if not ok[j]]
+        if not use:
+            continue
+        y, tt = members[use[0]][3]
+        counts = np.array([members[j][4].shape[0] for j in use])
+        z = np.concatenate([members[j][4] for j in use])
+        p = basis_batch(basis, z)
+        rep = np.repeat(np.arange(len(use)), counts)
+        means = np.stack([members[j][1].weight_mean.reshape(-1, k)[members[j][2]] for j in use])
+        var = np.stack([members[j][1].observation_noise[members[j][2]] ** 2 for j in use])
+        ll = _bordered(p, y, means[rep], prec[use][rep], logdet[use][rep], cov[use][rep], var[rep])
+        for a, part in zip(use, np.split(ll, np.cumsum(counts)[:-1]), strict=True):
+            ev[members[a][0]] = logsumexp(members[a][5] + part)
+    return slow
