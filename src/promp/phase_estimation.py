@@ -276,7 +276,7 @@ def _bordered(
 
 def _cholesky(a: FloatArray) -> FloatArray:
     try:
-        out: FloatArray = np.linalg.cholesky(a)
+        out: FloatArray = np.linalg.cholesky(a).astype(np.float64, copy=False)
         return out
     except np.linalg.LinAlgError:
         raise ValueError(
