@@ -121,7 +121,7 @@ def run_recognition(quick: bool, shapes: dict) -> dict:
     names = [n for n in shapes if not n.startswith("Multi")][:4] if quick else list(shapes)
     basis = promp.GaussianBasis(20)
     full = {n: promp.ProMP.fit(shapes[n][0], basis, times=shapes[n][1]) for n in names}
-    fr = (0.1, 0.3, 1.0) if quick else (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
+    fr = (0.1, 0.3, 1.0) if quick else (0.1, 0.2, 0.3, 0.5, 1.0)
     hit_p = np.zeros((0, len(fr)))
     hit_d = np.zeros((0, len(fr)))
     folds = [(n, i) for n in names for i in range(len(shapes[n][0]))]
@@ -139,9 +139,9 @@ def run_recognition(quick: bool, shapes: dict) -> dict:
         row_p, row_d = [], []
         for f in fr:
             m = max(2, int(round(f * len(ts[i]))))
-            pick = np.unique(np.linspace(0, m - 1, min(m, 20)).astype(int))  # <= 20 samples
+            pick = np.unique(np.linspace(0, m - 1, min(m, 15)).astype(int))  # <= 15 samples
             obs, obs_t = ys[i][pick], ts[i][pick]
-            post = promp.recognize([models[k] for k in order], obs, obs_t, n_candidates=25)
+            post = promp.recognize([models[k] for k in order], obs, obs_t, n_candidates=20)
             row_p.append(order[int(np.argmax(post))] == n)
             best, label = np.inf, None
             for k in names:
@@ -241,7 +241,7 @@ def run_multimodels(quick: bool, shapes: dict) -> dict:
             zs = [(tt - tt[0]) / (tt[-1] - tt[0]) for tt in tr_t]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                mp.imitate(zs, tr_y)
+                mp.imitate(zs, tr_y, n_iter=100)
             z = (t - t[0]) / (t[-1] - t[0])
             phi = mp._rbfs_nd_sequence(z)  # (2K, 2n), DoF-major columns
             mean = phi.T @ mp.weight_mean
@@ -350,8 +350,8 @@ def write_doc(res: dict, path: str, fig_paths: list[str], seconds: float) -> Non
         "",
         f"{rc['n_shapes']} shapes, leave-one-demo-out ({rc['n_folds']} folds; the held-out "
         "demo's shape is refitted on its other demos, 20 basis functions, demos subsampled to "
-        "100 steps). `promp.recognize` sees at most 20 samples of the observed prefix and its "
-        "times since onset (25 candidate durations per model); the baseline is a 1-nearest-"
+        "100 steps). `promp.recognize` sees at most 15 samples of the observed prefix and their "
+        "times since onset (20 candidate durations per model); the baseline is a 1-nearest-"
         "neighbour under dependent multivariate DTW (`dtaidistance.dtw_ndim`, C library) between "
         "the observed prefix and the same-fraction prefix of every training demo, so it is told "
         "how much of the movement it sees.",
@@ -388,8 +388,9 @@ def write_doc(res: dict, path: str, fig_paths: list[str], seconds: float) -> Non
         f"{', '.join(mm['names'])}, leave-one-demo-out ({mm['n_folds']} folds), 20 basis "
         "functions, demos subsampled to 100 steps. Held-out log-likelihood per scalar sample "
         "(`demo_log_likelihood`: the demo on its own clock, phase-normalised; "
-        "movement_primitives: the dense Gaussian of its `imitate` weight distribution with its "
-        "own noise variance). Shape metrics (similaritymeasures: DTW, discrete Frechet, area "
+        "movement_primitives: the dense Gaussian of its `imitate` weight distribution (EM, at "
+        "most 100 iterations) with its own noise variance). Shape metrics (similaritymeasures: "
+        "DTW, discrete Frechet, area "
         "between curves; mm, lower is better) of the reproduction after observing the first "
         "10 % of the held-out demo (promp: `condition_on_observation` at the known phase, a "
         "mixture's most probable component afterwards; movement_primitives: `condition_position` "
@@ -429,7 +430,14 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--quick", action="store_true", help="a tiny configuration (tests)")
     ap.add_argument("--out", default="docs/partial_observations.md")
     ap.add_argument("--figures", default="docs/figures")
+    ap.add_argument("--cache", help="JSON file keeping finished experiments (resume a run)")
     args = ap.parse_args(argv)
+    import json
+
+    cached: dict = {}
+    if args.cache and os.path.exists(args.cache):
+        with open(args.cache, encoding="utf-8") as f:
+            cached = json.load(f)
     start = time.perf_counter()
     shapes = _lasa(10, args.quick)
     res = {}
@@ -439,13 +447,27 @@ def main(argv: list[str] | None = None) -> dict:
         ("contextual", lambda: run_contextual(args.quick)),
         ("multi", lambda: run_multimodels(args.quick, shapes)),
     ):
+        if key in cached:
+            res[key] = {
+                k: np.asarray(v) if isinstance(v, list) and k != "rows" and k != "names" else v
+                for k, v in cached[key].items()
+            }
+            continue
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", promp.PlausibilityWarning)
             res[key] = fn()
-        print(f"{key}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+        res[key]["seconds"] = time.perf_counter() - t0
+        print(f"{key}: {res[key]['seconds']:.1f} s", file=sys.stderr, flush=True)
+        if args.cache:
+            cached[key] = {
+                k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in res[key].items()
+            }
+            with open(args.cache, "w", encoding="utf-8") as f:
+                json.dump(cached, f)
     paths = figures(res, args.figures)
-    write_doc(res, args.out, paths, time.perf_counter() - start)
+    total = sum(float(r.get("seconds", 0.0)) for r in res.values())
+    write_doc(res, args.out, paths, total or time.perf_counter() - start)
     print(f"wrote {args.out}", file=sys.stderr)
     return res
 
