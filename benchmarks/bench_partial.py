@@ -13,7 +13,7 @@ Targets (the issue's):
 * ``recognize`` over 30 LASA models (one per shape, 20 basis, 100 observed samples of 2 DoFs):
   <= 50 ms;
 * ``ProMPMixture.fit`` at 200 demos x 7 DoFs x 1000 steps x 50 basis, 3 components: <= 3x one
-  ``ProMP.fit`` on the same data.
+  ``ProMP.fit`` on the same data (three patterns: ``bench.make_data`` with three seeds).
 
 Each cell is the median of repeated runs (``time.perf_counter``) after one warm-up; the EM row
 reports the ratio of medians and the iterations of both fits (EM iterations are the cost unit).
@@ -84,8 +84,10 @@ def bench_recognize(repeats: int) -> dict:
 
 def bench_mixture(repeats: int, quick: bool) -> dict:
     n, d, steps, k = (60, 7, 300, 25) if quick else (200, 7, 1000, 50)
-    t, y = make_data(n, d, steps, seed=2)
-    demos = list(y)
+    # three patterns (a mixture's use case): the reference generator with three seeds
+    sizes = (n - 2 * (n // 3), n // 3, n // 3)
+    demos = [yy for i, m in enumerate(sizes) for yy in make_data(m, d, steps, seed=2 + i)[1]]
+    t = np.linspace(0.0, 1.0, steps)
     b = promp.GaussianBasis(k)
     fit_iters, mix_iters = [], []
 
