@@ -254,7 +254,12 @@ def run_multimodels(quick: bool, shapes: dict) -> dict:
             for k in range(0, n_obs, max(1, n_obs // 5)):  # sequential = joint for Gaussians
                 cond = cond.condition_position(y[k], y_cov=mp.variance * np.eye(2), t=z[k])
             _shape_metrics(out["movement_primitives"], cond.mean_trajectory(z), y, sm)
-    summary = {c: {k: float(np.mean(v)) for k, v in d.items()} for c, d in out.items()}
+    summary = {}
+    for c, d in out.items():
+        ll = np.asarray(d["ll"])
+        summary[c] = {k: float(np.mean(v)) for k, v in d.items() if k != "ll"}
+        summary[c]["ll"] = float(np.mean(ll[np.isfinite(ll)])) if np.any(np.isfinite(ll)) else None
+        summary[c]["ll_inf"] = int(np.sum(~np.isfinite(ll)))
     return {"names": names, "summary": summary, "n_folds": len(out["ProMP (1)"]["ll"])}
 
 
@@ -394,15 +399,18 @@ def write_doc(res: dict, path: str, fig_paths: list[str], seconds: float) -> Non
         "between curves; mm, lower is better) of the reproduction after observing the first "
         "10 % of the held-out demo (promp: `condition_on_observation` at the known phase, a "
         "mixture's most probable component afterwards; movement_primitives: `condition_position` "
-        "on 5 of those samples with its noise variance).",
+        "on 5 of those samples with its noise variance). movement_primitives' held-out density is "
+        "zero (-inf) because `imitate`'s noise variance is far below its own residuals (see "
+        "[lasa.md](lasa.md)).",
         "",
-        "| model | held-out log-lik / sample | DTW | Frechet | area |",
+        "| model | held-out log-lik / sample (mean) | DTW | Frechet | area |",
         "|---|---|---|---|---|",
     ]
     for name, d in mm["summary"].items():
-        lines.append(
-            f"| {name} | {d['ll']:.3f} | {d['dtw']:.1f} | {d['frechet']:.2f} | {d['area']:.1f} |"
-        )
+        ll = "n/a" if d["ll"] is None else f"{d['ll']:.3f}"
+        if d["ll_inf"]:
+            ll += f" ({d['ll_inf']} of {mm['n_folds']} folds -inf, left out)"
+        lines.append(f"| {name} | {ll} | {d['dtw']:.1f} | {d['frechet']:.2f} | {d['area']:.1f} |")
     lines += [
         "",
         "## Method notes",
@@ -419,6 +427,8 @@ def write_doc(res: dict, path: str, fig_paths: list[str], seconds: float) -> Non
         "- `ProMPMixture.fit` is the exact EM of a mixture of ProMPs with the weights latent; "
         "each component keeps `ProMP.fit`'s prior from the whole data's spread. "
         "`ContextualProMP.fit` is the same EM with a context-dependent mean per component.",
+        '- Speed (`benchmarks/bench_partial.py`): see the section "Partial observations '
+        '(issue 12)" of [benchmarks.md](benchmarks.md).',
     ]
     with open(path, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")

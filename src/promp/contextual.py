@@ -173,7 +173,7 @@ class ContextualProMP:
         dt : float, optional
             A common sampling period (instead of ``times``).
         rng : Generator, int or None
-            Seed of the k-means++ seeding over the contexts.
+            Seed of the k-means++ seeding over the contexts and weights.
         dof_names : sequence of str, optional
             Names of the DoFs.
         max_iter, tol, prior_strength, prior_scale : int, float, float, float

@@ -12,8 +12,9 @@ covariances and noises. Every component keeps the MAP prior that one :meth:`prom
 all the demonstrations uses (``S0`` from the whole data's spread), so a component with few
 demonstrations still generalises; with one component the EM is exactly that fit.
 
-Seeding is k-means++ (Arthur and Vassilvitskii 2007) on the demonstrations' ridge weights (or
-contexts), followed by a few Lloyd iterations, all drawn from ``rng``.
+Seeding is k-means++ (Arthur and Vassilvitskii 2007) on the demonstrations' ridge weights (for
+a contextual model: on the standardised contexts and weights together), followed by a few
+Lloyd iterations, all drawn from ``rng``.
 """
 
 from __future__ import annotations
@@ -200,7 +201,7 @@ def mixture_em(
         s0c = np.diag((prior_scale**2) * c_var)
         reg = np.diag(np.concatenate([1e-6 * c_var, [0.0]]))
     w_ridge = _ridge_weights(stats, ridge)  # (N, nw)
-    # ---- seeding: k-means++ on the weights (mixtures) or the contexts (contextual models)
+    # ---- seeding: k-means++ on the weights (mixtures), with the contexts (contextual models)
     labels: NDArray[np.intp]
     if nj == 1:
         labels = np.zeros(n, dtype=np.intp)
@@ -208,7 +209,10 @@ def mixture_em(
         if contexts is None:
             feats = w_ridge / np.repeat(scale, k)[None, :]
         else:
-            feats = (contexts - contexts.mean(0)) / np.sqrt(c_var)
+            # the joint [context, weights], each standardised (the weights carry how the
+            # movement changes with the context)
+            wz = (w_ridge - w_ridge.mean(0)) / np.maximum(w_ridge.std(0), 1e-300)
+            feats = np.concatenate([(contexts - contexts.mean(0)) / np.sqrt(c_var), wz], axis=1)
         labels = kmeanspp(feats, nj, rng)
     resp = np.zeros((n, nj))
     resp[np.arange(n), labels] = 1.0
