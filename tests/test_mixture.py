@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from scipy.special import logsumexp
 
 import promp
-from promp.mixture import ComponentCollapseError, _m_step
+from promp.mixture_em import ComponentCollapseError, _m_step
 
 
 def _clusters(rng: np.random.Generator, n_per: int = 6, n_steps: int = 50):

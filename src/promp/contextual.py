@@ -29,7 +29,8 @@ from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
 from .fitting import FitInfo, duration_distribution
 from .io import register_kind, save_model
-from .mixture import ProMPMixture, mixture_em_restarts, prepare
+from .mixture import ProMPMixture
+from .mixture_em import mixture_em_restarts, prepare
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .phase_estimation import logsumexp
 from .primitive import ProMP
