@@ -48,10 +48,15 @@ _EXPORTS: dict[str, str] = {
     "OrientationTrajectory": ".orientation",
     "TaskConditioning": ".task_space",
     "TaskTrajectory": ".task_space",
+    "ProMPMixture": ".mixture",
+    "ContextualProMP": ".contextual",
+    "PhaseEstimate": ".phase_estimation",
+    "PhaseSupportError": ".phase_estimation",
+    "recognize": ".phase_estimation",
 }
 
 # modules that register a model-file kind with promp.io (imported before `promp.load` runs)
-_MODEL_KINDS: tuple[str, ...] = (".primitive", ".orientation")
+_MODEL_KINDS: tuple[str, ...] = (".primitive", ".orientation", ".mixture", ".contextual")
 
 __all__ = [*_EXPORTS, "__version__"]
 
