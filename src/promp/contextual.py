@@ -20,10 +20,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._lazy import lazy_module
 from ._validation import check_array, check_int, check_rng, check_scalar, check_std
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
@@ -34,6 +34,8 @@ from .mixture_em import mixture_em_restarts, prepare
 from .phase import LinearPhase, Phase, check_phase, phase_from_dict
 from .phase_estimation import logsumexp
 from .primitive import ProMP
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

@@ -27,10 +27,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._lazy import lazy_module
 from ._validation import check_array, check_scalar, check_sequence, check_times
 from .basis import Basis, check_basis
 from .conditioning import flush_tiny
@@ -40,6 +40,8 @@ from .learning.statistics import flat as _flat
 from .learning.statistics import residual_ss as _residual_ss
 from .learning.two_stage import centred_ridge_weights as _ridge_weights
 from .phase_estimation import logsumexp
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 

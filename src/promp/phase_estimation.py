@@ -26,13 +26,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._lazy import lazy_module
 from ._validation import check_array, check_int, check_times
 from ._validation import frozen_copy as _ro
 from .fitting import duration_distribution
+
+sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
 FloatArray = NDArray[np.float64]
 
