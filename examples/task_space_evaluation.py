@@ -1,4 +1,8 @@
-"""Evaluate task-space conditioning and orientation ProMPs; write docs/task_space.md and figures.
+"""
+Task-space conditioning and orientation ProMPs: the evaluation
+==============================================================
+
+Evaluates task-space conditioning and orientation ProMPs; writes docs/task_space.md and figures.
 
 1. Reachable Cartesian targets on the 7-DoF MuJoCo arm: the end-effector error of the
    conditioned mean, the iterations, and the spread of the samples' end-effector positions
