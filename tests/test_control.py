@@ -207,20 +207,21 @@ def test_demos_from_one_start_point_give_finite_gains_and_95_percent_band() -> N
         assert np.all(np.abs(frac - 0.9545) < 0.02), frac
 
 
-def test_regularization_bounds_the_gains() -> None:
-    """Without regularisation a zero start variance blows the gain up; with it, it is bounded."""
+def test_exact_start_needs_no_regularization() -> None:
+    """A zero start variance: any `regularization` (it only shapes the reference split) gives
+    finite gains, a one-step map of bounded size and the same accurate closed loop."""
     b = promp.GaussianBasis(8)
-    cov = np.eye(8) * 0.1
-    p = promp.ProMP(basis=b, weight_mean=np.zeros(8), weight_cov=cov, duration=1.0)
+    p = promp.ProMP(basis=b, weight_mean=np.zeros(8), weight_cov=np.eye(8) * 0.1, duration=1.0)
     c0 = p.condition(0.0, position=[0.0], velocity=[0.0])  # exact start: Sigma_0 = 0
     dist = c0.trajectory(_grid(0.01))
-    gains = {}
-    for reg in (1e-4, 1e-12):
+    var = np.diagonal(dist.cov, axis1=1, axis2=2)
+    for reg in (1e-4, 1e-12, None):
         ctl = FeedbackController.from_trajectory(dist, regularization=reg)
         assert np.all(np.isfinite(ctl.K))
-        gains[reg] = np.abs(ctl.K[1:10]).max()
-    # measured: ~77 with 1e-4 against ~9.5e5 with 1e-12
-    assert gains[1e-4] < 200 < 1e4 < gains[1e-12]
+        size = np.abs(ctl.K[:, 0, 0]) * ctl.dt**2 + np.abs(ctl.K[:, 0, 1]) * ctl.dt
+        assert size.max() < 2.0  # measured 1.35: no step moves the state by twice its deviation
+        cl = np.diagonal(closed_loop_moments(ctl).cov, axis1=1, axis2=2)
+        assert (np.abs(cl - var)[2:].max(axis=0) / var.max(axis=0)).max() < 0.01
 
 
 # ------------------------------------------------------------------ per-step API, determinism

@@ -4,7 +4,11 @@ from ._validation import PlausibilityWarning
 from .basis import GaussianBasis, VonMisesBasis
 from .control import (
     ClosedLoopMoments,
+    ControllerRunner,
+    ControlNoiseWarning,
     FeedbackController,
+    GainWarning,
+    ReachabilityWarning,
     Rollouts,
     closed_loop_moments,
     simulate,
@@ -23,7 +27,11 @@ __all__ = [
     "DMP",
     "DMPSimulation",
     "ClosedLoopMoments",
+    "ControllerRunner",
+    "ControlNoiseWarning",
     "FeedbackController",
+    "GainWarning",
+    "ReachabilityWarning",
     "Rollouts",
     "closed_loop_moments",
     "simulate",

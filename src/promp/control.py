@@ -144,71 +144,217 @@ _NOT_FINITE = (
 )
 
 
-class ControlNoiseWarning(UserWarning):
+class ReachabilityWarning(UserWarning):
+    """The plant cannot follow the distribution at some steps; the warning names them.
+
+    Raised, for example, for a blend that switches faster than a double integrator can follow.
+    The message gives the steps and the expected shortfall of the closed-loop variance.
+    """
+
+
+class ControlNoiseWarning(ReachabilityWarning):
     """A given control noise is larger than the distribution allows at some steps."""
 
 
-def _match_moments(
-    f: FloatArray,
-    sig: FloatArray,
-    sig_r: FloatArray,
-    ad: FloatArray,
-    bd: FloatArray,
-    noise: FloatArray,
-    warn: bool,
-) -> FloatArray:
-    """Gains whose closed loop gives the next covariance exactly where the plant allows it.
+class GainWarning(UserWarning):
+    """The continuous design's gains are too large for its time step (they explode)."""
 
-    Coordinates ``x1 = N y`` (``N = [I, -dt/2 I]``, ``N Bd = 0``: not actuated this step) and
-    ``x2 = V y`` (``V = Bd^+``, ``V Bd = I``). With ``G = V Ad + K`` the closed loop gives
-    ``Cov(x1', x2') = J Sigma_t G^T`` (``J = N Ad``) and
-    ``Cov(x2') = G Sigma_t G^T + Sigma_u / dt``; ``Cov(x1')`` is the plant's alone. In whitened
-    form ``g = G L`` (``L L^T = Sigma_t``, regularised) the two targets are a linear condition,
-    which fixes the part of ``g`` in the row space of ``j = J L``, and a quadratic one, which
-    fixes the Gram matrix of the orthogonal part. The remaining rotation is chosen nearest
-    (orthogonal Procrustes) to the distribution's own one-step conditional mean map ``F``.
-    Where the noise alone exceeds the target, the orthogonal part is as small as possible.
+
+def _psd_part(a: FloatArray) -> tuple[FloatArray, float]:
+    """The PSD part of one symmetric matrix and the size of its dropped negative part."""
+    w, v = np.linalg.eigh(a)
+    neg = float(-min(w[0], 0.0))
+    if neg == 0.0:
+        return a, 0.0
+    return (v * np.maximum(w, 0.0)) @ v.T, neg
+
+
+def _step_ranges(steps: NDArray[np.intp]) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3, 7"`` (at most eight ranges)."""
+    out: list[str] = []
+    lo = prev = int(steps[0])
+    for s in [int(x) for x in steps[1:]] + [-10]:
+        if s != prev + 1:
+            out.append(f"{lo}-{prev}" if prev > lo else f"{lo}")
+            lo = s
+        prev = s
+    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
+
+
+_MISS_TOL = 0.03  # a closed-loop variance off by more than 3 % of its maximum is reported
+
+
+@dataclass(frozen=True)
+class _Design:
+    gain: FloatArray  # (n-1, D, 2D)
+    ff: FloatArray  # (n-1, D)
+    noise: FloatArray  # (n-1, D, D) W_t = Sigma_u,t / dt
+    mean: FloatArray  # (n, 2D) designed closed-loop mean
+    cov: FloatArray  # (n, 2D, 2D) designed closed-loop covariance
+    missed: NDArray[np.bool_]  # (n,) steps whose variance misses the desired one
+
+
+def _design_discrete(
+    dist: TrajectoryDistribution,
+    g_ref: FloatArray,
+    w_ref: FloatArray | None,
+    w_fix: FloatArray | None,
+    delay: int,
+) -> _Design:
+    """Sequential moment matching against the closed loop's actual moments (see module doc).
+
+    ``g_ref (n-1, D, 2D)`` is the reference map (the distribution's one-step conditional,
+    ``V F``) that fixes the free rotation; ``w_ref`` the reference noise ``Sigma_u / dt`` of
+    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps.
     """
-    d = sig.shape[1] // 2
-    dt = float(ad[0, d])
+    n, d = dist.n_steps, dist.n_dofs
+    s = 2 * d
+    dt = float(dist.t[1] - dist.t[0])
+    ad, bd = discrete_matrices(d, dt)
     v = np.linalg.pinv(bd)
     nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])
-    lf = np.asarray(np.linalg.cholesky(sig_r[:-1]), dtype=np.float64)
-    jm = nmat @ ad
-    j = jm[None] @ lf  # (n-1, D, 2D)
-    jt = np.swapaxes(j, -1, -2)
-    q, _ = np.linalg.qr(jt, mode="complete")
-    q_perp = q[:, :, d:]  # (n-1, 2D, D): orthonormal complement of row(j)
-    c = (v[None] @ f) @ lf @ q_perp  # the conditional map's orthogonal part
-    s12_0 = nmat[None] @ sig[1:] @ v.T[None]  # target Cov(x1', x2')
-    w_0 = symmetrize(v[None] @ sig[1:] @ v.T[None] - noise)  # target Cov(x2') minus the noise
-    extra = sig_r[:-1] - sig[:-1]  # the regulariser: L L^T = Sigma_t + R
-    # The targets hold for Sigma_t, the factor is of Sigma_t + R: correct them by the
-    # regulariser's share G R G^T, evaluated at the conditional map's G (a small correction).
-    gain_0 = v[None] @ f
-    gr = extra @ np.swapaxes(gain_0, -1, -2)
-    s12 = s12_0 + jm[None] @ gr
-    w = symmetrize(w_0 + gain_0 @ gr)
-    jjt = np.asarray(np.linalg.cholesky(symmetrize(j @ jt)), dtype=np.float64)
-    g_par = np.swapaxes(jt @ _tri_solve(jjt, _tri_solve(jjt, s12), transpose=True), -1, -2)
-    r = symmetrize(w - g_par @ np.swapaxes(g_par, -1, -2))
-    r_fac = _psd_sqrt_factor(r)  # any X with X X^T = R; the rotation is fitted below
-    us, _, vt = np.linalg.svd(np.swapaxes(r_fac, -1, -2) @ c)
-    g = g_par + r_fac @ (us @ vt) @ np.swapaxes(q_perp, -1, -2)
-    # G = g L^-1, i.e. L^T G^T = g^T
-    gain_g = np.swapaxes(_tri_solve(lf, np.swapaxes(g, -1, -2), transpose=True), -1, -2)
-    ev = np.linalg.eigvalsh(r) if warn else np.zeros((r.shape[0], 1))
-    floor = 1e-6 * np.abs(np.trace(w, axis1=1, axis2=2))[:, None]
-    short = ev[:, 0] < -floor[:, 0]
-    if warn and np.any(short):
+    jm = nmat @ ad  # x1' = J y: the part of the next state no control reaches
+    vad = v @ ad
+    sig, mu = dist.cov, dist.mean
+    d11 = nmat @ sig @ nmat.T  # (n, D, D) Cov(x1_t) desired
+    nmu = mu @ nmat.T
+    adbd = [np.linalg.matrix_power(ad, i) @ bd for i in range(delay + 1)]  # Ad^i Bd
+    scale = np.max(np.diagonal(sig, axis1=1, axis2=2), axis=0)  # per component
+    # variances below this are round-off of an exact zero (a deterministic start): no support
+    floor = 1e-14 * max(float(np.max(np.linalg.eigvalsh(sig)[:, -1])), 1e-300)
+    derived = w_fix is None
+
+    gain = np.empty((n - 1, d, s))
+    ff = np.empty((n - 1, d))
+    noise = np.empty((n - 1, d, d))
+    mean = np.empty((n, s))
+    cov = np.empty((n, s, s))
+    missed = np.zeros(n, dtype=bool)
+    m = mu[0].copy()
+    p = symmetrize(sig[0].copy())  # Cov(y_hat_t): what the controller knows
+    e = np.zeros((s, s))  # Cov(y_t - y_hat_t): the noise of the last `delay` steps
+    mean[0], cov[0] = m, p
+    half = 0.5 * dt
+    for t in range(n - 1):  # sequential: each design uses the moments actually reached
+        st = p + e
+        a11 = jm @ st @ jm.T  # Cov(x1_{t+1}), fixed by the plant
+        x1m = jm @ m
+        blk = sig[t + 1]
+        vv = blk[d:, d:]
+        if t + 2 < n:  # two-step target: x1_{t+2} = x1_{t+1} + dt qd_{t+1}
+            qv = blk[:d, d:]
+            c = (d11[t + 2] - a11) / (2 * dt) + 0.5 * (qv - qv.T)
+            vqq = 0.5 * (a11 + d11[t + 2]) - 0.25 * dt * dt * vv
+            vm = (nmu[t + 2] - x1m) / dt
+        else:
+            c = blk[:d, d:]
+            vqq = a11 + half * (c + c.T) - 0.25 * dt * dt * vv
+            vm = mu[t + 1, d:]
+        tgt = np.block([[vqq, c], [c.T, vv]])
+        tmean = np.concatenate([x1m + half * vm, vm])
+        p12 = nmat @ tgt @ v.T  # target Cov(x1', x2')
+        p22 = v @ tgt @ v.T  # target Cov(x2')
+        if delay:
+            p12 = p12 - jm @ e @ vad.T
+            p22 = p22 - vad @ e @ vad.T
+        lam, u = np.linalg.eigh(p)
+        live = lam > floor + 1e-12 * max(float(lam[-1]), 0.0)
+        ul, sq = u[:, live], np.sqrt(lam[live])
+        zl = ul * sq  # a factor of P restricted to its support, (2D, r)
+        r = zl.shape[1]
+        if r:
+            jr = jm @ zl
+            uj, sj, vjh = np.linalg.svd(jr)
+            rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
+            # g = G Z: the linear target fixes its part in the row space of J Z ...
+            hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
+            nq = vjh[rank:].T  # ... its orthogonal part is free: (r, k)
+        else:
+            hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
+        total = symmetrize(p22 - hpar @ hpar.T)
+        if derived:
+            assert w_ref is not None
+            gram, _ = _psd_part(symmetrize(total - w_ref[t]))
+        else:
+            gram = symmetrize(total - w_fix[t])  # type: ignore[index]
+        k = nq.shape[1]
+        h = hpar
+        if k:
+            eg, ug = np.linalg.eigh(gram)
+            keep = min(k, d)
+            y0 = np.zeros((d, k))
+            y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
+            # the remaining rotation: nearest to the reference map (orthogonal Procrustes)
+            a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
+            h = hpar + (y0 @ (a @ bh)) @ nq.T
+        if derived:
+            w, _ = _psd_part(symmetrize(p22 - h @ h.T))
+        else:
+            w = w_fix[t]  # type: ignore[index]
+        g = (h / sq) @ ul.T if r else np.zeros((d, s))
+        kt = g - vad
+        ft = v @ tmean - g @ m
+        mcl = ad + bd @ kt
+        m = mcl @ m + bd @ ft
+        if delay:
+            p = mcl @ p @ mcl.T
+            if t >= delay:
+                p += adbd[delay] @ noise[t - delay] @ adbd[delay].T
+            noise[t] = w
+            e = np.zeros((s, s))
+            for i in range(min(delay, t + 1)):
+                e += adbd[i] @ noise[t - i] @ adbd[i].T
+        else:
+            noise[t] = w
+            p = mcl @ p @ mcl.T + bd @ w @ bd.T
+        p = symmetrize(p)
+        gain[t], ff[t] = kt, ft
+        mean[t + 1], cov[t + 1] = m, p + e
+        dev = np.abs(np.diagonal(cov[t + 1]) - np.diagonal(blk)) / np.maximum(scale, 1e-300)
+        missed[t + 1] = bool(np.max(dev) > _MISS_TOL)
+    return _Design(gain, ff, noise, mean, cov, missed)
+
+
+def _warn_missed(design: _Design, dist: TrajectoryDistribution, given_noise: bool) -> None:
+    """A warning naming the steps the plant cannot follow and the expected shortfall."""
+    if not np.any(design.missed):
+        return
+    d = dist.n_dofs
+    var, want = (np.diagonal(c, axis1=1, axis2=2) for c in (design.cov, dist.cov))
+    rel = np.abs(var - want) / np.maximum(np.max(want, axis=0), 1e-300)
+    steps = np.flatnonzero(design.missed)
+    what = (
+        "`control_noise` exceeds what the distribution allows"
+        if given_noise
+        else "the distribution is not reachable by the double integrator"
+    )
+    warnings.warn(
+        f"{what} at {steps.size} step(s) ({_step_ranges(steps)}; first at "
+        f"t={dist.t[steps[0]]:.4g} s): the closed-loop variance is expected to miss the desired "
+        f"one by up to {100 * rel[:, :d].max():.3g} % (positions) and "
+        f"{100 * rel[:, d:].max():.3g} % (velocities) of its maximum",
+        ControlNoiseWarning if given_noise else ReachabilityWarning,
+        stacklevel=3,
+    )
+
+
+def _warn_exploding(gain: FloatArray, dt: float, t: FloatArray) -> None:
+    """Warn where the continuous gains change the state by more than itself in one step."""
+    d = gain.shape[1]
+    size = (
+        np.linalg.norm(gain[:, :, :d], ord=2, axis=(1, 2)) * dt * dt
+        + np.linalg.norm(gain[:, :, d:], ord=2, axis=(1, 2)) * dt
+    )
+    bad = np.flatnonzero(size > 1.0)
+    if bad.size:
         warnings.warn(
-            f"`control_noise` exceeds what the distribution allows at {int(short.sum())} "
-            f"step(s) (first at index {int(np.argmax(short))}); the closed loop is wider than "
-            "desired there (feedback at its tightest)",
-            ControlNoiseWarning,
-            stacklevel=4,
+            f"the continuous design's gains explode at {bad.size} step(s) ({_step_ranges(bad)}; "
+            f"first at t={t[bad[0]]:.4g} s): |P| dt^2 + |D| dt reaches {size.max():.3g} (> 1), "
+            "so the discretised loop is far from the continuous one there; use "
+            "method='discrete'",
+            GainWarning,
+            stacklevel=3,
         )
-    return gain_g - (v @ ad)[None]
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,6 +391,7 @@ class FeedbackController:
     initial_mean: FloatArray
     initial_cov: FloatArray
     method: str
+    sensor_delay: int = 0
 
     @property
     def dt(self) -> float:
@@ -266,6 +413,7 @@ class FeedbackController:
         control_noise: ArrayLike | None = None,
         method: str = "discrete",
         regularization: ArrayLike | None = None,
+        sensor_delay: int = 0,
     ) -> FeedbackController:
         """Derive the controller that reproduces ``dist`` in closed loop.
 
@@ -302,6 +450,13 @@ class FeedbackController:
             raise ValueError(f"`method` must be 'discrete' or 'continuous', got {method!r}")
         dt = uniform_dt(dist.t)
         n, d = dist.n_steps, dist.n_dofs
+        delay = check_int(sensor_delay, "sensor_delay", low=0)
+        if delay >= n:
+            raise ValueError(
+                f"`sensor_delay` must be < n_steps={n} (the number of time steps), got {delay}"
+            )
+        if delay and method == "continuous":
+            raise ValueError("`sensor_delay` needs method='discrete'")
         reg = _regularizer(dist, regularization)
         sig = dist.cov
         sig_r = symmetrize(sig + reg)
@@ -310,11 +465,13 @@ class FeedbackController:
         bd_pinv = np.linalg.pinv(bd)  # (D, 2D)
 
         derived_noise = None
+        f = None
         if dist.cross_cov is not None:
             c = dist.cross_cov  # (n-1, 2D, 2D) = Cov(y_t, y_{t+1})
             ft = _solve_psd(sig_r[:-1], c, "Sigma_t + regularization")  # F^T
             f = np.swapaxes(ft, -1, -2)
-            # Noise that makes the next covariance exact for the regularised gain:
+            # The reference split of the next step's variance into feedback and noise: the
+            # residual of the (regularised) one-step conditional,
             # Q = Sigma_{t+1} - F Sigma_t F^T >= Sigma_{t+1} - C^T Sigma_t^-1 C >= 0.
             q = sig[1:] - f @ sig[:-1] @ ft
             derived_noise = _clip_psd(dt * (bd_pinv @ q @ np.swapaxes(bd_pinv, -1, -2)))
@@ -344,17 +501,24 @@ class FeedbackController:
             su = np.array(su)
 
         if method == "discrete":
-            try:
-                gain = _match_moments(
-                    f, sig, sig_r, ad, bd, su[:-1] / dt, warn=control_noise is not None
-                )  # (n-1, D, 2D)
-            except np.linalg.LinAlgError:  # e.g. a (numerically) zero Sigma_t + R
-                raise ValueError(_NOT_FINITE.format(name="K")) from None
-            ff = (bd_pinv @ (mu[1:] - mu[:-1] @ ad.T)[..., None])[..., 0] - np.einsum(
-                "tij,tj->ti", gain, mu[:-1]
-            )
-            gain = np.concatenate([gain, gain[-1:]], axis=0)
-            ff = np.concatenate([ff, ff[-1:]], axis=0)
+            assert f is not None
+            given = control_noise is not None
+            with np.errstate(over="ignore", invalid="ignore"):
+                design = _design_discrete(
+                    dist,
+                    bd_pinv[None] @ f,
+                    None if given else su[:-1] / dt,
+                    su[:-1] / dt if given else None,
+                    delay,
+                )
+            gain = np.concatenate([design.gain, design.gain[-1:]], axis=0)
+            ff = np.concatenate([design.ff, design.ff[-1:]], axis=0)
+            if not given:
+                su = dt * np.concatenate([design.noise, design.noise[-1:]], axis=0)
+            for name, val in (("K", gain), ("k", ff)):
+                if not np.all(np.isfinite(val)):
+                    raise ValueError(_NOT_FINITE.format(name=name))
+            _warn_missed(design, dist, given)
         else:
             if dist.mean_dot is None or (dist.cov_dot is None and dist.rate_cov is None):
                 raise ValueError(
@@ -374,10 +538,11 @@ class FeedbackController:
             gain = np.swapaxes(_solve_psd(sig_r, np.swapaxes(m, -1, -2), "Sigma_t"), -1, -2)
             acl = a[None] + b[None] @ gain
             ff = dist.mean_dot[:, d:] - np.einsum("tij,tj->ti", acl, mu)[:, d:]
-        for name, v in (("K", gain), ("k", ff)):
-            if not np.all(np.isfinite(v)):
-                raise ValueError(_NOT_FINITE.format(name=name))
-        return cls(_ro(dist.t), _ro(gain), _ro(ff), _ro(su), _ro(mu[0]), _ro(sig[0]), method)
+            for name, val in (("K", gain), ("k", ff)):
+                if not np.all(np.isfinite(val)):
+                    raise ValueError(_NOT_FINITE.format(name=name))
+            _warn_exploding(gain, dt, dist.t)
+        return cls(_ro(dist.t), _ro(gain), _ro(ff), _ro(su), _ro(mu[0]), _ro(sig[0]), method, delay)
 
     def control(
         self, step: int, state: ArrayLike, *, rng: Any = None, noise: bool = False
@@ -416,6 +581,149 @@ class FeedbackController:
     def __call__(self, step: int, state: ArrayLike) -> FloatArray:
         """Noise-free control, ``policy(k, y)`` signature for :mod:`promp.sim`."""
         return self.control(step, state)
+
+
+class ControllerRunner:
+    """A :class:`FeedbackController` in a robot loop: one control per call, with sensor delay.
+
+    The one stateful piece of the controller. With ``controller.sensor_delay = L`` the reading
+    that arrives at step ``t`` is the state of step ``t - L``; the runner predicts the current
+    state from it and the commands it issued since,
+    ``y_hat_t = Ad^L y_{t-L} + sum_{i=1..L} Ad^(i-1) Bd u_cmd,t-i``, and returns
+    ``u_t = K_t y_hat_t + k_t`` (plus ``eps_u`` if ``noise``). The prediction uses the commands
+    without their noise: the noise stands for what the controller does not know, and the design
+    accounts for it. Before the first reading arrives (``t < L``) it predicts from
+    ``initial_state``. With ``L = 0`` it is :meth:`FeedbackController.control` at the next step.
+
+    Parameters
+    ----------
+    controller : FeedbackController
+        The controller to run, from :meth:`FeedbackController.from_trajectory`.
+    initial_state : array_like, shape (2D,), optional
+        The state at ``t[0]`` (the robot's measured start state); default: the controller's
+        ``initial_mean``.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a :class:`FeedbackController`.
+    ValueError
+        If ``initial_state`` has the wrong shape.
+
+    See Also
+    --------
+    FeedbackController.control : The stateless per-step law.
+    simulate : The same loop vectorised over rollouts.
+
+    Examples
+    --------
+    A loop on the double integrator whose position and velocity readings arrive one step late:
+
+    >>> import numpy as np, promp
+    >>> from promp.plant import step
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(6),
+    ...                 weight_cov=np.eye(6), duration=1.0)
+    >>> ctl = promp.FeedbackController.from_trajectory(
+    ...     p.trajectory(np.linspace(0, 1, 51)), sensor_delay=1)
+    >>> y = np.zeros(2)
+    >>> run = promp.ControllerRunner(ctl, initial_state=y)
+    >>> readings = [None]                   # nothing has arrived at step 0
+    >>> for i in range(ctl.n_steps - 1):
+    ...     u = run.step(readings[i])       # the reading of step i - 1
+    ...     readings.append(y)
+    ...     y = step(y, u, ctl.dt)
+    >>> run.steps_done, y.shape
+    (50, (2,))
+    """
+
+    def __init__(self, controller: FeedbackController, initial_state: ArrayLike | None = None):
+        if not isinstance(controller, FeedbackController):
+            raise TypeError(
+                f"`controller` must be a FeedbackController, got {type(controller).__name__}"
+            )
+        s = 2 * controller.n_dofs
+        y0 = (
+            controller.initial_mean
+            if initial_state is None
+            else check_array(initial_state, "initial_state", shape=(s,))
+        )
+        self._ctl = controller
+        self._ad, self._bd = discrete_matrices(controller.n_dofs, controller.dt)
+        self._yhat = np.array(y0, dtype=np.float64)  # prediction of the current state
+        self._cmds: list[FloatArray] = []  # commands of the last `sensor_delay` steps
+        self._t = 0
+
+    @property
+    def steps_done(self) -> int:
+        """Number of controls returned so far (the index of the next step)."""
+        return self._t
+
+    def step(
+        self,
+        reading: ArrayLike | None = None,
+        *,
+        noise: bool = False,
+        rng: np.random.Generator | int | None = None,
+    ) -> FloatArray:
+        """The control for the next step, given the reading that has just arrived.
+
+        Parameters
+        ----------
+        reading : array_like, shape (2D,), or None
+            The measured state of step ``t - sensor_delay`` (``t`` the current step); None
+            before the first reading arrives (``t < sensor_delay``).
+        noise : bool, default False
+            Add the control noise ``eps_u ~ N(0, Sigma_u,t / dt)``.
+        rng : numpy.random.Generator, int or None
+            Source of the noise (pass one Generator for the whole loop).
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,)
+            The control ``u_t`` (the desired acceleration).
+
+        Raises
+        ------
+        ValueError
+            A reading of the wrong shape, a missing reading at ``t >= sensor_delay`` (or one
+            given before), or a call after the last step.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(6),
+        ...                 weight_cov=np.eye(6), duration=1.0)
+        >>> ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 51)))
+        >>> run = promp.ControllerRunner(ctl)
+        >>> bool(np.allclose(run.step(np.array([0.1, 0.0])), ctl.control(0, [0.1, 0.0])))
+        True
+        """
+        ctl, t, lag = self._ctl, self._t, self._ctl.sensor_delay
+        if t >= ctl.n_steps - 1:
+            raise ValueError(f"the movement has {ctl.n_steps - 1} control steps; all are done")
+        if t >= lag:
+            if reading is None:
+                raise ValueError(f"`reading` (the state of step {t - lag}) is needed at step {t}")
+            y = check_array(reading, "reading", shape=(2 * ctl.n_dofs,))
+            yhat = y
+            for u in self._cmds[len(self._cmds) - lag :] if lag else []:
+                yhat = self._ad @ yhat + self._bd @ u  # replay the commands since the reading
+        elif reading is not None:
+            raise ValueError(
+                f"`reading` must be None at step {t}: the first reading (of step 0) arrives at "
+                f"step {lag}"
+            )
+        else:
+            yhat = self._yhat
+        cmd = ctl.K[t] @ yhat + ctl.k[t]
+        if lag:
+            self._cmds = (self._cmds + [cmd])[-lag:]
+            self._yhat = self._ad @ yhat + self._bd @ cmd
+        self._t = t + 1
+        if noise:
+            fac = _noise_factors(ctl.control_noise[t][None], ctl.dt)[0]
+            return cmd + fac @ check_rng(rng).standard_normal(ctl.n_dofs)
+        return cmd
 
 
 @dataclass(frozen=True)
@@ -495,6 +803,7 @@ def simulate(
         y0 = np.broadcast_to(y0, (nr, s))
     ad, bd = discrete_matrices(d, dt)
     fac_t = np.swapaxes(_noise_factors(controller.control_noise[:-1], dt), -1, -2)  # (n-1, D, D)
+    delay = controller.sensor_delay
     # Time-major storage, so each step writes contiguous rows; the noise is drawn step by step
     # into one buffer (the same stream as one (n-1, n_rollouts, D) draw, without two more
     # arrays of that size, whose page faults cost more than the arithmetic).
@@ -503,12 +812,28 @@ def simulate(
     states[0] = y0
     k_mat, k_ff = controller.K, controller.k
     z = np.empty((nr, d))
+    if delay:
+        # The controller acts on its prediction y_hat_t from the reading of y_{t-delay} and
+        # the commands since: y_hat' = Ad y_hat + Bd u_cmd + Ad^delay Bd eps_{t-delay}.
+        late = np.linalg.matrix_power(ad, delay) @ bd
+        eps = np.empty((n - 1, nr, d))
+        yhat = np.array(y0)
+        cmd = np.empty((nr, d))
     for i in range(n - 1):  # the recursion is sequential in time; rollouts are vectorised
         u = controls[i]  # written in place: no temporaries per step
-        np.matmul(states[i], k_mat[i].T, out=u)
-        u += k_ff[i]
         gen.standard_normal(out=z)
-        u += z @ fac_t[i]
+        if delay:
+            np.matmul(yhat, k_mat[i].T, out=cmd)
+            cmd += k_ff[i]
+            np.matmul(z, fac_t[i], out=eps[i])
+            np.add(cmd, eps[i], out=u)
+            yhat = yhat @ ad.T + cmd @ bd.T
+            if i >= delay:
+                yhat += eps[i - delay] @ late.T
+        else:
+            np.matmul(states[i], k_mat[i].T, out=u)
+            u += k_ff[i]
+            u += z @ fac_t[i]
         y = states[i + 1]
         np.matmul(states[i], ad.T, out=y)
         y += u @ bd.T
@@ -518,6 +843,12 @@ def simulate(
     controls.setflags(write=False)
     # (n_rollouts, n_steps, .) views of the time-major arrays: values as documented, no copy
     return Rollouts(_ro(controller.t), np.swapaxes(states, 0, 1), np.swapaxes(controls, 0, 1))
+
+
+def _gram_factor(cols: FloatArray) -> FloatArray:
+    """A square ``Z`` with ``Z Z^T = cols cols^T`` (from the QR factor of ``cols^T``)."""
+    r: FloatArray = np.asarray(np.linalg.qr(cols.T, mode="r"), dtype=np.float64)
+    return r.T
 
 
 @dataclass(frozen=True)
@@ -571,13 +902,28 @@ def closed_loop_moments(
     )
     ad, bd = discrete_matrices(d, dt)
     mcl = ad[None] + bd[None] @ controller.K  # (n, 2D, 2D)
-    noise = bd[None] @ (controller.control_noise / dt) @ bd.T[None]
+    # Square-root form: every covariance is a Gram matrix Z Z^T, so no variance is negative
+    nfac = bd[None] @ _noise_factors(controller.control_noise, dt)  # (n, 2D, D)
+    delay = controller.sensor_delay
+    late = [np.linalg.matrix_power(ad, i) for i in range(delay + 1)]
     mean = np.empty((n, s))
     cov = np.empty((n, s, s))
-    mean[0], cov[0] = m0, c0
+    zp = _psd_sqrt_factor(c0[None])[0]  # factor of Cov(y_hat_t), the state the controller sees
+    mean[0], cov[0] = m0, zp @ zp.T
     for i in range(n - 1):  # a sequential recursion on 2D x 2D matrices
         mean[i + 1] = mcl[i] @ mean[i] + bd @ controller.k[i]
-        cov[i + 1] = symmetrize(mcl[i] @ cov[i] @ mcl[i].T + noise[i])
+        if delay:
+            cols = [mcl[i] @ zp]
+            if i >= delay:
+                cols.append(late[delay] @ nfac[i - delay])
+            zp = _gram_factor(np.hstack(cols))
+            # the noise of the last `delay` steps, which the prediction cannot know
+            ze = np.hstack([late[j] @ nfac[i - j] for j in range(min(delay, i + 1))])
+            cov[i + 1] = zp @ zp.T + ze @ ze.T
+        else:
+            zp = _gram_factor(np.hstack([mcl[i] @ zp, nfac[i]]))
+            cov[i + 1] = zp @ zp.T
+    cov = symmetrize(cov)
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
         raise ValueError(_DIVERGES.format(what="its moments"))
     return ClosedLoopMoments(_ro(controller.t), _ro(mean), _ro(cov))
