@@ -232,8 +232,10 @@ def test_blend_primitive_errors():
         weight_cov=np.zeros_like(PS[0].weight_cov),
         duration=T_,
     )
-    with pytest.raises(ValueError, match="singular state covariance"):
-        promp.blend([PS[0], singular], t, a)
+    # a deterministic primitive is an exact constraint: the blend is that primitive
+    out = promp.blend([PS[0], singular], t, a, kinematics="per_step")
+    assert_allclose(out.mean, singular.trajectory(t).mean, rtol=0, atol=1e-9)
+    assert np.abs(out.cov).max() < 1e-12
 
 
 def test_trajectory_distribution_validation():

@@ -37,7 +37,8 @@ from ._validation import check_array, check_covariance, check_int, check_rng
 from ._validation import frozen_copy as _ro
 from .gaussian import symmetrize
 from .plant import continuous_matrices, discrete_matrices
-from .trajectory import TrajectoryDistribution
+from .trajectory import ReachabilityWarning, TrajectoryDistribution
+from .trajectory import _ranges as _step_ranges
 
 FloatArray = NDArray[np.float64]
 
@@ -144,14 +145,6 @@ _NOT_FINITE = (
 )
 
 
-class ReachabilityWarning(UserWarning):
-    """The plant cannot follow the distribution at some steps; the warning names them.
-
-    Raised, for example, for a blend that switches faster than a double integrator can follow.
-    The message gives the steps and the expected shortfall of the closed-loop variance.
-    """
-
-
 class ControlNoiseWarning(ReachabilityWarning):
     """A given control noise is larger than the distribution allows at some steps."""
 
@@ -160,28 +153,8 @@ class GainWarning(UserWarning):
     """The continuous design's gains are too large for its time step (they explode)."""
 
 
-def _psd_part(a: FloatArray) -> tuple[FloatArray, float]:
-    """The PSD part of one symmetric matrix and the size of its dropped negative part."""
-    w, v = np.linalg.eigh(a)
-    neg = float(-min(w[0], 0.0))
-    if neg == 0.0:
-        return a, 0.0
-    return (v * np.maximum(w, 0.0)) @ v.T, neg
-
-
-def _step_ranges(steps: NDArray[np.intp]) -> str:
-    """``[1, 2, 3, 7]`` -> ``"1-3, 7"`` (at most eight ranges)."""
-    out: list[str] = []
-    lo = prev = int(steps[0])
-    for s in [int(x) for x in steps[1:]] + [-10]:
-        if s != prev + 1:
-            out.append(f"{lo}-{prev}" if prev > lo else f"{lo}")
-            lo = s
-        prev = s
-    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
-
-
 _MISS_TOL = 0.03  # a closed-loop variance off by more than 3 % of its maximum is reported
+_SYNC_TOL = 1e-9  # moments this close (relative) to the predicted ones count as equal
 
 
 @dataclass(frozen=True)
@@ -192,6 +165,178 @@ class _Design:
     mean: FloatArray  # (n, 2D) designed closed-loop mean
     cov: FloatArray  # (n, 2D, 2D) designed closed-loop covariance
     missed: NDArray[np.bool_]  # (n,) steps whose variance misses the desired one
+
+
+class _Plan:
+    """What every step of the discrete design needs: plant, coordinates, desired moments."""
+
+    def __init__(self, dist: TrajectoryDistribution, delay: int) -> None:
+        d = dist.n_dofs
+        self.n, self.d, self.s = dist.n_steps, d, 2 * d
+        self.dt = dt = float(dist.t[1] - dist.t[0])
+        self.ad, self.bd = discrete_matrices(d, dt)
+        self.v = np.linalg.pinv(self.bd)  # x2 = V y, V Bd = I: the part u sets this step
+        self.nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])  # x1 = N y, N Bd = 0
+        self.jm = self.nmat @ self.ad  # x1' = J y: the part of the next state no u reaches
+        self.vad = self.v @ self.ad
+        self.sig, self.mu = dist.cov, dist.mean
+        self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
+        self.nmu = self.mu @ self.nmat.T
+        self.adbd = [np.linalg.matrix_power(self.ad, i) @ self.bd for i in range(delay + 1)]
+        self.scale = np.maximum(np.max(np.diagonal(self.sig, axis1=1, axis2=2), axis=0), 1e-300)
+        # variances below this are round-off of an exact zero (a deterministic start)
+        self.floor = 1e-14 * float(np.max(self.scale))
+
+    def targets(
+        self, ts: NDArray[np.intp], a11: FloatArray, x1m: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Target moments of ``y_{t+1}`` for steps ``ts``, given ``Cov(x1_{t+1})`` and its mean.
+
+        ``x1 = q - dt/2 qd`` at ``t+1`` is fixed by the plant; the rest is chosen so that
+        ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}`` gets its desired mean and covariance (two-step
+        target), which corrects any deviation of ``x1`` in the next step. The last step has
+        no ``t+2`` and takes the desired velocity moments.
+        """
+        d, dt, n = self.d, self.dt, self.n
+        blk = self.sig[ts + 1]
+        vv, qv = blk[:, d:, d:], blk[:, :d, d:]
+        two = (ts + 2 < n)[:, None, None]
+        nxt = np.minimum(ts + 2, n - 1)
+        c_two = (self.d11[nxt] - a11) / (2 * dt) + 0.5 * (qv - np.swapaxes(qv, 1, 2))
+        c = np.where(two, c_two, qv)
+        ct = np.swapaxes(c, 1, 2)
+        vqq = np.where(
+            two,
+            0.5 * (a11 + self.d11[nxt]) - 0.25 * dt * dt * vv,
+            a11 + 0.5 * dt * (c + ct) - 0.25 * dt * dt * vv,
+        )
+        vm = np.where(two[:, :, 0], (self.nmu[nxt] - x1m) / dt, self.mu[ts + 1, d:])
+        tgt = np.concatenate(
+            [np.concatenate([vqq, c], axis=2), np.concatenate([ct, vv], axis=2)], axis=1
+        )
+        return symmetrize(tgt), np.concatenate([x1m + 0.5 * dt * vm, vm], axis=1)
+
+
+def _predicted_path(
+    plan: _Plan, g_ref: FloatArray, w_ref: FloatArray | None, w_fix: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The design for all steps at once, assuming each step reaches its target.
+
+    Without sensor delay a step that reaches its target leaves ``Cov(x1_{t+2})`` at the desired
+    value, so from step 2 on every target is known in closed form; this batches the design
+    over steps. Returns the predicted covariances and means ``(n, .)``, gains, feed-forward,
+    noise, and the steps where the prediction may not hold (rank-deficient or unreachable),
+    which the caller designs one by one.
+    """
+    n, d, s = plan.n, plan.d, plan.s
+    ts = np.arange(n - 1)
+    a11 = plan.d11[np.minimum(ts + 1, n - 1)].copy()
+    a11[0] = plan.jm @ plan.sig[0] @ plan.jm.T
+    x1m = plan.nmu[ts + 1].copy()
+    x1m[0] = plan.jm @ plan.mu[0]
+    tgt, tmean = plan.targets(ts, a11, x1m)
+    cov = np.concatenate([plan.sig[:1], tgt], axis=0)
+    mean = np.concatenate([plan.mu[:1], tmean], axis=0)
+    st, mt = cov[:-1], mean[:-1]
+    flag = np.zeros(n - 1, dtype=bool)
+    try:
+        lf = np.asarray(np.linalg.cholesky(st), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        bad = np.linalg.eigvalsh(st)[:, 0] <= 0
+        flag |= bad
+        lf = np.asarray(
+            np.linalg.cholesky(np.where(bad[:, None, None], np.eye(s), st)), dtype=np.float64
+        )
+    diag = np.diagonal(lf, axis1=1, axis2=2)
+    flag |= np.min(diag**2 / np.maximum(np.max(diag**2, axis=1, keepdims=True), 1e-300), 1) < 1e-10
+    p12 = plan.nmat @ tgt @ plan.v.T
+    p22 = plan.v @ tgt @ plan.v.T
+    j = plan.jm[None] @ lf  # (n-1, D, 2D)
+    q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
+    r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
+    x = _tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
+    gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
+    q2 = q[:, :, d:]
+    total = symmetrize(p22 - np.swapaxes(x, 1, 2) @ x)
+    tol = 1e-9 * np.abs(np.trace(p22, axis1=1, axis2=2))
+    w_use = w_fix if w_fix is not None else w_ref
+    assert w_use is not None
+    eg, ug = np.linalg.eigh(symmetrize(total - w_use))
+    if w_fix is not None:
+        flag |= eg[:, 0] < -tol
+    y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+    us, _, vt = np.linalg.svd(np.swapaxes(y0, 1, 2) @ ((g_ref @ lf) @ q2))
+    y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
+    h = gpar + y @ np.swapaxes(q2, 1, 2)
+    if w_fix is None:
+        ew, vw = np.linalg.eigh(symmetrize(total - y @ np.swapaxes(y, 1, 2)))
+        flag |= ew[:, 0] < -tol
+        noise = (vw * np.maximum(ew, 0.0)[:, None, :]) @ np.swapaxes(vw, 1, 2)
+    else:
+        noise = w_fix
+    g = np.swapaxes(_tri_solve(lf, np.swapaxes(h, 1, 2), transpose=True), 1, 2)
+    gain = g - plan.vad[None]
+    ff = tmean @ plan.v.T - np.einsum("tij,tj->ti", g, mt)
+    return cov, mean, gain, ff, noise, flag
+
+
+def _design_step(
+    plan: _Plan,
+    t: int,
+    m: FloatArray,
+    p: FloatArray,
+    e: FloatArray,
+    g_ref: FloatArray,
+    w_ref: FloatArray | None,
+    w_fix: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One step of the design from the actual moments ``m``, ``Cov(y_hat) = p``, error ``e``.
+
+    Coordinates ``x1 = N y`` (not actuated this step) and ``x2 = V y`` (``V Bd = I``). With
+    ``G = V Ad + K`` and ``g = G Z`` (``Z Z^T = p``, on its support) the closed loop gives
+    ``Cov(x1', x2') = J p G^T + J e (V Ad)^T`` and
+    ``Cov(x2') = G p G^T + V Ad e (V Ad)^T + Sigma_u / dt``. The first target is linear and
+    fixes the part of ``g`` in the row space of ``J Z``; the second fixes the Gram matrix of
+    the orthogonal part (less the noise), whose rotation is chosen nearest (orthogonal
+    Procrustes) to the reference map. Returns ``K_t``, ``k_t`` and ``Sigma_u,t / dt``.
+    """
+    d, s = plan.d, plan.s
+    st = p + e
+    tgt, tmean = plan.targets(np.array([t]), (plan.jm @ st @ plan.jm.T)[None], (plan.jm @ m)[None])
+    p12 = plan.nmat @ tgt[0] @ plan.v.T
+    p22 = plan.v @ tgt[0] @ plan.v.T
+    if e.any():
+        p12 = p12 - plan.jm @ e @ plan.vad.T
+        p22 = p22 - plan.vad @ e @ plan.vad.T
+    lam, u = np.linalg.eigh(p)
+    live = lam > plan.floor + 1e-12 * max(float(lam[-1]), 0.0)
+    ul, sq = u[:, live], np.sqrt(lam[live])
+    zl = ul * sq  # a factor of p on its support, (2D, r)
+    if zl.shape[1]:
+        uj, sj, vjh = np.linalg.svd(plan.jm @ zl)
+        rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
+        hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
+        nq = vjh[rank:].T  # the free directions, (r, k)
+    else:
+        hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
+    total = symmetrize(p22 - hpar @ hpar.T)
+    gram = symmetrize(total - (w_ref[t] if w_fix is None else w_fix[t]))  # type: ignore[index]
+    h = hpar
+    k = nq.shape[1]
+    if k:
+        eg, ug = np.linalg.eigh(gram)
+        keep = min(k, d)
+        y0 = np.zeros((d, k))
+        y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
+        a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
+        h = hpar + (y0 @ (a @ bh)) @ nq.T
+    if w_fix is None:
+        ew, vw = np.linalg.eigh(symmetrize(p22 - h @ h.T))
+        w = (vw * np.maximum(ew, 0.0)) @ vw.T
+    else:
+        w = w_fix[t]
+    g = (h / sq) @ ul.T if zl.shape[1] else np.zeros((d, s))
+    return g - plan.vad, plan.v @ tmean[0] - g @ m, w
 
 
 def _design_discrete(
@@ -205,113 +350,57 @@ def _design_discrete(
 
     ``g_ref (n-1, D, 2D)`` is the reference map (the distribution's one-step conditional,
     ``V F``) that fixes the free rotation; ``w_ref`` the reference noise ``Sigma_u / dt`` of
-    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps.
+    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps. Without
+    delay the batched prediction is used wherever it holds, and the steps around any step it
+    cannot predict are designed one by one.
     """
-    n, d = dist.n_steps, dist.n_dofs
-    s = 2 * d
-    dt = float(dist.t[1] - dist.t[0])
-    ad, bd = discrete_matrices(d, dt)
-    v = np.linalg.pinv(bd)
-    nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])
-    jm = nmat @ ad  # x1' = J y: the part of the next state no control reaches
-    vad = v @ ad
-    sig, mu = dist.cov, dist.mean
-    d11 = nmat @ sig @ nmat.T  # (n, D, D) Cov(x1_t) desired
-    nmu = mu @ nmat.T
-    adbd = [np.linalg.matrix_power(ad, i) @ bd for i in range(delay + 1)]  # Ad^i Bd
-    scale = np.max(np.diagonal(sig, axis1=1, axis2=2), axis=0)  # per component
-    # variances below this are round-off of an exact zero (a deterministic start): no support
-    floor = 1e-14 * max(float(np.max(np.linalg.eigvalsh(sig)[:, -1])), 1e-300)
-    derived = w_fix is None
-
+    plan = _Plan(dist, delay)
+    n, d, s = plan.n, plan.d, plan.s
     gain = np.empty((n - 1, d, s))
     ff = np.empty((n - 1, d))
     noise = np.empty((n - 1, d, d))
     mean = np.empty((n, s))
     cov = np.empty((n, s, s))
-    missed = np.zeros(n, dtype=bool)
-    m = mu[0].copy()
-    p = symmetrize(sig[0].copy())  # Cov(y_hat_t): what the controller knows
+    mean[0], cov[0] = plan.mu[0], plan.sig[0]
+    pre = None if delay else _predicted_path(plan, g_ref, w_ref, w_fix)
+    m = plan.mu[0].copy()
+    p = symmetrize(plan.sig[0].copy())  # Cov(y_hat_t): what the controller knows
     e = np.zeros((s, s))  # Cov(y_t - y_hat_t): the noise of the last `delay` steps
-    mean[0], cov[0] = m, p
-    half = 0.5 * dt
+    synced = pre is not None
+    std = np.sqrt(plan.scale)
+    ad, bd = plan.ad, plan.bd
     for t in range(n - 1):  # sequential: each design uses the moments actually reached
-        st = p + e
-        a11 = jm @ st @ jm.T  # Cov(x1_{t+1}), fixed by the plant
-        x1m = jm @ m
-        blk = sig[t + 1]
-        vv = blk[d:, d:]
-        if t + 2 < n:  # two-step target: x1_{t+2} = x1_{t+1} + dt qd_{t+1}
-            qv = blk[:d, d:]
-            c = (d11[t + 2] - a11) / (2 * dt) + 0.5 * (qv - qv.T)
-            vqq = 0.5 * (a11 + d11[t + 2]) - 0.25 * dt * dt * vv
-            vm = (nmu[t + 2] - x1m) / dt
-        else:
-            c = blk[:d, d:]
-            vqq = a11 + half * (c + c.T) - 0.25 * dt * dt * vv
-            vm = mu[t + 1, d:]
-        tgt = np.block([[vqq, c], [c.T, vv]])
-        tmean = np.concatenate([x1m + half * vm, vm])
-        p12 = nmat @ tgt @ v.T  # target Cov(x1', x2')
-        p22 = v @ tgt @ v.T  # target Cov(x2')
-        if delay:
-            p12 = p12 - jm @ e @ vad.T
-            p22 = p22 - vad @ e @ vad.T
-        lam, u = np.linalg.eigh(p)
-        live = lam > floor + 1e-12 * max(float(lam[-1]), 0.0)
-        ul, sq = u[:, live], np.sqrt(lam[live])
-        zl = ul * sq  # a factor of P restricted to its support, (2D, r)
-        r = zl.shape[1]
-        if r:
-            jr = jm @ zl
-            uj, sj, vjh = np.linalg.svd(jr)
-            rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
-            # g = G Z: the linear target fixes its part in the row space of J Z ...
-            hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
-            nq = vjh[rank:].T  # ... its orthogonal part is free: (r, k)
-        else:
-            hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
-        total = symmetrize(p22 - hpar @ hpar.T)
-        if derived:
-            assert w_ref is not None
-            gram, _ = _psd_part(symmetrize(total - w_ref[t]))
-        else:
-            gram = symmetrize(total - w_fix[t])  # type: ignore[index]
-        k = nq.shape[1]
-        h = hpar
-        if k:
-            eg, ug = np.linalg.eigh(gram)
-            keep = min(k, d)
-            y0 = np.zeros((d, k))
-            y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
-            # the remaining rotation: nearest to the reference map (orthogonal Procrustes)
-            a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
-            h = hpar + (y0 @ (a @ bh)) @ nq.T
-        if derived:
-            w, _ = _psd_part(symmetrize(p22 - h @ h.T))
-        else:
-            w = w_fix[t]  # type: ignore[index]
-        g = (h / sq) @ ul.T if r else np.zeros((d, s))
-        kt = g - vad
-        ft = v @ tmean - g @ m
+        if pre is not None and synced:
+            if not pre[5][t]:
+                gain[t], ff[t], noise[t] = pre[2][t], pre[3][t], pre[4][t]
+                cov[t + 1], mean[t + 1] = pre[0][t + 1], pre[1][t + 1]
+                continue
+            m, p = pre[1][t].copy(), pre[0][t].copy()
+        kt, ft, w = _design_step(plan, t, m, p, e, g_ref, w_ref, w_fix)
         mcl = ad + bd @ kt
         m = mcl @ m + bd @ ft
+        noise[t] = w
         if delay:
             p = mcl @ p @ mcl.T
             if t >= delay:
-                p += adbd[delay] @ noise[t - delay] @ adbd[delay].T
-            noise[t] = w
+                p += plan.adbd[delay] @ noise[t - delay] @ plan.adbd[delay].T
             e = np.zeros((s, s))
             for i in range(min(delay, t + 1)):
-                e += adbd[i] @ noise[t - i] @ adbd[i].T
+                e += plan.adbd[i] @ noise[t - i] @ plan.adbd[i].T
         else:
-            noise[t] = w
             p = mcl @ p @ mcl.T + bd @ w @ bd.T
         p = symmetrize(p)
         gain[t], ff[t] = kt, ft
         mean[t + 1], cov[t + 1] = m, p + e
-        dev = np.abs(np.diagonal(cov[t + 1]) - np.diagonal(blk)) / np.maximum(scale, 1e-300)
-        missed[t + 1] = bool(np.max(dev) > _MISS_TOL)
+        if pre is not None:  # back on the predicted path?
+            sc = np.sqrt(np.outer(plan.scale, plan.scale))
+            synced = bool(
+                np.max(np.abs(p - pre[0][t + 1]) / sc) < _SYNC_TOL
+                and np.max(np.abs(m - pre[1][t + 1]) / std) < _SYNC_TOL
+            )
+    var = np.diagonal(cov, axis1=1, axis2=2)
+    want = np.diagonal(plan.sig, axis1=1, axis2=2)
+    missed = np.max(np.abs(var - want) / plan.scale, axis=1) > _MISS_TOL
     return _Design(gain, ff, noise, mean, cov, missed)
 
 

@@ -9,6 +9,7 @@ covariance.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import InitVar, dataclass
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import check_array, check_increasing
-from .gaussian import batched_product, symmetrize
+from .gaussian import symmetrize
 
 FloatArray = NDArray[np.float64]
 
@@ -195,11 +196,96 @@ def _activation_array(
     return a, da
 
 
-def _whitened_cross(cov: FloatArray, cross: FloatArray) -> FloatArray:
-    """``R_t = L_t^{-1} C_t L_{t+1}^{-T}``, the one-step correlation in whitened coordinates."""
-    lf = np.linalg.cholesky(cov)
-    left = np.linalg.solve(lf[:-1], cross)
-    return np.swapaxes(np.linalg.solve(lf[1:], np.swapaxes(left, -1, -2)), -1, -2)
+class ReachabilityWarning(UserWarning):
+    """A distribution the double integrator cannot follow at some steps; the warning names them.
+
+    Raised by :func:`blend` where the blended positions move faster than the blended velocity
+    variance allows, and by :meth:`promp.FeedbackController.from_trajectory` where the closed
+    loop is expected to miss the desired variance. The message gives the steps and the size of
+    the shortfall.
+    """
+
+
+def _sym_factor(
+    cov: FloatArray, floor: float, *, inverse: bool = False
+) -> FloatArray | tuple[FloatArray, FloatArray]:
+    """Symmetric square roots of a batch of PSD matrices (and their pseudo-inverses).
+
+    Eigenvalues at most ``1e-12`` of the matrix's largest, or below ``floor`` (round-off of an
+    exact zero, a deterministic start or an exact via-point), count as zero.
+    """
+    w, u = np.linalg.eigh(symmetrize(cov))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), floor)
+    sq = np.sqrt(np.where(live, w, 0.0))
+    lf = (u * sq[..., None, :]) @ np.swapaxes(u, -1, -2)
+    if not inverse:
+        return lf
+    inv = np.where(live, 1.0 / np.where(live, sq, 1.0), 0.0)
+    return lf, (u * inv[..., None, :]) @ np.swapaxes(u, -1, -2)
+
+
+def _pinv_psd(a: FloatArray, floor: float) -> tuple[FloatArray, FloatArray]:
+    """Pseudo-inverses of a batch of PSD matrices and the projectors onto their null spaces."""
+    w, u = np.linalg.eigh(symmetrize(a))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), floor)
+    inv = np.where(live, 1.0 / np.where(live, w, 1.0), 0.0)
+    ut = np.swapaxes(u, -1, -2)
+    return (u * inv[..., None, :]) @ ut, (u * (~live)[..., None, :]) @ ut
+
+
+def _scale_floor(covs: FloatArray) -> float:
+    """Variances below this are round-off of an exact zero (relative to the largest)."""
+    return 1e-15 * max(float(np.max(np.abs(covs))), 1e-300)
+
+
+def _whitened_cross(cov: FloatArray, cross: FloatArray, floor: float) -> FloatArray:
+    """``R_t = L_t^+ C_t L_{t+1}^{+T}``, the one-step correlation in whitened coordinates.
+
+    Symmetric square roots, so directions without variance (exact via-points, a deterministic
+    start) get no correlation instead of a failed Cholesky factorisation.
+    """
+    _, inv = _sym_factor(cov, floor, inverse=True)  # type: ignore[misc]
+    return inv[:-1] @ cross @ inv[1:]
+
+
+def _product(
+    means: FloatArray, covs: FloatArray, a: FloatArray, floor: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-step products ``prod_i N(mu_i, Sigma_i)^{a_i}`` for covariances singular anywhere.
+
+    Sequential update form (one Kalman update per factor, starting from the most active one),
+    ``G = Sigma (Sigma + Sigma_i / a_i)^+``, Joseph-form covariance, so that a zero variance (an
+    exact start or via-point) is the exact limit instead of a failed inverse. In a direction
+    where two factors both have zero variance the mean is their ``a``-weighted average, the
+    limit of equal small variances.
+
+    Returns the mean ``(n, s)``, covariance ``(n, s, s)`` and ``Sigma P_i`` per factor
+    ``(p, n, s, s)`` (``P_i = Sigma_i^{-1}``, finite in the limit), for the derivatives.
+    """
+    p, n, s = means.shape
+    steps = np.arange(n)
+    eye = np.broadcast_to(np.eye(s), (n, s, s))
+    base = np.argmax(a, axis=1)
+    tot = a[steps, base]
+    mu = means[base, steps].copy()
+    sig = covs[base, steps] / tot[:, None, None]
+    hh = np.zeros((p, n, s, s))
+    hh[base, steps] = eye / tot[:, None, None]
+    for i in range(p):  # a handful of factors; steps are vectorised
+        on = base != i
+        ai = np.where(on, a[:, i], 0.0)
+        sinv, null = _pinv_psd(ai[:, None, None] * sig + covs[i], floor)
+        ghat = sig @ sinv
+        share = np.where(on, ai / (tot + ai), 0.0)[:, None, None]
+        g = ai[:, None, None] * ghat + share * null
+        imk = eye - g
+        mu = mu + np.einsum("tij,tj->ti", g, means[i] - mu)
+        gs = ghat @ covs[i] @ np.swapaxes(ghat, -1, -2)
+        sig = symmetrize(imk @ sig @ np.swapaxes(imk, -1, -2) + ai[:, None, None] * gs)
+        hh = imk[None] @ hh
+        hh[i] = np.where(on[:, None, None], ghat + null / (tot + ai)[:, None, None], hh[i])
+        tot = tot + ai
+    return mu, sig, hh
 
 
 def blend(
@@ -290,40 +376,44 @@ def blend(
     a, da = _activation_array(activations, tt, p)
     means = np.stack([d.mean for d in dists])
     covs = np.stack([d.cov for d in dists])
-    mean, cov, prec = batched_product(means, covs, a)
+    floor = _scale_floor(covs)
+    mean, cov, hh = _product(means, covs, a, floor)
 
     mean_dot = cov_dot = None
     if all(d.mean_dot is not None and d.cov_dot is not None for d in dists):
-        # d(Lambda) = sum_i (a_i' P_i - a_i P_i dS_i P_i); dS = -S dLambda S
+        # Sigma = (sum_i a_i P_i)^-1, so with Hh_i = Sigma P_i (finite even where Sigma_i is
+        # singular): dSigma = sum_i (a_i Hh_i dSigma_i Hh_i^T - a_i' Hh_i Sigma) and
+        # dmu = sum_i Hh_i (a_i' (mu_i - mu) + a_i dmu_i - a_i dSigma_i P_i (mu_i - mu)).
         mdots = np.stack([d.mean_dot for d in dists])  # type: ignore[misc]
         cdots = np.stack([d.cov_dot for d in dists])  # type: ignore[misc]
-        dprec = -prec @ cdots @ prec
-        dlam = np.einsum("tp,ptij->tij", da, prec) + np.einsum("tp,ptij->tij", a, dprec)
-        eta = np.einsum("tp,ptij,ptj->ti", a, prec, means)
-        deta = (
-            np.einsum("tp,ptij,ptj->ti", da, prec, means)
-            + np.einsum("tp,ptij,ptj->ti", a, dprec, means)
-            + np.einsum("tp,ptij,ptj->ti", a, prec, mdots)
+        hht = np.swapaxes(hh, -1, -2)
+        cov_dot = symmetrize(
+            np.einsum("tp,ptij->tij", a, hh @ cdots @ hht)
+            - np.einsum("tp,ptij->tij", da, hh @ cov[None])
         )
-        cov_dot = symmetrize(-cov @ dlam @ cov)
-        mean_dot = np.einsum("tij,tj->ti", cov_dot, eta) + np.einsum("tij,tj->ti", cov, deta)
+        dev = means - mean[None]
+        pinv_i, _ = _pinv_psd(covs, floor)
+        inner = (
+            da.T[:, :, None] * dev
+            + a.T[:, :, None] * mdots
+            - a.T[:, :, None] * np.einsum("ptij,ptj->pti", cdots @ pinv_i, dev)
+        )
+        mean_dot = np.einsum("ptij,ptj->ti", hh, inner)
 
     cross = None
     if tt.shape[0] > 1 and all(d.cross_cov is not None for d in dists):
         w = a[:-1] / a[:-1].sum(axis=1, keepdims=True)
-        eye = np.broadcast_to(np.eye(cov.shape[1]), cov.shape)
         rs = np.zeros((p,) + cov.shape[:1] + cov.shape[1:])[:, :-1]
         for i, d in enumerate(dists):  # a primitive enters only where it is active
             on = a[:, i] > 0
             pair = on[:-1] & on[1:]
-            ci = np.where(on[:, None, None], d.cov, eye)
             cc = np.where(pair[:, None, None], d.cross_cov, 0.0)  # type: ignore[arg-type]
-            rs[i] = _whitened_cross(ci, cc)
+            rs[i] = _whitened_cross(d.cov, cc, floor)
             w[~pair, i] = 0.0
         w = w / np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
         r = np.einsum("tp,ptij->tij", w, rs)
-        lf = np.linalg.cholesky(cov)
-        cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)
+        lf = _sym_factor(cov, floor)
+        cross = lf[:-1] @ r @ lf[1:]  # type: ignore[index]
 
     noise = None
     if all(d.observation_noise is not None for d in dists):
@@ -334,7 +424,9 @@ def blend(
                 'kinematics="consistent" needs the primitives\' mean_dot and cov_dot; use '
                 'kinematics="per_step"'
             )
-        mean, cov, cross, mean_dot, cov_dot = _consistent(tt, mean, cov, cross, mean_dot, cov_dot)
+        mean, cov, cross, mean_dot, cov_dot = _consistent(
+            tt, mean, cov, cross, mean_dot, cov_dot, floor
+        )
     elif kinematics != "per_step":
         raise ValueError(f"`kinematics` must be 'consistent' or 'per_step', got {kinematics!r}")
     return TrajectoryDistribution(tt, mean, cov, cross, mean_dot, cov_dot, noise, _validate=False)
@@ -347,8 +439,15 @@ def _consistent(
     cross: FloatArray | None,
     mean_dot: FloatArray,
     cov_dot: FloatArray,
+    floor: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray]:
-    """Velocity moments implied by the blended positions (see :func:`blend`)."""
+    """Velocity moments implied by the blended positions (see :func:`blend`).
+
+    Where the implied ``Cov(q, qd)`` is larger than the blended velocity variance allows
+    (positions whose variance changes faster than the velocities can carry, a fast switch), the
+    velocity covariance is raised by the least amount that makes the step covariance PSD, and a
+    :class:`ReachabilityWarning` names the steps.
+    """
     d = mean.shape[-1] // 2
     new_mean = mean.copy()
     new_mean[:, d:] = mean_dot[:, :d]
@@ -358,13 +457,32 @@ def _consistent(
     block = 0.5 * cov_dot[:, :d, :d] + anti
     s[:, :d, d:] = block
     s[:, d:, :d] = np.swapaxes(block, 1, 2)
-    ok = np.all(np.linalg.eigvalsh(s) > 0, axis=1)
-    s = np.where(ok[:, None, None], s, cov)
+    # Schur complement Sigma_vv - C^T Sigma_qq^+ C must be PSD; add its negative part
+    qq_inv, _ = _pinv_psd(s[:, :d, :d], floor)
+    schur = symmetrize(s[:, d:, d:] - np.swapaxes(block, 1, 2) @ qq_inv @ block)
+    ev, vec = np.linalg.eigh(schur)
+    neg = np.minimum(ev, 0.0)
+    raise_by = -(vec * neg[:, None, :]) @ np.swapaxes(vec, 1, 2)
+    vv = np.maximum(np.max(np.diagonal(cov[:, d:, d:], axis1=1, axis2=2), axis=0), 1e-300)
+    rel = np.max(np.diagonal(raise_by, axis1=1, axis2=2) / vv, axis=1)
+    s[:, d:, d:] += raise_by
+    s = symmetrize(s)
+    bad = np.flatnonzero(rel > 0.01)
+    if bad.size:
+        warnings.warn(
+            "the blend is not reachable by a double integrator at "
+            f"{bad.size} step(s) ({_ranges(bad)}; first at t={t[bad[0]]:.4g} s): its positions "
+            "move faster than its velocity variance allows (activations switching too fast); "
+            f"the velocity variance is raised there, by up to {100 * rel.max():.3g} % of its "
+            "maximum",
+            ReachabilityWarning,
+            stacklevel=3,
+        )
     new_cross = None
     if cross is not None:
-        r = _whitened_cross(cov, cross)
-        lf = np.linalg.cholesky(s)
-        new_cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)
+        r = _whitened_cross(cov, cross, floor)
+        lf = _sym_factor(s, floor)
+        new_cross = lf[:-1] @ r @ lf[1:]  # type: ignore[index]
     new_mean_dot = mean_dot.copy()
     if t.shape[0] > 1:
         new_mean_dot[:, d:] = np.gradient(mean_dot[:, :d], t, axis=0)
@@ -372,3 +490,15 @@ def _consistent(
     else:
         new_cov_dot = cov_dot
     return new_mean, s, new_cross, new_mean_dot, new_cov_dot
+
+
+def _ranges(steps: NDArray[np.intp]) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3, 7"`` (at most eight ranges)."""
+    out: list[str] = []
+    lo = prev = int(steps[0])
+    for k in [int(x) for x in steps[1:]] + [-10]:
+        if k != prev + 1:
+            out.append(f"{lo}-{prev}" if prev > lo else f"{lo}")
+            lo = k
+        prev = k
+    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
