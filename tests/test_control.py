@@ -347,3 +347,154 @@ def test_inputs_not_mutated(prim: promp.ProMP) -> None:
     simulate(ctl, 2, initial_state=y0, rng=0)
     ctl.control(1, y0)
     assert np.array_equal(su, su0) and np.array_equal(y0, y00)
+
+
+# ------------------------------------------------------------------ sensor delay, runner
+def test_sensor_delay_bad_input(prim: promp.ProMP) -> None:
+    dist = prim.trajectory(_grid(0.05))
+    for bad, msg in ((-1, "sensor_delay"), (1.5, "sensor_delay"), (dist.n_steps, "n_steps")):
+        with pytest.raises((TypeError, ValueError), match=msg):
+            FeedbackController.from_trajectory(dist, sensor_delay=bad)
+    with pytest.raises((TypeError, ValueError), match="sensor_delay"):
+        FeedbackController.from_trajectory(dist, sensor_delay="1")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="method='discrete'"):
+        FeedbackController.from_trajectory(dist, sensor_delay=1, method="continuous")
+
+
+@pytest.mark.parametrize("lag", [0, 1, 3])
+def test_runner_equals_simulate_and_predicts_from_the_late_reading(
+    prim: promp.ProMP, lag: int
+) -> None:
+    import dataclasses
+
+    from promp.plant import step
+
+    dist = prim.condition(0.0, position=[0.1, -0.2]).trajectory(_grid(0.02))
+    ctl = FeedbackController.from_trajectory(dist, sensor_delay=lag)
+    assert ctl.sensor_delay == lag
+    quiet = dataclasses.replace(ctl, control_noise=np.zeros_like(ctl.control_noise))
+    y0 = dist.mean[0] + 0.03
+    ref = simulate(quiet, 1, initial_state=y0, rng=0).states[0]
+    run = promp.ControllerRunner(quiet, initial_state=y0)
+    ad, bd = discrete_matrices(D, ctl.dt)
+    ys, us = [y0], []
+    for i in range(ctl.n_steps - 1):
+        u = run.step(ys[i - lag] if i >= lag else None)
+        # by hand: the prediction from the late reading and the commands since
+        yhat = ys[i - lag] if i >= lag else y0
+        for j in range(max(i - lag, 0), i):
+            yhat = ad @ yhat + bd @ us[j]
+        assert_allclose(u, ctl.K[i] @ yhat + ctl.k[i], rtol=1e-12, atol=1e-12)
+        us.append(u)
+        ys.append(step(ys[-1], u, ctl.dt))
+    assert run.steps_done == ctl.n_steps - 1
+    assert_allclose(np.array(ys), ref, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="all are done"):
+        run.step(ys[-1])
+
+
+def test_runner_bad_input(prim: promp.ProMP) -> None:
+    dist = prim.trajectory(_grid(0.05))
+    ctl = FeedbackController.from_trajectory(dist, sensor_delay=1)
+    with pytest.raises(TypeError, match="controller"):
+        promp.ControllerRunner(dist)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="initial_state"):
+        promp.ControllerRunner(ctl, initial_state=np.zeros(3))
+    run = promp.ControllerRunner(ctl)
+    with pytest.raises(ValueError, match="must be None at step 0"):
+        run.step(np.zeros(2 * D))
+    run.step()
+    with pytest.raises(ValueError, match="is needed at step 1"):
+        run.step()
+    with pytest.raises(ValueError, match="reading"):
+        run.step(np.zeros(3))
+    u = run.step(np.zeros(2 * D), noise=True, rng=np.random.default_rng(0))
+    assert u.shape == (D,) and np.all(np.isfinite(u))
+
+
+def test_sensor_delay_simulate_matches_closed_loop_moments(prim: promp.ProMP) -> None:
+    dist = prim.trajectory(_grid(0.02))
+    ctl = FeedbackController.from_trajectory(dist, sensor_delay=2)
+    cl = closed_loop_moments(ctl)
+    m, c = _mc_moments(simulate(ctl, 20_000, rng=6).states)
+    assert _rel_cov_err(c, cl.cov)[3:].max() < 0.04
+    # the design accounts for the delay: ignoring it (the same gains, no prediction) is worse
+    blind = FeedbackController(
+        ctl.t, ctl.K, ctl.k, ctl.control_noise, ctl.initial_mean, ctl.initial_cov, "discrete"
+    )
+    own = _rel_cov_err(cl.cov, dist.cov)[3:].max()
+    assert own < 0.03
+    assert _rel_cov_err(closed_loop_moments(blind).cov, dist.cov)[3:].max() > 2 * own
+
+
+# ------------------------------------------------------------------ design internals
+def test_batched_path_equals_the_step_by_step_design(prim: promp.ProMP) -> None:
+    """The batched prediction and the one-by-one design give the same controller."""
+    from promp import control as cm
+
+    dist = prim.condition(0.3, position=[0.2, 0.1]).trajectory(_grid(0.02))
+    fast = FeedbackController.from_trajectory(dist)
+    orig = cm._predicted_path
+
+    def never_holds(*a: object, **k: object):  # type: ignore[no-untyped-def]
+        out = orig(*a, **k)  # type: ignore[arg-type]
+        return out[:5] + (np.ones_like(out[5]),)
+
+    cm._predicted_path = never_holds  # type: ignore[assignment]
+    try:
+        slow = FeedbackController.from_trajectory(dist)
+    finally:
+        cm._predicted_path = orig  # type: ignore[assignment]
+    assert_allclose(slow.K, fast.K, rtol=1e-6, atol=1e-6 * np.abs(fast.K).max())
+    assert_allclose(slow.k, fast.k, rtol=1e-6, atol=1e-6 * np.abs(fast.k).max())
+    assert_allclose(slow.control_noise, fast.control_noise, atol=1e-9)
+
+
+def test_closed_loop_moments_never_negative_and_match_brute_force_with_delay() -> None:
+    b = promp.GaussianBasis(6)
+    p = promp.ProMP(basis=b, weight_mean=np.zeros(6), weight_cov=np.eye(6), duration=1.0)
+    c = p.condition(0.0, position=[0.0], velocity=[0.0]).condition(0.5, position=[0.3])
+    dist = c.trajectory(_grid(0.01))
+    for lag in (0, 2):
+        ctl = FeedbackController.from_trajectory(dist, sensor_delay=lag)
+        cl = closed_loop_moments(ctl)
+        assert np.all(np.diagonal(cl.cov, axis1=1, axis2=2) >= 0)
+        # brute force: the joint Gaussian of (y_t, y_hat_t) and the last noises, step by step
+        ad, bd = discrete_matrices(1, ctl.dt)
+        n = ctl.n_steps
+        w = ctl.control_noise[:, 0, 0] / ctl.dt
+        # state x = [y, y_hat, eps_{t-1}, ..., eps_{t-lag}]
+        nx = 4 + lag
+        mx = np.concatenate([ctl.initial_mean, ctl.initial_mean, np.zeros(lag)])
+        cx = np.zeros((nx, nx))
+        cx[:2, :2] = cx[:2, 2:4] = cx[2:4, :2] = cx[2:4, 2:4] = ctl.initial_cov
+        late = np.linalg.matrix_power(ad, lag) @ bd
+        for i in range(n - 1):
+            a = np.zeros((nx, nx))
+            bvec = np.zeros(nx)
+            ku = ctl.K[i]
+            a[:2, :2] = ad
+            a[:2, 2:4] = bd @ ku
+            a[2:4, 2:4] = ad + bd @ ku
+            bvec[:2] = bvec[2:4] = (bd @ ctl.k[i][:, None])[:, 0]
+            nv = np.zeros(nx)
+            nv[:2] = bd[:, 0]
+            if not lag:
+                nv[2:4] = bd[:, 0]  # no delay: the controller sees the noise at once
+            else:
+                if i >= lag:
+                    a[2:4, 4 + lag - 1] = late[:, 0]
+                a[5:, 4 : 4 + lag - 1] = np.eye(lag - 1)
+                nv[4] = 1.0
+            mx = a @ mx + bvec
+            cx = a @ cx @ a.T + w[i] * np.outer(nv, nv)
+            assert_allclose(cl.mean[i + 1], mx[:2], rtol=1e-9, atol=1e-12)
+            assert_allclose(cl.cov[i + 1], cx[:2, :2], rtol=1e-7, atol=1e-12)
+
+
+def test_continuous_design_warns_when_its_gains_explode() -> None:
+    b = promp.GaussianBasis(8)
+    p = promp.ProMP(basis=b, weight_mean=np.zeros(8), weight_cov=np.eye(8) * 0.1, duration=1.0)
+    dist = p.condition(0.0, position=[0.0], velocity=[0.0]).trajectory(_grid(0.02))
+    with pytest.warns(promp.GainWarning, match=r"explode at \d+ step\(s\) \(0"):
+        FeedbackController.from_trajectory(dist, method="continuous", regularization=1e-12)
