@@ -272,3 +272,78 @@ def test_trajectory_distribution_copies_and_freezes():
     # negative round-off variances clamp to a zero std instead of NaN
     c2 = np.stack([np.diag([-1e-18, 1.0])] * 3)
     assert np.all(TrajectoryDistribution(t, np.zeros((3, 2)), c2).position_std == 0.0)
+
+
+# ------------------------------------------------------------------ singular covariances (issue 10)
+def _exact_start(p, std=0.0):
+    y0 = p.trajectory([0.0]).mean[0]
+    d = p.n_dofs
+    return p.condition(0.0, position=y0[:d] * 0 + 0.1, velocity=np.zeros(d), position_std=std)
+
+
+def _lin(t):
+    s = t / T_
+    return np.stack([1.0 - s, s], axis=1)
+
+
+@pytest.mark.parametrize("kinematics", ["per_step", "consistent"])
+def test_blend_with_exact_starts_is_the_limit_of_soft_ones(kinematics):
+    """Both primitives start exactly at the robot's state: the exact result in the limit."""
+    t = np.linspace(0, T_, 41)
+    ex = promp.blend([_exact_start(p) for p in PS[:2]], t, _lin, kinematics=kinematics)
+    assert np.abs(ex.cov[0]).max() < 1e-12
+    assert_allclose(ex.mean[0], [0.1, 0.1, 0.0, 0.0], atol=1e-12)
+    errs = []
+    for std in (1e-4, 1e-5, 1e-6):
+        soft = [p.condition(0.0, position=[0.1, 0.1], position_std=std) for p in PS[:2]]
+        soft = [q.condition(0.0, velocity=[0.0, 0.0], velocity_std=std) for q in soft]
+        so = promp.blend(soft, t, _lin, kinematics=kinematics)
+        errs.append([np.abs(so.mean - ex.mean).max(), np.abs(so.cov - ex.cov).max()])
+    errs = np.array(errs)  # measured: mean 2e-3 / 4e-4 / 3e-5, cov 2e-4 / 3e-5 / 1e-6
+    assert np.all(np.diff(errs, axis=0) < 0)  # converges as the std shrinks ...
+    assert errs[-1, 0] < 1e-4 and errs[-1, 1] < 1e-5  # ... to the exact blend
+
+
+def test_blend_derivatives_with_singular_covariances_match_finite_differences():
+    t = np.linspace(0.2, 1.8, 9)
+    h = 1e-5
+    qs = [_exact_start(p) for p in PS[:2]]
+    # a via-point with zero variance inside the window, too
+    qs[1] = qs[1].condition(1.05, position=[0.5, -0.5])
+    kw = {"kinematics": "per_step"}
+    out = promp.blend(qs, t, _lin, **kw)
+    op, om = promp.blend(qs, t + h, _lin, **kw), promp.blend(qs, t - h, _lin, **kw)
+    assert_allclose(out.mean_dot, (op.mean - om.mean) / (2 * h), rtol=1e-4, atol=1e-5)
+    assert_allclose(out.cov_dot, (op.cov - om.cov) / (2 * h), rtol=1e-4, atol=1e-5)
+
+
+def test_hard_blend_never_falls_back_to_per_step_moments():
+    """Activations exactly (1 - s, s): every step gets the consistent velocity moments."""
+    t = np.linspace(0, T_, 201)
+    d = 2
+    # switching the second primitive on at t=0 moves the positions faster than the blended
+    # velocity variance allows at the first steps: raised there, and said so
+    with pytest.warns(promp.ReachabilityWarning, match=r"3 step\(s\) \(0-2"):
+        out = promp.blend(PS[:2], t, _lin)
+    ref = promp.blend(PS[:2], t, _lin, kinematics="per_step")
+    assert_allclose(out.velocity_mean, ref.mean_dot[:, :d], rtol=1e-10, atol=1e-12)
+    sym = 0.5 * (out.cov[:, :d, d:] + np.swapaxes(out.cov[:, :d, d:], 1, 2))
+    assert_allclose(sym, 0.5 * ref.cov_dot[:, :d, :d], rtol=1e-9, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(out.cov)[:, 0] > -1e-12)
+
+
+def test_blend_too_fast_for_the_plant_raises_the_velocity_variance_and_warns():
+    t = np.linspace(0, T_, 401)
+    a = PS[0].condition(1.0, position=[1.0, 1.0], position_std=0.01)
+    b = PS[1].condition(1.0, position=[-1.0, -1.0], position_std=0.5)
+
+    def fast(tt):
+        s = 1.0 / (1.0 + np.exp(-(tt - 0.9) / 0.004))
+        return np.stack([1 - s + 1e-9, s + 1e-9], axis=1)
+
+    with pytest.warns(promp.ReachabilityWarning, match=r"velocity variance is raised"):
+        out = promp.blend([a, b], t, fast)
+    ref = promp.blend([a, b], t, fast, kinematics="per_step")
+    assert np.all(np.linalg.eigvalsh(out.cov)[:, 0] > -1e-9)  # PSD everywhere
+    vv = np.diagonal(out.cov[:, 2:, 2:], axis1=1, axis2=2)
+    assert np.all(vv >= np.diagonal(ref.cov[:, 2:, 2:], axis1=1, axis2=2) - 1e-12)
