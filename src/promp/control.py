@@ -26,6 +26,7 @@ and the closed-loop covariance is smaller than the desired one by
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -652,18 +653,31 @@ class FeedbackController:
         >>> ctl.control(5, y, noise=True, rng=0).shape
         (1,)
         """
-        i = check_int(step, "step", low=0)
-        if i >= self.n_steps:
-            raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
-        y = check_array(state, "state", ndim=(1, 2))
-        if y.shape[-1] != 2 * self.n_dofs:
-            raise ValueError(
-                f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
-            )
-        u = y @ self.K[i].T + self.k[i]
+        kmat = self.K
+        if (
+            type(step) is int
+            and 0 <= step < kmat.shape[0]
+            and type(state) is np.ndarray
+            and state.dtype == np.float64
+            and state.shape == (kmat.shape[2],)
+        ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
+            i, y = step, state
+            u = kmat[i] @ y + self.k[i]
+            if not math.isfinite(u.sum()):
+                check_array(state, "state")  # names the non-finite state
+        else:
+            i = check_int(step, "step", low=0)
+            if i >= self.n_steps:
+                raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
+            y = check_array(state, "state", ndim=(1, 2))
+            if y.shape[-1] != 2 * self.n_dofs:
+                raise ValueError(
+                    f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
+                )
+            u = y @ kmat[i].T + self.k[i]
         if noise:
             gen = check_rng(rng)
-            fac = np.linalg.cholesky(self.control_noise[i] / self.dt + 1e-300 * np.eye(self.n_dofs))
+            fac = _noise_factors(self.control_noise[i][None], self.dt)[0]
             u = u + gen.standard_normal(u.shape) @ fac.T
         return u
 

@@ -299,7 +299,14 @@ def blend(
 
     At each step ``Sigma_new = (sum_i alpha_i Sigma_i^{-1})^{-1}`` and
     ``mu_new = Sigma_new sum_i alpha_i Sigma_i^{-1} mu_i`` (the seed's eq. 15 prints the inverse
-    of ``Sigma_new``; the product of Gaussians has ``Sigma_new`` itself).
+    of ``Sigma_new``; the product of Gaussians has ``Sigma_new`` itself). It is computed in
+    sequential-update form, one Kalman update ``G = Sigma (Sigma + Sigma_i / alpha_i)^+`` per
+    primitive, so covariances that are singular somewhere (primitives conditioned exactly on
+    the robot's start state or on an exact via-point) give the exact limit instead of a failed
+    inverse: zero variance where one primitive has none, and in a direction where several have
+    none the ``alpha``-weighted average of their means. (At a step that falls exactly on an
+    exact via-point the velocity part of ``mean_dot``, an acceleration, is the pseudo-inverse
+    value rather than the two-sided limit.)
 
     The time derivatives of the blended mean and covariance are analytic, given the primitives'
     own derivatives and ``d alpha / dt`` (central differences for a callable, ``np.gradient``
@@ -321,8 +328,11 @@ def blend(
     velocity covariance stays eq. 14. The derivatives of these replaced moments (the velocity
     part of ``mean_dot`` and ``cov_dot``) are then finite differences (``np.gradient``) on
     ``t``. ``kinematics="per_step"`` returns eq. 14-15 for the whole
-    state unchanged. (A step where the replacement would not be positive definite keeps the
-    per-step covariance.)
+    state unchanged. Where the implied ``Cov(q, qd)`` needs more velocity variance than eq. 14
+    gives (the positions' variance changes faster than the velocities can carry: activations
+    switching fast), the velocity covariance is raised by the least amount that keeps the
+    step PSD, and a :class:`ReachabilityWarning` names the steps and the size of the change
+    when it exceeds 1 % of the largest velocity variance.
 
     Parameters
     ----------

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from promp._validation import check_array, check_int, check_rng, check_scalar
 from promp._validation import frozen_copy as _ro
-from promp.control import FeedbackController, uniform_dt
+from promp.control import ControllerRunner, FeedbackController, uniform_dt
 from promp.datasets.synthetic import Demonstrations
 from promp.gaussian import symmetrize
 from promp.sim.arm import ArmSimulator, Policy, Push
@@ -409,10 +409,21 @@ def execute_on_arm(
     if not noise:
         eps = np.zeros_like(eps)
 
-    def make_policy(e: FloatArray) -> Policy:
-        return lambda k, y: controller(k, y) + e[k]
+    lag = controller.sensor_delay
 
-    return _run_all(sim, controller.t, y0, [make_policy(e) for e in eps], push)
+    def make_policy(e: FloatArray, y_start: FloatArray) -> Policy:
+        if not lag:
+            return lambda k, y: controller(k, y) + e[k]
+        run, seen = ControllerRunner(controller, initial_state=y_start), []  # late readings
+
+        def delayed(k: int, y: FloatArray) -> FloatArray:
+            seen.append(np.array(y))
+            return run.step(seen[k - lag] if k >= lag else None) + e[k]
+
+        return delayed
+
+    policies = [make_policy(e, y) for e, y in zip(eps, y0, strict=True)]
+    return _run_all(sim, controller.t, y0, policies, push)
 
 
 def replay_mean_feedforward(
