@@ -45,6 +45,48 @@ def fmt(s: float) -> str:
     return f"{s * 1e6:.1f} us" if s < 1e-3 else f"{s * 1e3:.1f} ms" if s < 1 else f"{s:.2f} s"
 
 
+def bench_size(size: str, repeats: int) -> str:
+    """One table row: medians for one of bench.py's sizes."""
+    cfg = SIZES[size]
+    t, y = make_data(cfg["N"], cfg["D"], cfg["T"])
+    k, d = cfg["K"], cfg["D"]
+    basis = promp.GaussianBasis(k, width=-1.0 / (8.0 * k**2 * np.log(0.7)))
+    p = promp.ProMP.fit(y, basis, dt=float(t[1] - t[0]))
+    dist = p.trajectory(t)
+    y0 = dist.mean[0]
+    exact = p.condition(0.0, position=y0[:d], velocity=y0[d:]).trajectory(t)
+    r = repeats
+    g = median_time(lambda: promp.FeedbackController.from_trajectory(dist), r)
+    ge = median_time(lambda: promp.FeedbackController.from_trajectory(exact), r)
+    gd = median_time(
+        lambda: promp.FeedbackController.from_trajectory(dist, sensor_delay=1), max(r // 2, 1)
+    )
+    ctl = promp.FeedbackController.from_trajectory(dist)
+    sim = median_time(lambda: promp.simulate(ctl, 1000, rng=0), r)
+    both = median_time(
+        lambda: promp.simulate(promp.FeedbackController.from_trajectory(dist), 1000, rng=0), r
+    )
+    state = y0 + 0.01
+    n_calls = 2000
+    per = [
+        median_time(lambda: [ctl.control(i % (ctl.n_steps - 1), state) for i in range(200)], 1)
+        / 200
+        for _ in range(n_calls // 200)
+    ]
+    c_call = statistics.median(per)
+
+    def run_loop() -> None:
+        run = promp.ControllerRunner(ctl, initial_state=y0)
+        for _ in range(ctl.n_steps - 1):
+            run.step(state)
+
+    rs = median_time(run_loop, 3) / (ctl.n_steps - 1)
+    return (
+        f"| {size} (N={cfg['N']}, D={d}, T={cfg['T']}, K={k}) | {fmt(g)} | {fmt(ge)} "
+        f"| {fmt(gd)} | {fmt(sim)} | {fmt(both)} | {fmt(c_call)} | {fmt(rs)} |"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--sizes", default="small,medium,large")
@@ -57,45 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print("|---|---|---|---|---|---|---|---|")
     for size in args.sizes.split(","):
-        cfg = SIZES[size]
-        t, y = make_data(cfg["N"], cfg["D"], cfg["T"])
-        k, d = cfg["K"], cfg["D"]
-        basis = promp.GaussianBasis(k, width=-1.0 / (8.0 * k**2 * np.log(0.7)))
-        p = promp.ProMP.fit(y, basis, dt=float(t[1] - t[0]))
-        dist = p.trajectory(t)
-        y0 = dist.mean[0]
-        exact = p.condition(0.0, position=y0[:d], velocity=y0[d:]).trajectory(t)
-        r = args.repeats
-        g = median_time(lambda: promp.FeedbackController.from_trajectory(dist), r)
-        ge = median_time(lambda: promp.FeedbackController.from_trajectory(exact), r)
-        gd = median_time(
-            lambda: promp.FeedbackController.from_trajectory(dist, sensor_delay=1), max(r // 2, 1)
-        )
-        ctl = promp.FeedbackController.from_trajectory(dist)
-        sim = median_time(lambda: promp.simulate(ctl, 1000, rng=0), r)
-        both = median_time(
-            lambda: promp.simulate(promp.FeedbackController.from_trajectory(dist), 1000, rng=0), r
-        )
-        state = y0 + 0.01
-        n_calls = 2000
-        per = [
-            median_time(lambda: [ctl.control(i % (ctl.n_steps - 1), state) for i in range(200)], 1)
-            / 200
-            for _ in range(n_calls // 200)
-        ]
-        c_call = statistics.median(per)
-
-        def run_loop() -> None:
-            run = promp.ControllerRunner(ctl, initial_state=y0)
-            for _ in range(ctl.n_steps - 1):
-                run.step(state)
-
-        rs = median_time(run_loop, 3) / (ctl.n_steps - 1)
-        print(
-            f"| {size} (N={cfg['N']}, D={d}, T={cfg['T']}, K={k}) | {fmt(g)} | {fmt(ge)} "
-            f"| {fmt(gd)} | {fmt(sim)} | {fmt(both)} | {fmt(c_call)} | {fmt(rs)} |",
-            flush=True,
-        )
+        print(bench_size(size, args.repeats), flush=True)
 
 
 if __name__ == "__main__":
