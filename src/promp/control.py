@@ -2,26 +2,38 @@
 
 Control law (eq. 18, multi-DoF): ``u_t = K_t y_t + k_t + eps_u``, ``K_t = [P_t, D_t]`` of shape
 ``(D, 2D)``, ``eps_u ~ N(0, Sigma_u,t / dt)`` (a Wiener-process increment), on the double
-integrator of :mod:`promp.plant`. Two designs, both closed form and vectorised over steps:
+integrator of :mod:`promp.plant`, ``y' = Ad y + Bd u``. Two designs:
 
 ``method="discrete"`` (default)
-    Matches the distribution's one-step conditional ``p(y_{t+1} | y_t) = N(F_t y_t + f_t, Q_t)``
-    with ``F_t = C_t^T Sigma_t^{-1}``, ``Q_t = Sigma_{t+1} - C_t^T Sigma_t^{-1} C_t`` and
-    ``C_t = Cov(y_t, y_{t+1})``, through the exactly (zero-order-hold) discretised plant
-    ``y' = Ad y + Bd u``: ``K_t = Bd^+ (F_t - Ad)``, ``k_t = Bd^+ (mu_{t+1} - Ad mu_t) - K_t mu_t``
-    and ``Sigma_u,t = dt Bd^+ Q_t Bd^{+T}``.
+    Steers the moments the closed loop actually reaches. Going forward in time it keeps the
+    closed loop's mean ``m_t`` and covariance ``S_t`` and chooses ``K_t``, ``k_t`` and the
+    noise so that the next moments match the desired ones given ``m_t, S_t`` (not given the
+    desired ``mu_t, Sigma_t``, which a deviation would never correct). In the coordinates
+    ``x1 = N y`` (``N = [I, -dt/2 I]``, ``N Bd = 0``: ``q - dt/2 qd``, which no control moves
+    within a step) and ``x2 = V y`` (``V = Bd^+``), ``Cov(x1')`` is the plant's; the targets for
+    ``Cov(x1', x2')`` and ``Cov(x2')`` are set so that ``x1`` two steps ahead,
+    ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}``, gets its desired mean and covariance (a two-step
+    target), which corrects any deviation of ``x1`` in the next step. Exact and near-singular
+    covariances (a deterministic start, an exact via-point) need no regulariser: the design
+    works on the support of ``S_t``. The free rotation of the gain and the split of the next
+    variance between feedback and noise follow the distribution's one-step conditional
+    (``regularization`` only shapes this reference). Without sensor delay the design is
+    batched over the steps where its outcome is predictable and runs step by step around the
+    others. ``sensor_delay=L``: the reading of ``y_{t-L}`` arrives at step ``t``; the controller
+    acts on the prediction from it and the commands since (:class:`ControllerRunner`), and the
+    design treats the noise of the last ``L`` steps as unknown.
 ``method="continuous"``
-    The continuous-time design of Paraschos et al. (NIPS 2013), replacing the seed's garbled
-    eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2) Sigma_t^{-1}`` and
-    ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with ``Sigma_s = B Sigma_u B^T``. Exact only as
-    ``dt -> 0``.
+    The continuous-time design of Paraschos et al. (NIPS 2013), the paper's reference, replacing
+    the seed's garbled eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2)
+    (Sigma_t + R)^{-1}`` and ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with
+    ``Sigma_s = B Sigma_u B^T`` and ``R`` the ``regularization`` (default: the observation
+    noise). Exact only as ``dt -> 0``; a :class:`GainWarning` says where its gains explode.
 
-Near-singular ``Sigma_t`` (all demonstrations start at one state) would make ``Sigma_t^{-1}``
-and the gains explode. Both designs regularise it as ``Sigma_t + R``, ``R`` the covariance of the
-robot's state measurement (default: the primitive's observation noise). This is the one-step
-conditional given a noisy measurement of the state: gains stay bounded by about ``|C| / |R|``,
-and the closed-loop covariance is smaller than the desired one by
-``C^T (Sigma + R)^{-1} R (Sigma + R)^{-1} C``, i.e. only where ``Sigma_t`` is comparable to ``R``.
+Where the plant cannot follow the distribution (a blend switching faster than a double
+integrator can, a given noise larger than the distribution allows), a
+:class:`ReachabilityWarning` (:class:`ControlNoiseWarning`) names the steps and the expected
+shortfall. :func:`closed_loop_moments` propagates in square-root form, so no variance it
+returns is negative.
 """
 
 from __future__ import annotations
@@ -451,17 +463,32 @@ def _warn_exploding(gain: FloatArray, dt: float, t: FloatArray) -> None:
 class FeedbackController:
     """Time-varying stochastic feedback controller ``u_t = K_t y_t + k_t + eps_u``.
 
-    Attributes
-    ----------
-    t : (n_steps,) uniform time grid.
-    K : (n_steps, D, 2D) gains ``[P_t, D_t]``.
-    k : (n_steps, D) feed-forward terms.
-    control_noise : (n_steps, D, D) ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
-    initial_mean, initial_cov : the desired state distribution at ``t[0]`` (for rollouts).
-    method : "discrete" or "continuous".
+    Construct it with :meth:`from_trajectory`. The control at the last step is never applied
+    by :func:`simulate` (there is no next step); it repeats the previous one.
 
-    The control at the last step is never applied by :func:`simulate` (there is no next step);
-    it repeats the previous one.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Uniform time grid in seconds.
+    K : numpy.ndarray, shape (n_steps, D, 2D)
+        Gains ``[P_t, D_t]``.
+    k : numpy.ndarray, shape (n_steps, D)
+        Feed-forward terms.
+    control_noise : numpy.ndarray, shape (n_steps, D, D)
+        ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
+    initial_mean : numpy.ndarray, shape (2D,)
+        The desired state mean at ``t[0]`` (for rollouts).
+    initial_cov : numpy.ndarray, shape (2D, 2D)
+        The desired state covariance at ``t[0]``.
+    method : str
+        "discrete" or "continuous".
+    sensor_delay : int, default 0
+        Steps by which the state reading arrives late; ``K`` and ``k`` then act on the
+        predicted state (see :class:`ControllerRunner`).
+
+    See Also
+    --------
+    ControllerRunner : The controller in a robot loop, with sensor delay.
 
     Examples
     --------
@@ -509,19 +536,54 @@ class FeedbackController:
 
         Parameters
         ----------
-        dist : TrajectoryDistribution on a uniform grid (unbatched). The discrete design needs
-            its ``cross_cov``; the continuous one its ``mean_dot`` and ``cov_dot`` (and uses
-            ``rate_cov`` when present).
-        control_noise : (D, D) PSD, or (n_steps, D, D), or None to derive it from the
-            distribution: ``Sigma_u dt = Bd^+ (Sigma_{t+1} - C^T Sigma_t^{-1} C) Bd^{+T}``,
-            projected onto the PSD cone.
-        method : "discrete" (default) or "continuous".
-        regularization : variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance added to
-            ``Sigma_t`` before inverting (default: the distribution's observation noise).
+        dist : TrajectoryDistribution
+            On a uniform grid, unbatched: a primitive's trajectory, conditioned (exactly or
+            softly), a product or a blend. The discrete design needs its ``cross_cov``; the
+            continuous one its ``mean_dot`` and ``cov_dot`` (and uses ``rate_cov`` if present).
+        control_noise : array_like, shape (D, D) or (n_steps, D, D), optional
+            The plant's noise ``Sigma_u`` (PSD); the gains compensate it. Default: derived from
+            the distribution (the residual of its one-step conditional, lowered where the
+            closed loop needs less).
+        method : {"discrete", "continuous"}, default "discrete"
+            The design (see the module documentation).
+        regularization : array_like, optional
+            Variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance ``R`` added to
+            ``Sigma_t`` before inverting it: in the continuous design, where it bounds the
+            gains; in the discrete one only for the reference conditional, which shapes the
+            split between feedback and noise (its accuracy does not depend on it). Default:
+            the distribution's observation noise.
+        sensor_delay : int, default 0
+            Steps by which the state reading arrives late (>= 0, < ``n_steps``; discrete
+            design only). The controller predicts the current state from the late reading and
+            the commands since (:class:`ControllerRunner`); the design accounts for the noise
+            of the last ``sensor_delay`` steps, which the prediction cannot know.
 
         Returns
         -------
         FeedbackController
+            Gains, feed-forward and control noise for every step.
+
+        Raises
+        ------
+        TypeError
+            If ``dist`` is not a TrajectoryDistribution, or ``sensor_delay`` not an integer.
+        ValueError
+            A batched ``dist``, a non-uniform or too short grid, a missing ``cross_cov`` (or
+            derivatives, for the continuous design), a bad ``control_noise``,
+            ``regularization`` or ``sensor_delay``, or gains that are not finite.
+
+        Warns
+        -----
+        ReachabilityWarning
+            Where the closed loop is expected to miss the desired variance by more than 3 % of
+            its maximum (the message names the steps and the shortfall);
+            :class:`ControlNoiseWarning` when a given ``control_noise`` is the cause.
+        GainWarning
+            Where the continuous design's gains explode for the time step.
+
+        References
+        ----------
+        Paraschos et al., Humanoids 2013, Section III, eq. 16-23.
 
         Examples
         --------
@@ -531,6 +593,16 @@ class FeedbackController:
         >>> ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 101)))
         >>> ctl.K.shape, ctl.k.shape, ctl.control_noise.shape
         ((101, 1, 2), (101, 1), (101, 1, 1))
+
+        Conditioned exactly on the robot's state (zero start variance), read one step late:
+
+        >>> start = p.condition(0.0, position=[0.2], velocity=[0.0])
+        >>> dist = start.trajectory(np.linspace(0, 1, 101))
+        >>> ctl = promp.FeedbackController.from_trajectory(dist, sensor_delay=1)
+        >>> cl = promp.closed_loop_moments(ctl)
+        >>> var, want = (np.diagonal(c, axis1=1, axis2=2) for c in (cl.cov, dist.cov))
+        >>> bool(np.abs(var - want).max() < 0.01 * want.max())
+        True
         """
         if not isinstance(dist, TrajectoryDistribution):
             raise TypeError(f"`dist` must be a TrajectoryDistribution, got {type(dist).__name__}")
@@ -639,7 +711,27 @@ class FeedbackController:
     ) -> FloatArray:
         """The control ``u = K y + k`` (plus ``eps_u`` if ``noise``) for one state at ``step``.
 
-        For use inside a robot loop: ``state`` is ``(2D,)`` or a batch ``(n, 2D)``.
+        Parameters
+        ----------
+        step : int
+            Time index, ``0 <= step < n_steps``.
+        state : array_like, shape (2D,) or (n, 2D)
+            The state ``[q, qd]`` (with a sensor delay: the predicted state, see
+            :class:`ControllerRunner`).
+        rng : numpy.random.Generator, int or None
+            Source of the noise.
+        noise : bool, default False
+            Add ``eps_u ~ N(0, Sigma_u,t / dt)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,) or (n, D)
+            The desired accelerations.
+
+        Raises
+        ------
+        ValueError
+            A ``step`` out of range or a ``state`` of the wrong shape or not finite.
 
         Examples
         --------
@@ -833,8 +925,14 @@ class ControllerRunner:
 class Rollouts:
     """Closed-loop simulation result.
 
-    ``states (n_rollouts, n_steps, 2D)``, ``controls (n_rollouts, n_steps - 1, D)`` (the
-    applied accelerations, noise included), ``t (n_steps,)``.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    states : numpy.ndarray, shape (n_rollouts, n_steps, 2D)
+        The plant's states ``[q, qd]``.
+    controls : numpy.ndarray, shape (n_rollouts, n_steps - 1, D)
+        The applied accelerations, noise included.
     """
 
     t: FloatArray
@@ -864,17 +962,31 @@ def simulate(
 ) -> Rollouts:
     """Run the controller on the noisy double integrator, vectorised over rollouts.
 
+    With ``controller.sensor_delay = L`` the controller acts on its prediction of the state
+    from the reading of step ``t - L`` and its commands since (as :class:`ControllerRunner`).
+
     Parameters
     ----------
     controller : FeedbackController
-    n_rollouts : int >= 1
-    initial_state : (2D,) or (n_rollouts, 2D); default: samples of the desired distribution at
-        ``t[0]``.
-    rng : Generator, int seed or None.
+        The controller to run.
+    n_rollouts : int
+        Number of rollouts, >= 1.
+    initial_state : array_like, shape (2D,) or (n_rollouts, 2D), optional
+        Default: samples of the desired distribution at ``t[0]``.
+    rng : numpy.random.Generator, int or None
+        Source of the initial states and the noise.
 
     Returns
     -------
     Rollouts
+        States ``(n_rollouts, n_steps, 2D)`` and applied controls.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        A bad ``n_rollouts`` or ``initial_state``, or a loop that diverges.
 
     Examples
     --------
@@ -956,7 +1068,17 @@ def _gram_factor(cols: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class ClosedLoopMoments:
-    """Exact mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)`` of the closed loop."""
+    """Exact moments of the closed loop.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    mean : numpy.ndarray, shape (n_steps, 2D)
+        State mean.
+    cov : numpy.ndarray, shape (n_steps, 2D, 2D)
+        State covariance (PSD, no negative variance).
+    """
 
     t: FloatArray
     mean: FloatArray
@@ -972,9 +1094,32 @@ def closed_loop_moments(
 ) -> ClosedLoopMoments:
     """Propagate the state distribution through the closed loop exactly (no Monte Carlo).
 
-    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``.
-    Comparing this with the desired distribution measures a design's bias free of sampling
-    noise.
+    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``,
+    in square-root form (every covariance is a Gram matrix, so no variance is negative). With a
+    sensor delay the controller's prediction and its error (the noise of the last steps) are
+    propagated separately. Comparing this with the desired distribution measures a design's
+    bias free of sampling noise.
+
+    Parameters
+    ----------
+    controller : FeedbackController
+        The controller.
+    initial_mean : array_like, shape (2D,), optional
+        Default: the controller's ``initial_mean``.
+    initial_cov : array_like, shape (2D, 2D), optional
+        Default: the controller's ``initial_cov``.
+
+    Returns
+    -------
+    ClosedLoopMoments
+        Mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)``.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        Bad initial moments, or a loop that diverges.
 
     Examples
     --------

@@ -336,14 +336,33 @@ def blend(
 
     Parameters
     ----------
-    primitives : sequence of ProMP (or TrajectoryDistribution on the same ``t``), same DoFs.
-    t : (n_steps,) times.
-    activations : (n_steps, n_primitives) array >= 0, or a callable ``t -> array``.
-    kinematics : "consistent" (default) or "per_step", see above.
+    primitives : sequence of ProMP or TrajectoryDistribution
+        The primitives (distributions on the same ``t``), all with the same DoFs.
+    t : array_like, shape (n_steps,)
+        Times in seconds.
+    activations : array_like, shape (n_steps, n_primitives), or callable
+        Activations ``alpha_i(t) >= 0``, not all zero at any step, or a callable
+        ``t -> array``.
+    kinematics : {"consistent", "per_step"}, default "consistent"
+        See above.
 
     Returns
     -------
     TrajectoryDistribution
+        The blend, with ``cross_cov`` and time derivatives for the controller.
+
+    Raises
+    ------
+    TypeError
+        If ``primitives`` is not a sequence of primitives.
+    ValueError
+        Empty or batched primitives, mismatched DoFs or grids, bad activations or
+        ``kinematics``.
+
+    Warns
+    -----
+    ReachabilityWarning
+        Where consistent kinematics raise the velocity variance by more than 1 %.
 
     Examples
     --------
