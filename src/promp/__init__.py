@@ -13,7 +13,8 @@ from .control import (
     closed_loop_moments,
     simulate,
 )
-from .dmp import DMP, DMPSimulation, simulate_dmp
+from .demonstrations import Demonstrations
+from .dmp import DMP, DMPController, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
 from .learning import ConvergenceWarning
@@ -25,7 +26,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "DMP",
+    "DMPController",
     "DMPSimulation",
+    "Demonstrations",
     "ClosedLoopMoments",
     "ControllerRunner",
     "ControlNoiseWarning",

@@ -129,15 +129,33 @@ class DMP:
 
     Parameters
     ----------
-    weights : (n_dofs, n_basis) forcing-term weights ``w`` (in units of ``tau^2 qdd``).
-    start : (n_dofs,) start position ``y0``.
-    goal : (n_dofs,) goal position ``g``, reached at ``t = duration``.
-    goal_velocity : (n_dofs,) goal velocity ``gd`` at ``t = duration`` (zeros: fixed goal).
-    start_velocity : (n_dofs,) velocity of the default initial state.
-    duration : float > 0, the temporal scaling ``tau`` (seconds).
-    alpha_z, beta_z, alpha_x : float > 0, the gains of the transformation and canonical systems.
-    reference_amplitude : (n_dofs,) non-zero ``g_demo - y0_demo``, or None for a fixed forcing
+    weights : array_like, shape (n_dofs, n_basis)
+        Forcing-term weights ``w`` (in units of ``tau^2 qdd``).
+    start : array_like, shape (n_dofs,)
+        Start position ``y0``.
+    goal : array_like, shape (n_dofs,)
+        Goal position ``g``, reached at ``t = duration``.
+    goal_velocity : array_like, shape (n_dofs,)
+        Goal velocity ``gd`` at ``t = duration`` (zeros: a fixed goal).
+    start_velocity : array_like, shape (n_dofs,)
+        Velocity of the default initial state.
+    duration : float
+        The temporal scaling ``tau`` (s), > 0.
+    alpha_z : float, default 25.0
+        Gain of the transformation system, > 0.
+    beta_z : float, default 6.25
+        Spring gain of the transformation system, > 0 (``alpha_z / 4``: critical damping).
+    alpha_x : float, default ln(100)
+        Decay rate of the canonical system, > 0.
+    reference_amplitude : array_like, shape (n_dofs,), optional
+        Non-zero ``g_demo - y0_demo`` for the classic goal scaling, or None for a fixed forcing
         amplitude (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shape, non-finite values, non-positive gains or duration, or a
+        zero ``reference_amplitude``.
 
     Examples
     --------
@@ -188,10 +206,24 @@ class DMP:
     # ----------------------------------------------------------------------------- properties
     @property
     def n_dofs(self) -> int:
+        """Number of degrees of freedom.
+
+        Returns
+        -------
+        int
+            The number of rows of :attr:`weights`.
+        """
         return int(self.weights.shape[0])
 
     @property
     def n_basis(self) -> int:
+        """Number of basis functions per DoF.
+
+        Returns
+        -------
+        int
+            The number of columns of :attr:`weights`.
+        """
         return int(self.weights.shape[1])
 
     @property
@@ -251,25 +283,37 @@ class DMP:
 
         Parameters
         ----------
-        t : (n_steps,) strictly increasing times, n_steps >= 3 (need not be uniform). The DMP's
-            time starts at ``t[0]``; ``duration = t[-1] - t[0]``.
-        positions : (n_steps, n_dofs) the demonstrated trajectory.
-        velocities : (n_steps, n_dofs), optional. If None, second-order finite differences
-            (``numpy.gradient``, ``edge_order=2``) of ``positions``. Accelerations are always
-            second-order finite differences of the velocities.
-        n_basis : int >= 1, basis functions per DoF.
-        alpha_z : float > 0.
-        beta_z : float > 0, default ``alpha_z / 4`` (critical damping).
-        alpha_x : float > 0, default ``ln(100)`` so that ``x(duration) = 0.01``.
-        final_velocity : bool. If True the goal velocity is the demonstration's final velocity
-            (moving goal); if False it is zero (the standard fixed-goal DMP).
-        goal_scaling : bool. If True, scale the forcing term by ``(g - y0)`` relative to the
-            demonstration (classic Ijspeert); requires ``g != y0`` in every DoF.
-        regularization : float >= 0, ``lambda`` added to the diagonal of ``Phi^T Phi``.
+        t : array_like, shape (n_steps,)
+            Strictly increasing times, ``n_steps >= 3`` (need not be uniform). The DMP's time
+            starts at ``t[0]``; ``duration = t[-1] - t[0]``.
+        positions : array_like, shape (n_steps, n_dofs)
+            The demonstrated trajectory.
+        velocities : array_like, shape (n_steps, n_dofs), optional
+            If None, second-order finite differences (``numpy.gradient``, ``edge_order=2``) of
+            ``positions``. Accelerations are always second-order finite differences of the
+            velocities.
+        n_basis : int, default 30
+            Basis functions per DoF, >= 1.
+        alpha_z : float, default 25.0
+            Gain of the transformation system, > 0.
+        beta_z : float, optional
+            Spring gain, > 0; default ``alpha_z / 4`` (critical damping).
+        alpha_x : float, optional
+            Decay rate of the canonical system, > 0; default ``ln(100)`` so that
+            ``x(duration) = 0.01``.
+        final_velocity : bool, default True
+            If True the goal velocity is the demonstration's final velocity (moving goal); if
+            False it is zero (the standard fixed-goal DMP).
+        goal_scaling : bool, default False
+            If True, scale the forcing term by ``(g - y0)`` relative to the demonstration
+            (classic Ijspeert); requires ``g != y0`` in every DoF.
+        regularization : float, default 1e-8
+            ``lambda >= 0`` added to the diagonal of ``Phi^T Phi``.
 
         Returns
         -------
         DMP
+            The learned primitive.
 
         Raises
         ------
@@ -368,7 +412,24 @@ class DMP:
     ) -> DMP:
         """The same DMP with a new goal, goal velocity and/or start (the built-in generalisation).
 
-        Each argument is ``(n_dofs,)`` or a scalar (broadcast); None keeps the current value.
+        Parameters
+        ----------
+        goal : array_like, shape (n_dofs,), optional
+            New goal position, or a scalar for every DoF; None keeps the current one.
+        goal_velocity : array_like, shape (n_dofs,), optional
+            New goal velocity, or a scalar; None keeps the current one.
+        start : array_like, shape (n_dofs,), optional
+            New start position, or a scalar; None keeps the current one.
+
+        Returns
+        -------
+        DMP
+            A new value; ``self`` is unchanged.
+
+        Raises
+        ------
+        ValueError
+            For arrays of the wrong shape or non-finite values.
 
         Examples
         --------
@@ -394,6 +455,21 @@ class DMP:
         Positions are the original ones at ``t * self.duration / duration``; the goal and start
         velocities are scaled by ``self.duration / duration``.
 
+        Parameters
+        ----------
+        duration : float
+            The new duration ``tau`` (s), > 0.
+
+        Returns
+        -------
+        DMP
+            A new value; ``self`` is unchanged.
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not > 0.
+
         Examples
         --------
         >>> import numpy as np
@@ -413,7 +489,26 @@ class DMP:
 
     # ------------------------------------------------------------------------------- policy
     def forcing(self, t: ArrayLike) -> FloatArray:
-        """(n_steps, n_dofs) feed-forward acceleration ``f(x(t)) / tau^2`` at times ``t``."""
+        """The feed-forward acceleration ``f(x(t)) / tau^2`` at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Times (DMP time, 0 at the movement's start); a scalar is one time.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_dofs)
+            The forcing term divided by ``tau^2``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> dmp = DMP(np.ones((1, 3)), start=[0], goal=[1], goal_velocity=[0],
+        ...           start_velocity=[0], duration=1.0)
+        >>> dmp.forcing([0.0, 1.0]).round(3).tolist()   # x(0) = 1, x(1) = 0.01
+        [[1.0], [0.01]]
+        """
         tt = np.atleast_1d(check_array(t, "t", ndim=(0, 1)))
         return self._forcing(tt)
 
@@ -429,12 +524,22 @@ class DMP:
 
         Parameters
         ----------
-        t : float, the DMP's time (0 at the start of the movement).
-        q, qd : (..., n_dofs) positions and velocities of a batch of states (broadcast together).
+        t : float
+            The DMP's time (0 at the start of the movement).
+        q : array_like, shape (..., n_dofs)
+            Positions of a batch of states.
+        qd : array_like, shape (..., n_dofs)
+            Velocities, broadcast with ``q``.
 
         Returns
         -------
-        (..., n_dofs) accelerations.
+        ndarray, shape (..., n_dofs)
+            The commanded accelerations.
+
+        Raises
+        ------
+        ValueError
+            For arrays of the wrong shape, or ``q`` and ``qd`` that do not broadcast.
 
         Examples
         --------
@@ -464,12 +569,67 @@ class DMP:
     def _policy(self, g_m: FloatArray, ff: FloatArray, q: FloatArray, qd: FloatArray) -> FloatArray:
         return self.stiffness * (g_m - q) + self.damping * (self.goal_velocity - qd) + ff
 
+    def as_controller(self, t: ArrayLike) -> DMPController:
+        """The DMP as a feedback policy on the uniform grid ``t`` (for :mod:`promp.plant`'s loop).
+
+        ``controller(k, y)`` is :meth:`acceleration` at ``t[k]`` for states ``y = [q, qd]``,
+        with the moving goal and the forcing term evaluated once for the whole grid. The same
+        policy runs on the MuJoCo arm (:meth:`promp.sim.ArmSimulator.run`).
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Uniformly spaced, strictly increasing times (DMP time, 0 at the movement's start),
+            at least 2.
+
+        Returns
+        -------
+        DMPController
+            The policy on that grid.
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is not uniformly spaced, too short, or so coarse that the sampled
+            spring-damper loop is unstable (spectral radius > 1).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from promp import plant
+        >>> dmp = DMP(np.zeros((1, 3)), start=[0], goal=[1], goal_velocity=[0],
+        ...           start_velocity=[0], duration=1.0)
+        >>> t = np.linspace(0, 1, 101)
+        >>> ctl = dmp.as_controller(t)
+        >>> run = plant.simulate_policy(ctl, np.zeros((2, 2)), ctl.n_steps - 1, ctl.dt)
+        >>> bool(np.allclose(run.states[0], dmp.rollout(t)))
+        True
+        """
+        tt, dt = _uniform_grid(t)
+        return DMPController(self, tt, dt)
+
     def rollout(self, t: ArrayLike, *, initial_state: ArrayLike | None = None) -> FloatArray:
-        """Deterministic execution on the plant: ``states (n_steps, 2 n_dofs)``.
+        """Deterministic execution on the plant (no control noise).
 
         The acceleration is held over each step of the uniform grid ``t`` and the state advanced
-        by the exact zero-order-hold step of ``promp.plant``. ``initial_state`` (2 n_dofs,)
-        defaults to ``[start, start_velocity]`` at ``t[0]``.
+        by the exact zero-order hold (:func:`simulate_dmp` with one rollout).
+
+        Parameters
+        ----------
+        t : array_like, shape (n_steps,)
+            Uniformly spaced, strictly increasing times (DMP time), at least 2.
+        initial_state : array_like, shape (2 n_dofs,), optional
+            ``[q, qd]`` at ``t[0]``; default ``[start, start_velocity]``.
+
+        Returns
+        -------
+        ndarray, shape (n_steps, 2 n_dofs)
+            The states ``[q, qd]`` on ``t``.
+
+        Raises
+        ------
+        ValueError
+            As :func:`simulate_dmp`.
 
         Examples
         --------
@@ -500,12 +660,17 @@ def _features(t: FloatArray, tau: float, alpha_x: float, n_basis: int) -> FloatA
 class DMPSimulation:
     """Closed-loop executions of a DMP on the noisy double integrator.
 
-    Attributes
+    The arrays are stored as read-only float64 copies.
+
+    Parameters
     ----------
-    t : (n_steps,) the time grid.
-    states : (n_rollouts, n_steps, 2 n_dofs) ``[q, qd]`` at each time.
-    controls : (n_rollouts, n_steps - 1, n_dofs) commanded accelerations (the noise-free policy
-        output); the plant applied ``controls + eps``.
+    t : ndarray, shape (n_steps,)
+        The time grid.
+    states : ndarray, shape (n_rollouts, n_steps, 2 n_dofs)
+        ``[q, qd]`` at each time.
+    controls : ndarray, shape (n_rollouts, n_steps - 1, n_dofs)
+        Commanded accelerations (the noise-free policy output); the plant applied
+        ``controls + eps``.
     """
 
     t: FloatArray
@@ -515,6 +680,114 @@ class DMPSimulation:
     def __post_init__(self) -> None:
         for name in ("t", "states", "controls"):
             object.__setattr__(self, name, _readonly(getattr(self, name)))
+
+
+class DMPController:
+    """A DMP as a feedback policy on a uniform time grid (made by :meth:`DMP.as_controller`).
+
+    ``controller(k, y)`` is the commanded acceleration ``K_p (g_m(t_k) - q) + K_d (gd - qd) +
+    f(x(t_k)) / tau^2`` for states ``y = [q, qd]`` of shape ``(2 n_dofs,)`` or
+    ``(n_rollouts, 2 n_dofs)``: the ``policy(k, y)`` signature of
+    :func:`promp.plant.simulate_policy` and :meth:`promp.sim.ArmSimulator.run`.
+
+    Parameters
+    ----------
+    dmp : DMP
+        The primitive.
+    t : ndarray, shape (n_steps,)
+        The uniform grid (DMP time), validated by :meth:`DMP.as_controller`.
+    dt : float
+        Its step (s).
+
+    Raises
+    ------
+    ValueError
+        If the sampled loop is unstable on this grid (a step too coarse for the DMP's gains).
+    """
+
+    def __init__(self, dmp: DMP, t: FloatArray, dt: float) -> None:
+        # The held-acceleration PD loop diverges on too coarse a grid: refuse rather than return
+        # states that grow without bound (and overflow to inf/NaN on a long grid).
+        kp, kd = dmp.stiffness, dmp.damping
+        loop = np.array(
+            [[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt], [-kp * dt, 1.0 - kd * dt]]
+        )
+        rho = float(np.max(np.abs(np.linalg.eigvals(loop))))
+        if rho > 1.0 + 1e-9:
+            raise ValueError(
+                f"`t` step {dt:.4g} s is too coarse for this DMP (K_p={kp:.4g} 1/s^2, "
+                f"K_d={kd:.4g} 1/s): the sampled loop is unstable (spectral radius {rho:.4g} "
+                "> 1); use a finer grid"
+            )
+        self._dmp = dmp
+        self._t = _readonly(t)
+        self._dt = float(dt)
+        self._goal = _readonly(dmp._moving_goal(t))
+        self._forcing = _readonly(dmp._forcing(t))
+
+    @property
+    def dmp(self) -> DMP:
+        """The primitive.
+
+        Returns
+        -------
+        DMP
+            The DMP this policy executes.
+        """
+        return self._dmp
+
+    @property
+    def t(self) -> FloatArray:
+        """The time grid.
+
+        Returns
+        -------
+        ndarray, shape (n_steps,)
+            Uniform, strictly increasing times (DMP time).
+        """
+        return self._t
+
+    @property
+    def dt(self) -> float:
+        """The grid's step.
+
+        Returns
+        -------
+        float
+            The step (s).
+        """
+        return self._dt
+
+    @property
+    def n_steps(self) -> int:
+        """Number of grid points.
+
+        Returns
+        -------
+        int
+            The length of :attr:`t`; a run on the grid has ``n_steps - 1`` steps.
+        """
+        return int(self._t.shape[0])
+
+    def __call__(self, step: int, state: FloatArray) -> FloatArray:
+        """The commanded acceleration at grid point ``step`` for a batch of states.
+
+        Parameters
+        ----------
+        step : int
+            The grid index ``k``, ``0 <= k < n_steps``.
+        state : ndarray, shape (..., 2 n_dofs)
+            States ``[q, qd]``.
+
+        Returns
+        -------
+        ndarray, shape (..., n_dofs)
+            ``K_p (g_m(t_k) - q) + K_d (gd - qd) + f(x(t_k)) / tau^2``.
+        """
+        n = self._dmp.n_dofs
+        return self._dmp._policy(
+            self._goal[step], self._forcing[step], state[..., :n], state[..., n:]
+        )
 
 
 def _noise_factor(control_noise: ArrayLike, n: int) -> FloatArray:
@@ -546,23 +819,41 @@ def simulate_dmp(
 ) -> DMPSimulation:
     """Execute a DMP as a closed-loop policy on the noisy double integrator (seed Sec. III).
 
-    At each step of the uniform grid ``t`` the policy ``u = dmp.acceleration(t_k, q, qd)`` is
-    evaluated for every rollout, the noise ``eps ~ N(0, Sigma_u / dt)`` is added and the state
-    advanced by the exact zero-order-hold step (``promp.plant.step``), the same plant and noise
-    convention as the ProMP controller.
+    The policy :meth:`DMP.as_controller` (``u = dmp.acceleration(t_k, q, qd)`` at each step of
+    the uniform grid ``t``) runs in the plant's one closed loop,
+    :func:`promp.plant.simulate_policy`: the noise ``eps ~ N(0, Sigma_u / dt)`` is added and the
+    state advanced by the exact zero-order hold, the same plant and noise convention as the
+    ProMP controller.
 
     Parameters
     ----------
     dmp : DMP
-    t : (n_steps,) uniformly spaced, strictly increasing times (DMP time), n_steps >= 2.
-    n_rollouts : int >= 1.
-    control_noise : ``Sigma_u``: a scalar variance, (n_dofs,) variances or (n_dofs, n_dofs) PSD.
-    initial_state : (2 n_dofs,) or (n_rollouts, 2 n_dofs); default ``[start, start_velocity]``.
-    rng : numpy.random.Generator, int seed or None.
+        The primitive.
+    t : array_like, shape (n_steps,)
+        Uniformly spaced, strictly increasing times (DMP time), ``n_steps >= 2``.
+    n_rollouts : int
+        Number of rollouts, >= 1.
+    control_noise : float or array_like, default 0.0
+        ``Sigma_u``: a scalar variance, ``(n_dofs,)`` variances or an ``(n_dofs, n_dofs)``
+        positive semi-definite matrix.
+    initial_state : array_like, shape (2 n_dofs,) or (n_rollouts, 2 n_dofs), optional
+        Default ``[start, start_velocity]``.
+    rng : numpy.random.Generator, int or None
+        Seed or generator of the control noise.
 
     Returns
     -------
     DMPSimulation
+        ``t``, ``states (n_rollouts, n_steps, 2 n_dofs)`` and ``controls``.
+
+    Raises
+    ------
+    TypeError
+        If ``dmp`` is not a DMP, or for arguments of the wrong kind.
+    ValueError
+        For a grid that is not uniform or too coarse for the DMP's gains, a bad count, a
+        ``control_noise`` that is negative, not symmetric or not positive semi-definite, or an
+        ``initial_state`` of the wrong shape.
 
     Examples
     --------
@@ -590,32 +881,14 @@ def simulate_dmp(
             )
         y0 = np.broadcast_to(y0, (r, 2 * n))
 
-    # The held-acceleration PD loop diverges on too coarse a grid: refuse rather than return
-    # states that grow without bound (and overflow to inf/NaN on a long grid).
-    kp, kd = dmp.stiffness, dmp.damping
-    loop = np.array(
-        [[1.0 - 0.5 * kp * dt * dt, dt - 0.5 * kd * dt * dt], [-kp * dt, 1.0 - kd * dt]]
-    )
-    rho = float(np.max(np.abs(np.linalg.eigvals(loop))))
-    if rho > 1.0 + 1e-9:
-        raise ValueError(
-            f"`t` step {dt:.4g} s is too coarse for this DMP (K_p={kp:.4g} 1/s^2, K_d={kd:.4g} "
-            f"1/s): the sampled loop is unstable (spectral radius {rho:.4g} > 1); use a finer grid"
-        )
-    n_steps = tt.size
-    g_m = dmp._moving_goal(tt)
-    ff = dmp._forcing(tt)
+    controller = DMPController(dmp, tt, dt)
     noisy = bool(np.any(chol != 0.0))
-    noise_scale = chol.T / np.sqrt(dt)
-    states = np.empty((r, n_steps, 2 * n))
-    controls = np.empty((r, n_steps - 1, n))
-    y = np.array(y0, dtype=np.float64)
-    states[:, 0] = y
-    for k in range(n_steps - 1):
-        u = dmp._policy(g_m[k], ff[k], y[:, :n], y[:, n:])
-        controls[:, k] = u
-        if noisy:
-            u = u + gen.standard_normal((r, n)) @ noise_scale
-        y = plant.step(y, u, dt)
-        states[:, k + 1] = y
-    return DMPSimulation(t=tt, states=states, controls=controls)
+    run = plant.simulate_policy(
+        controller,
+        y0,
+        tt.size - 1,
+        dt,
+        noise_factor=chol / np.sqrt(dt) if noisy else None,
+        rng=gen,
+    )
+    return DMPSimulation(t=tt, states=run.states, controls=run.controls)

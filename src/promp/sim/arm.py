@@ -58,29 +58,14 @@ from promp._validation import (
     check_scalar,
     check_std,
 )
+from promp._validation import frozen_copy as _readonly
+from promp.sim._mujoco import import_mujoco
 
 if TYPE_CHECKING:
     import mujoco
 
 FloatArray = NDArray[np.float64]
 Policy = Callable[[int, FloatArray], ArrayLike]
-
-_INSTALL_HINT = 'promp.sim needs MuJoCo; install it with: pip install "promp[sim]"'
-
-
-def _import_mujoco() -> Any:
-    """Import and return the ``mujoco`` module, or raise an ImportError saying how to get it."""
-    try:
-        import mujoco
-    except ImportError as exc:
-        raise ImportError(_INSTALL_HINT) from exc
-    return mujoco
-
-
-def _readonly(x: ArrayLike) -> FloatArray:
-    x = np.array(x, dtype=np.float64, copy=True)
-    x.setflags(write=False)
-    return x
 
 
 def load_arm_model(path: str | Path | None = None) -> mujoco.MjModel:
@@ -115,7 +100,7 @@ def load_arm_model(path: str | Path | None = None) -> mujoco.MjModel:
     >>> model.nv, model.opt.timestep
     (7, 0.001)
     """
-    mujoco = _import_mujoco()
+    mujoco = import_mujoco()
     if path is None:
         asset = importlib.resources.files("promp.sim") / "assets" / "arm7.xml"
         with importlib.resources.as_file(asset) as p:
@@ -151,8 +136,9 @@ def double_integrator_step_equivalent(
     Returns
     -------
     Ad : ndarray, shape (2 D, 2 D)
+        The state transition of one control period.
     Bd : ndarray, shape (2 D, D)
-        ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
+        The input matrix: ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
 
     Raises
     ------
@@ -228,7 +214,7 @@ class Push:
 class ArmRun:
     """The record of one :meth:`ArmSimulator.run`.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps + 1,)
         Control instants ``k dt`` (s).
@@ -321,7 +307,7 @@ class ArmSimulator:
         torque_limit: float | ArrayLike | None = None,
         discrete_inverse: bool = True,
     ) -> None:
-        mj = _import_mujoco()
+        mj = import_mujoco()
         if model is None:
             model = load_arm_model()
         elif not isinstance(model, mj.MjModel):
@@ -488,6 +474,8 @@ class ArmSimulator:
         Returns
         -------
         ArmRun
+            The states at the control instants, the policy's and the commanded accelerations
+            and the torques.
 
         Raises
         ------
