@@ -464,6 +464,12 @@ def _check_zero_activation(q: ProMP) -> None:
     assert_allclose(q.weight_cov, P.weight_cov, rtol=1e-9, atol=1e-12)
 
 
+def _check_singular_blend(out: Any) -> None:
+    ref = _singular().trajectory(TT)
+    assert np.abs(out.mean - ref.mean).max() < 1e-9
+    assert np.abs(out.cov).max() < 1e-9
+
+
 def _check_one_active(d: TrajectoryDistribution) -> None:
     ref = P.trajectory(TT)
     assert_allclose(d.mean, ref.mean, rtol=0, atol=1e-9)
@@ -1365,10 +1371,9 @@ CASES: list[Case] = [
         "blend-singular-active",
         ACTS,
         "blending an active zero-covariance primitive",
-        lambda _: promp.blend([P, _singular()], TT, np.ones((31, 2))),
-        ValueError,
-        r"primitive 1 has a singular state covariance at a step where it is "
-        r"active",
+        lambda _: promp.blend([P, _singular()], TT, np.ones((31, 2)), kinematics="per_step"),
+        check=_check_singular_blend,
+        result="the exact limit: the zero-covariance primitive's mean, zero covariance (1e-9)",
     ),
     Case(
         "product-all-zero",

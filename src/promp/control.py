@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import check_array, check_covariance, check_int, check_rng
 from ._validation import frozen_copy as _ro
 from .gaussian import symmetrize
-from .plant import continuous_matrices, discrete_matrices
+from .plant import continuous_matrices, discrete_matrices, simulate_policy
 from .trajectory import ReachabilityWarning, TrajectoryDistribution
 from .trajectory import _ranges as _step_ranges
 
@@ -196,9 +196,11 @@ class _Plan:
         self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
         self.nmu = self.mu @ self.nmat.T
         self.adbd = [np.linalg.matrix_power(self.ad, i) @ self.bd for i in range(delay + 1)]
-        self.scale = np.maximum(np.max(np.diagonal(self.sig, axis1=1, axis2=2), axis=0), 1e-300)
-        # variances below this are round-off of an exact zero (a deterministic start)
-        self.floor = 1e-14 * float(np.max(self.scale))
+        self.scale = np.max(np.diagonal(self.sig, axis1=1, axis2=2), axis=0)  # per component
+        self.scale = np.maximum(self.scale, 1e-300 + 1e-12 * float(np.max(self.scale)))
+        self.std = np.sqrt(self.scale)
+        # scaled variances below this are round-off of an exact zero (a deterministic start)
+        self.floor = 1e-14
 
     def targets(
         self, ts: NDArray[np.intp], a11: FloatArray, x1m: FloatArray
@@ -260,7 +262,7 @@ def _predicted_path(
         lf = np.asarray(
             np.linalg.cholesky(np.where(bad[:, None, None], np.eye(s), st)), dtype=np.float64
         )
-    diag = np.diagonal(lf, axis1=1, axis2=2)
+    diag = np.diagonal(lf, axis1=1, axis2=2) / plan.std  # Cholesky of the scaled covariance
     flag |= np.min(diag**2 / np.maximum(np.max(diag**2, axis=1, keepdims=True), 1e-300), 1) < 1e-10
     p12 = plan.nmat @ tgt @ plan.v.T
     p22 = plan.v @ tgt @ plan.v.T
@@ -321,10 +323,12 @@ def _design_step(
     if e.any():
         p12 = p12 - plan.jm @ e @ plan.vad.T
         p22 = p22 - plan.vad @ e @ plan.vad.T
-    lam, u = np.linalg.eigh(p)
+    # rank decisions in units of each component's scale (positions and velocities differ)
+    dsc = plan.std
+    lam, u = np.linalg.eigh(p / np.outer(dsc, dsc))
     live = lam > plan.floor + 1e-12 * max(float(lam[-1]), 0.0)
     ul, sq = u[:, live], np.sqrt(lam[live])
-    zl = ul * sq  # a factor of p on its support, (2D, r)
+    zl = dsc[:, None] * (ul * sq)  # a factor of p on its support, (2D, r)
     if zl.shape[1]:
         uj, sj, vjh = np.linalg.svd(plan.jm @ zl)
         rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
@@ -348,7 +352,7 @@ def _design_step(
         w = (vw * np.maximum(ew, 0.0)) @ vw.T
     else:
         w = w_fix[t]
-    g = (h / sq) @ ul.T if zl.shape[1] else np.zeros((d, s))
+    g = ((h / sq) @ ul.T) / dsc if zl.shape[1] else np.zeros((d, s))  # G Z = g
     return g - plan.vad, plan.v @ tmean[0] - g @ m, w
 
 
@@ -380,7 +384,7 @@ def _design_discrete(
     p = symmetrize(plan.sig[0].copy())  # Cov(y_hat_t): what the controller knows
     e = np.zeros((s, s))  # Cov(y_t - y_hat_t): the noise of the last `delay` steps
     synced = pre is not None
-    std = np.sqrt(plan.scale)
+    std = plan.std
     ad, bd = plan.ad, plan.bd
     for t in range(n - 1):  # sequential: each design uses the moments actually reached
         if pre is not None and synced:
@@ -1016,48 +1020,43 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    ad, bd = discrete_matrices(d, dt)
-    fac_t = np.swapaxes(_noise_factors(controller.control_noise[:-1], dt), -1, -2)  # (n-1, D, D)
-    delay = controller.sensor_delay
-    # Time-major storage, so each step writes contiguous rows; the noise is drawn step by step
-    # into one buffer (the same stream as one (n-1, n_rollouts, D) draw, without two more
-    # arrays of that size, whose page faults cost more than the arithmetic).
-    states = np.empty((n, nr, s))
-    controls = np.empty((n - 1, nr, d))
-    states[0] = y0
+    fac = _noise_factors(controller.control_noise[:-1], dt)  # (n-1, D, D), L L^T = Sigma_u/dt
     k_mat, k_ff = controller.K, controller.k
-    z = np.empty((nr, d))
-    if delay:
-        # The controller acts on its prediction y_hat_t from the reading of y_{t-delay} and
-        # the commands since: y_hat' = Ad y_hat + Bd u_cmd + Ad^delay Bd eps_{t-delay}.
-        late = np.linalg.matrix_power(ad, delay) @ bd
-        eps = np.empty((n - 1, nr, d))
-        yhat = np.array(y0)
-        cmd = np.empty((nr, d))
-    for i in range(n - 1):  # the recursion is sequential in time; rollouts are vectorised
-        u = controls[i]  # written in place: no temporaries per step
-        gen.standard_normal(out=z)
-        if delay:
-            np.matmul(yhat, k_mat[i].T, out=cmd)
-            cmd += k_ff[i]
-            np.matmul(z, fac_t[i], out=eps[i])
-            np.add(cmd, eps[i], out=u)
-            yhat = yhat @ ad.T + cmd @ bd.T
-            if i >= delay:
-                yhat += eps[i - delay] @ late.T
-        else:
-            np.matmul(states[i], k_mat[i].T, out=u)
+    delay = controller.sensor_delay
+    if not delay:
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            u: FloatArray = y @ k_mat[i].T
             u += k_ff[i]
-            u += z @ fac_t[i]
-        y = states[i + 1]
-        np.matmul(states[i], ad.T, out=y)
-        y += u @ bd.T
-    if not np.all(np.isfinite(states[-1])):  # non-finite values propagate to the last step
+            return u
+
+    else:
+        # The controller acts on its prediction from the reading of y_{t-delay} and its
+        # commands since (ControllerRunner's rule, batched over rollouts).
+        ad, bd = discrete_matrices(d, dt)
+        late: list[FloatArray] = []  # the last delay + 1 states, oldest first
+        cmds: list[FloatArray] = []  # the last `delay` commands, oldest first
+        pred = [np.array(y0)]  # before the first reading: from the initial state
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            late.append(np.array(y))
+            del late[: -(delay + 1)]
+            if i >= delay:
+                yhat = late[0]
+                for u_old in cmds:
+                    yhat = yhat @ ad.T + u_old @ bd.T
+            else:
+                yhat = pred[0]
+            u: FloatArray = yhat @ k_mat[i].T + k_ff[i]
+            cmds.append(u)
+            del cmds[:-delay]
+            pred[0] = yhat @ ad.T + u @ bd.T
+            return u
+
+    run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen)
+    if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end
         raise ValueError(_DIVERGES.format(what="the states"))
-    states.setflags(write=False)
-    controls.setflags(write=False)
-    # (n_rollouts, n_steps, .) views of the time-major arrays: values as documented, no copy
-    return Rollouts(_ro(controller.t), np.swapaxes(states, 0, 1), np.swapaxes(controls, 0, 1))
+    return Rollouts(_ro(controller.t), run.states, run.applied)
 
 
 def _gram_factor(cols: FloatArray) -> FloatArray:

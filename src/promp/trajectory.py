@@ -207,49 +207,57 @@ class ReachabilityWarning(UserWarning):
 
 
 def _sym_factor(
-    cov: FloatArray, floor: float, *, inverse: bool = False
+    cov: FloatArray, sc: FloatArray, *, inverse: bool = False
 ) -> FloatArray | tuple[FloatArray, FloatArray]:
-    """Symmetric square roots of a batch of PSD matrices (and their pseudo-inverses).
+    """Square roots ``L = D S^(1/2)`` (``L L^T = cov``) of a batch of PSD matrices, ``S`` the
+    covariance in units of each component's scale ``D = diag(sc)``, and the pseudo-inverses.
 
-    Eigenvalues at most ``1e-12`` of the matrix's largest, or below ``floor`` (round-off of an
-    exact zero, a deterministic start or an exact via-point), count as zero.
+    Eigenvalues of ``S`` at most ``1e-12`` of its largest, or below ``1e-15`` (round-off of an
+    exact zero: a deterministic start or an exact via-point), count as zero.
     """
-    w, u = np.linalg.eigh(symmetrize(cov))
-    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), floor)
+    w, u = np.linalg.eigh(symmetrize(cov / np.outer(sc, sc)))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), _FLOOR)
     sq = np.sqrt(np.where(live, w, 0.0))
-    lf = (u * sq[..., None, :]) @ np.swapaxes(u, -1, -2)
+    ut = np.swapaxes(u, -1, -2)
+    lf = sc[:, None] * ((u * sq[..., None, :]) @ ut)
     if not inverse:
         return lf
     inv = np.where(live, 1.0 / np.where(live, sq, 1.0), 0.0)
-    return lf, (u * inv[..., None, :]) @ np.swapaxes(u, -1, -2)
+    return lf, ((u * inv[..., None, :]) @ ut) / sc
 
 
-def _pinv_psd(a: FloatArray, floor: float) -> tuple[FloatArray, FloatArray]:
-    """Pseudo-inverses of a batch of PSD matrices and the projectors onto their null spaces."""
-    w, u = np.linalg.eigh(symmetrize(a))
-    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), floor)
+def _pinv_psd(a: FloatArray, sc: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Pseudo-inverses of a batch of PSD matrices (in units of ``sc``) and the projectors
+    along their ranges onto their null spaces (same thresholds as :func:`_sym_factor`)."""
+    w, u = np.linalg.eigh(symmetrize(a / np.outer(sc, sc)))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), _FLOOR)
     inv = np.where(live, 1.0 / np.where(live, w, 1.0), 0.0)
     ut = np.swapaxes(u, -1, -2)
-    return (u * inv[..., None, :]) @ ut, (u * (~live)[..., None, :]) @ ut
+    null = (u * (~live)[..., None, :]) @ ut
+    return ((u * inv[..., None, :]) @ ut) / np.outer(sc, sc), sc[:, None] * null / sc
 
 
-def _scale_floor(covs: FloatArray) -> float:
-    """Variances below this are round-off of an exact zero (relative to the largest)."""
-    return 1e-15 * max(float(np.max(np.abs(covs))), 1e-300)
+_FLOOR = 1e-15  # scaled variances below this are round-off of an exact zero
 
 
-def _whitened_cross(cov: FloatArray, cross: FloatArray, floor: float) -> FloatArray:
+def _scales(covs: FloatArray) -> FloatArray:
+    """Per-component std scale: the largest std over factors and steps (floored)."""
+    var = np.max(np.diagonal(covs, axis1=-2, axis2=-1).reshape(-1, covs.shape[-1]), axis=0)
+    return np.sqrt(np.maximum(var, 1e-300 + 1e-12 * float(np.max(var))))
+
+
+def _whitened_cross(cov: FloatArray, cross: FloatArray, sc: FloatArray) -> FloatArray:
     """``R_t = L_t^+ C_t L_{t+1}^{+T}``, the one-step correlation in whitened coordinates.
 
-    Symmetric square roots, so directions without variance (exact via-points, a deterministic
-    start) get no correlation instead of a failed Cholesky factorisation.
+    Eigen-based square roots, so directions without variance (exact via-points, a
+    deterministic start) get no correlation instead of a failed Cholesky factorisation.
     """
-    _, inv = _sym_factor(cov, floor, inverse=True)  # type: ignore[misc]
-    return inv[:-1] @ cross @ inv[1:]
+    _, inv = _sym_factor(cov, sc, inverse=True)  # type: ignore[misc]
+    return inv[:-1] @ cross @ np.swapaxes(inv[1:], -1, -2)
 
 
 def _product(
-    means: FloatArray, covs: FloatArray, a: FloatArray, floor: float
+    means: FloatArray, covs: FloatArray, a: FloatArray, sc: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Per-step products ``prod_i N(mu_i, Sigma_i)^{a_i}`` for covariances singular anywhere.
 
@@ -274,7 +282,7 @@ def _product(
     for i in range(p):  # a handful of factors; steps are vectorised
         on = base != i
         ai = np.where(on, a[:, i], 0.0)
-        sinv, null = _pinv_psd(ai[:, None, None] * sig + covs[i], floor)
+        sinv, null = _pinv_psd(ai[:, None, None] * sig + covs[i], sc)
         ghat = sig @ sinv
         share = np.where(on, ai / (tot + ai), 0.0)[:, None, None]
         g = ai[:, None, None] * ghat + share * null
@@ -405,8 +413,8 @@ def blend(
     a, da = _activation_array(activations, tt, p)
     means = np.stack([d.mean for d in dists])
     covs = np.stack([d.cov for d in dists])
-    floor = _scale_floor(covs)
-    mean, cov, hh = _product(means, covs, a, floor)
+    sc = _scales(covs)
+    mean, cov, hh = _product(means, covs, a, sc)
 
     mean_dot = cov_dot = None
     if all(d.mean_dot is not None and d.cov_dot is not None for d in dists):
@@ -421,7 +429,7 @@ def blend(
             - np.einsum("tp,ptij->tij", da, hh @ cov[None])
         )
         dev = means - mean[None]
-        pinv_i, _ = _pinv_psd(covs, floor)
+        pinv_i, _ = _pinv_psd(covs, sc)
         inner = (
             da.T[:, :, None] * dev
             + a.T[:, :, None] * mdots
@@ -437,12 +445,12 @@ def blend(
             on = a[:, i] > 0
             pair = on[:-1] & on[1:]
             cc = np.where(pair[:, None, None], d.cross_cov, 0.0)  # type: ignore[arg-type]
-            rs[i] = _whitened_cross(d.cov, cc, floor)
+            rs[i] = _whitened_cross(d.cov, cc, sc)
             w[~pair, i] = 0.0
         w = w / np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
         r = np.einsum("tp,ptij->tij", w, rs)
-        lf = _sym_factor(cov, floor)
-        cross = lf[:-1] @ r @ lf[1:]  # type: ignore[index]
+        lf = _sym_factor(cov, sc)
+        cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)  # type: ignore[index]
 
     noise = None
     if all(d.observation_noise is not None for d in dists):
@@ -454,7 +462,7 @@ def blend(
                 'kinematics="per_step"'
             )
         mean, cov, cross, mean_dot, cov_dot = _consistent(
-            tt, mean, cov, cross, mean_dot, cov_dot, floor
+            tt, mean, cov, cross, mean_dot, cov_dot, sc
         )
     elif kinematics != "per_step":
         raise ValueError(f"`kinematics` must be 'consistent' or 'per_step', got {kinematics!r}")
@@ -468,7 +476,7 @@ def _consistent(
     cross: FloatArray | None,
     mean_dot: FloatArray,
     cov_dot: FloatArray,
-    floor: float,
+    sc: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray]:
     """Velocity moments implied by the blended positions (see :func:`blend`).
 
@@ -487,7 +495,7 @@ def _consistent(
     s[:, :d, d:] = block
     s[:, d:, :d] = np.swapaxes(block, 1, 2)
     # Schur complement Sigma_vv - C^T Sigma_qq^+ C must be PSD; add its negative part
-    qq_inv, _ = _pinv_psd(s[:, :d, :d], floor)
+    qq_inv, _ = _pinv_psd(s[:, :d, :d], sc[:d])
     schur = symmetrize(s[:, d:, d:] - np.swapaxes(block, 1, 2) @ qq_inv @ block)
     ev, vec = np.linalg.eigh(schur)
     neg = np.minimum(ev, 0.0)
@@ -509,9 +517,9 @@ def _consistent(
         )
     new_cross = None
     if cross is not None:
-        r = _whitened_cross(cov, cross, floor)
-        lf = _sym_factor(s, floor)
-        new_cross = lf[:-1] @ r @ lf[1:]  # type: ignore[index]
+        r = _whitened_cross(cov, cross, sc)
+        lf = _sym_factor(s, sc)
+        new_cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)  # type: ignore[index]
     new_mean_dot = mean_dot.copy()
     if t.shape[0] > 1:
         new_mean_dot[:, d:] = np.gradient(mean_dot[:, :d], t, axis=0)
