@@ -200,7 +200,7 @@ class _Plan:
         self.scale = np.maximum(self.scale, 1e-300 + 1e-12 * float(np.max(self.scale)))
         self.std = np.sqrt(self.scale)
         # scaled variances below this are round-off of an exact zero (a deterministic start)
-        self.floor = 1e-14
+        self.floor = 1e-10
 
     def targets(
         self, ts: NDArray[np.intp], a11: FloatArray, x1m: FloatArray
@@ -284,9 +284,13 @@ def _predicted_path(
     y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
     h = gpar + y @ np.swapaxes(q2, 1, 2)
     if w_fix is None:
-        ew, vw = np.linalg.eigh(symmetrize(total - y @ np.swapaxes(y, 1, 2)))
-        flag |= ew[:, 0] < -tol
-        noise = (vw * np.maximum(ew, 0.0)[:, None, :]) @ np.swapaxes(vw, 1, 2)
+        # where the feedback Gram matrix needed no clipping, the noise is the reference itself
+        noise = np.array(w_use)
+        cut = np.flatnonzero(eg[:, 0] < 0)
+        if cut.size:
+            ew, vw = np.linalg.eigh(symmetrize(total[cut] - y[cut] @ np.swapaxes(y[cut], 1, 2)))
+            flag[cut] |= ew[:, 0] < -tol[cut]
+            noise[cut] = (vw * np.maximum(ew, 0.0)[:, None, :]) @ np.swapaxes(vw, 1, 2)
     else:
         noise = w_fix
     g = np.swapaxes(_tri_solve(lf, np.swapaxes(h, 1, 2), transpose=True), 1, 2)
