@@ -13,10 +13,9 @@ Methods, executed on the same arm with the same noise:
 ``promp``
     One ProMP (25 Gaussian basis functions per joint, EM) learned from all 60 strokes; per trial
     conditioned on ``q*`` and ``qd*`` (exactly) at the hitting time of the stroke and executed
-    by its feedback controller (discrete design, ``promp.FeedbackController``, designed with the
-    control noise the conditioned distribution implies; designed for the plant's ``Sigma_u``
-    instead, its gains grow to ~1e5 near the hit and the closed loop with a one-period lag
-    diverges).
+    by its feedback controller (discrete design, ``promp.FeedbackController``, designed for the
+    plant's ``Sigma_u`` and its one-period measurement lag, ``sensor_delay=1``, run through a
+    :class:`promp.ControllerRunner` that predicts the state over the lag).
 ``dmp``
     A DMP (30 basis functions, the moving goal of the seed's ref. [3]) learned on the rest ->
     hit part of the one demonstration closest to the demonstrations' mean (Euclidean distance of
@@ -57,7 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from promp.basis import GaussianBasis
-from promp.control import ControlNoiseWarning, FeedbackController
+from promp.control import ControllerRunner, ControlNoiseWarning, FeedbackController
 from promp.dmp import DMP
 from promp.primitive import ProMP
 from promp.sim.table_tennis import (
@@ -283,9 +282,9 @@ def _run(
         "swing_time": player.swing_time,
         "return_time": player.return_time,
         "ball": "c_d = 0.14 1/m, table e = 0.9 (vertical), k = 0.85 (horizontal), racket e = 0.8",
-        "controller": "ProMP: discrete design with the control noise the conditioned "
-        "distribution implies (control_noise=None), regularised by the EM "
-        "observation noise; DMP: alpha_z = 25, beta_z = 6.25, moving goal",
+        "controller": "ProMP: discrete design for the plant's control noise and its "
+        "one-period measurement lag (sensor_delay=1, ControllerRunner); DMP: alpha_z = 25, "
+        "beta_z = 6.25, moving goal",
     }
     summary = (
         f"{q.shape[0]} demonstrations by the analytical player ({s.n_demos_per_combination} per "
@@ -385,25 +384,33 @@ def _trials(
                 )
             continue
         cond = promp_model.condition(player.swing_time, position=plan.q[i], velocity=plan.qd[i])
-        # Designed with the noise the conditioned distribution implies (control_noise=None):
-        # designing for the plant's Sigma_u asks for gains that a one-period lag cannot take.
-        # Where rounding makes that implied noise exceed what the (nearly singular) conditioned
-        # covariance allows, the design warns; the warnings are counted, not shown.
+        # Designed for the plant it runs on: its control noise Sigma_u and the one-period lag of
+        # the joint readings (sensor_delay; the runner predicts over the lag). A warning that the
+        # noise exceeds what the (nearly singular) conditioned covariance allows is counted.
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ControlNoiseWarning)
-            ctl = FeedbackController.from_trajectory(cond.trajectory(t_grid))
+            ctl = FeedbackController.from_trajectory(
+                cond.trajectory(t_grid), control_noise=sigma_u, sensor_delay=s.measurement_delay
+            )
         n_warned += any(issubclass(w.category, ControlNoiseWarning) for w in caught)
         for w in caught:
             if not issubclass(w.category, ControlNoiseWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         adapted = dmp.with_goal(plan.q[i], goal_velocity=plan.qd[i])
+        y_rest = np.concatenate([player.q_rest, np.zeros(nd)])
+
+        def promp_policy(c: FeedbackController = ctl, y0: FloatArray = y_rest) -> Any:
+            # a fresh runner per execution: it predicts the state over the reading's lag
+            run = ControllerRunner(c, initial_state=y0)
+            return lambda k, y: run.step(y if k >= c.sensor_delay else None)
+
         policies = {
-            "promp": lambda k, y, c=ctl: c.K[k] @ y + c.k[k],
-            "dmp": lambda k, y, d=adapted: d.acceleration(k * s.dt, y[:nd], y[nd:]),
+            "promp": promp_policy,
+            "dmp": lambda d=adapted: lambda k, y: d.acceleration(k * s.dt, y[:nd], y[nd:]),
         }
         for m in METHODS:
             run_ = player.arm.run(
-                policies[m],
+                policies[m](),
                 q0=player.q_rest,
                 n_steps=n_arm,
                 dt=s.dt,
@@ -415,7 +422,7 @@ def _trials(
             peak[m][i] = float(np.max(np.abs(run_.accelerations[:k_hit])))
             if reference:
                 ref = player.arm.run(
-                    policies[m],
+                    policies[m](),
                     q0=player.q_rest,
                     n_steps=n_arm,
                     dt=s.dt,
