@@ -684,7 +684,7 @@ class FeedbackController:
             gain = np.concatenate([design.gain, design.gain[-1:]], axis=0)
             ff = np.concatenate([design.ff, design.ff[-1:]], axis=0)
             if not given:
-                su = dt * np.concatenate([design.noise, design.noise[-1:]], axis=0)
+                su = symmetrize(dt * np.concatenate([design.noise, design.noise[-1:]], axis=0))
             for name, val in (("K", gain), ("k", ff)):
                 if not np.all(np.isfinite(val)):
                     raise ValueError(_NOT_FINITE.format(name=name))

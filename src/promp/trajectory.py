@@ -293,7 +293,19 @@ def _product(
         hh = imk[None] @ hh
         hh[i] = np.where(on[:, None, None], ghat + null / (tot + ai)[:, None, None], hh[i])
         tot = tot + ai
-    return mu, sig, hh
+    return mu, _clip_negative(sig), hh
+
+
+def _clip_negative(cov: FloatArray) -> FloatArray:
+    """Symmetric PSD matrices: round-off negative eigenvalues (of an exact zero) set to zero."""
+    w, u = np.linalg.eigh(cov)
+    bad = w[..., 0] < 0
+    if not np.any(bad):
+        return cov
+    fixed = (u[bad] * np.maximum(w[bad], 0.0)[..., None, :]) @ np.swapaxes(u[bad], -1, -2)
+    out = cov.copy()
+    out[bad] = symmetrize(fixed)
+    return out
 
 
 def blend(
@@ -503,7 +515,7 @@ def _consistent(
     vv = np.maximum(np.max(np.diagonal(cov[:, d:, d:], axis1=1, axis2=2), axis=0), 1e-300)
     rel = np.max(np.diagonal(raise_by, axis1=1, axis2=2) / vv, axis=1)
     s[:, d:, d:] += raise_by
-    s = symmetrize(s)
+    s = _clip_negative(symmetrize(s))
     bad = np.flatnonzero(rel > 0.01)
     if bad.size:
         warnings.warn(
