@@ -513,7 +513,8 @@ def _consistent(
     neg = np.minimum(ev, 0.0)
     raise_by = -(vec * neg[:, None, :]) @ np.swapaxes(vec, 1, 2)
     vv = np.maximum(np.max(np.diagonal(cov[:, d:, d:], axis1=1, axis2=2), axis=0), 1e-300)
-    rel = np.max(np.diagonal(raise_by, axis1=1, axis2=2) / vv, axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # only compared with 1 % below
+        rel = np.max(np.diagonal(raise_by, axis1=1, axis2=2) / vv, axis=1)
     s[:, d:, d:] += raise_by
     s = _clip_negative(symmetrize(s))
     bad = np.flatnonzero(rel > 0.01)
