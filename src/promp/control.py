@@ -2,30 +2,43 @@
 
 Control law (eq. 18, multi-DoF): ``u_t = K_t y_t + k_t + eps_u``, ``K_t = [P_t, D_t]`` of shape
 ``(D, 2D)``, ``eps_u ~ N(0, Sigma_u,t / dt)`` (a Wiener-process increment), on the double
-integrator of :mod:`promp.plant`. Two designs, both closed form and vectorised over steps:
+integrator of :mod:`promp.plant`, ``y' = Ad y + Bd u``. Two designs:
 
 ``method="discrete"`` (default)
-    Matches the distribution's one-step conditional ``p(y_{t+1} | y_t) = N(F_t y_t + f_t, Q_t)``
-    with ``F_t = C_t^T Sigma_t^{-1}``, ``Q_t = Sigma_{t+1} - C_t^T Sigma_t^{-1} C_t`` and
-    ``C_t = Cov(y_t, y_{t+1})``, through the exactly (zero-order-hold) discretised plant
-    ``y' = Ad y + Bd u``: ``K_t = Bd^+ (F_t - Ad)``, ``k_t = Bd^+ (mu_{t+1} - Ad mu_t) - K_t mu_t``
-    and ``Sigma_u,t = dt Bd^+ Q_t Bd^{+T}``.
+    Steers the moments the closed loop actually reaches. Going forward in time it keeps the
+    closed loop's mean ``m_t`` and covariance ``S_t`` and chooses ``K_t``, ``k_t`` and the
+    noise so that the next moments match the desired ones given ``m_t, S_t`` (not given the
+    desired ``mu_t, Sigma_t``, which a deviation would never correct). In the coordinates
+    ``x1 = N y`` (``N = [I, -dt/2 I]``, ``N Bd = 0``: ``q - dt/2 qd``, which no control moves
+    within a step) and ``x2 = V y`` (``V = Bd^+``), ``Cov(x1')`` is the plant's; the targets for
+    ``Cov(x1', x2')`` and ``Cov(x2')`` are set so that ``x1`` two steps ahead,
+    ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}``, gets its desired mean and covariance (a two-step
+    target), which corrects any deviation of ``x1`` in the next step. Exact and near-singular
+    covariances (a deterministic start, an exact via-point) need no regulariser: the design
+    works on the support of ``S_t``. The free rotation of the gain and the split of the next
+    variance between feedback and noise follow the distribution's one-step conditional
+    (``regularization`` only shapes this reference). Without sensor delay the design is
+    batched over the steps where its outcome is predictable and runs step by step around the
+    others. ``sensor_delay=L``: the reading of ``y_{t-L}`` arrives at step ``t``; the controller
+    acts on the prediction from it and the commands since (:class:`ControllerRunner`), and the
+    design treats the noise of the last ``L`` steps as unknown.
 ``method="continuous"``
-    The continuous-time design of Paraschos et al. (NIPS 2013), replacing the seed's garbled
-    eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2) Sigma_t^{-1}`` and
-    ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with ``Sigma_s = B Sigma_u B^T``. Exact only as
-    ``dt -> 0``.
+    The continuous-time design of Paraschos et al. (NIPS 2013), the paper's reference, replacing
+    the seed's garbled eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2)
+    (Sigma_t + R)^{-1}`` and ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with
+    ``Sigma_s = B Sigma_u B^T`` and ``R`` the ``regularization`` (default: the observation
+    noise). Exact only as ``dt -> 0``; a :class:`GainWarning` says where its gains explode.
 
-Near-singular ``Sigma_t`` (all demonstrations start at one state) would make ``Sigma_t^{-1}``
-and the gains explode. Both designs regularise it as ``Sigma_t + R``, ``R`` the covariance of the
-robot's state measurement (default: the primitive's observation noise). This is the one-step
-conditional given a noisy measurement of the state: gains stay bounded by about ``|C| / |R|``,
-and the closed-loop covariance is smaller than the desired one by
-``C^T (Sigma + R)^{-1} R (Sigma + R)^{-1} C``, i.e. only where ``Sigma_t`` is comparable to ``R``.
+Where the plant cannot follow the distribution (a blend switching faster than a double
+integrator can, a given noise larger than the distribution allows), a
+:class:`ReachabilityWarning` (:class:`ControlNoiseWarning`) names the steps and the expected
+shortfall. :func:`closed_loop_moments` propagates in square-root form, so no variance it
+returns is negative.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -36,8 +49,9 @@ from numpy.typing import ArrayLike, NDArray
 from ._linalg import clip_psd, psd_factor, solve_psd, sqrt_factor, symmetrize, tri_solve
 from ._linalg import frozen_copy as _ro
 from ._validation import check_array, check_covariance, check_int, check_rng
-from .plant import continuous_matrices, discrete_matrices
-from .trajectory import TrajectoryDistribution
+from .plant import continuous_matrices, discrete_matrices, simulate_policy
+from .trajectory import ReachabilityWarning, TrajectoryDistribution
+from .trajectory import _ranges as _step_ranges
 
 FloatArray = NDArray[np.float64]
 
@@ -87,88 +101,359 @@ _NOT_FINITE = (
 )
 
 
-class ControlNoiseWarning(UserWarning):
+class ControlNoiseWarning(ReachabilityWarning):
     """A given control noise is larger than the distribution allows at some steps."""
 
 
-def _match_moments(
-    f: FloatArray,
-    sig: FloatArray,
-    sig_r: FloatArray,
-    ad: FloatArray,
-    bd: FloatArray,
-    noise: FloatArray,
-    warn: bool,
-) -> FloatArray:
-    """Gains whose closed loop gives the next covariance exactly where the plant allows it.
+class GainWarning(UserWarning):
+    """The continuous design's gains are too large for its time step (they explode)."""
 
-    Coordinates ``x1 = N y`` (``N = [I, -dt/2 I]``, ``N Bd = 0``: not actuated this step) and
-    ``x2 = V y`` (``V = Bd^+``, ``V Bd = I``). With ``G = V Ad + K`` the closed loop gives
-    ``Cov(x1', x2') = J Sigma_t G^T`` (``J = N Ad``) and
-    ``Cov(x2') = G Sigma_t G^T + Sigma_u / dt``; ``Cov(x1')`` is the plant's alone. In whitened
-    form ``g = G L`` (``L L^T = Sigma_t``, regularised) the two targets are a linear condition,
-    which fixes the part of ``g`` in the row space of ``j = J L``, and a quadratic one, which
-    fixes the Gram matrix of the orthogonal part. The remaining rotation is chosen nearest
-    (orthogonal Procrustes) to the distribution's own one-step conditional mean map ``F``.
-    Where the noise alone exceeds the target, the orthogonal part is as small as possible.
-    """
-    d = sig.shape[1] // 2
-    dt = float(ad[0, d])
-    v = np.linalg.pinv(bd)
-    nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])
-    lf = np.asarray(np.linalg.cholesky(sig_r[:-1]), dtype=np.float64)
-    jm = nmat @ ad
-    j = jm[None] @ lf  # (n-1, D, 2D)
-    jt = np.swapaxes(j, -1, -2)
-    q, _ = np.linalg.qr(jt, mode="complete")
-    q_perp = q[:, :, d:]  # (n-1, 2D, D): orthonormal complement of row(j)
-    c = (v[None] @ f) @ lf @ q_perp  # the conditional map's orthogonal part
-    s12_0 = nmat[None] @ sig[1:] @ v.T[None]  # target Cov(x1', x2')
-    w_0 = symmetrize(v[None] @ sig[1:] @ v.T[None] - noise)  # target Cov(x2') minus the noise
-    extra = sig_r[:-1] - sig[:-1]  # the regulariser: L L^T = Sigma_t + R
-    # The targets hold for Sigma_t, the factor is of Sigma_t + R: correct them by the
-    # regulariser's share G R G^T, evaluated at the conditional map's G (a small correction).
-    gain_0 = v[None] @ f
-    gr = extra @ np.swapaxes(gain_0, -1, -2)
-    s12 = s12_0 + jm[None] @ gr
-    w = symmetrize(w_0 + gain_0 @ gr)
-    jjt = np.asarray(np.linalg.cholesky(symmetrize(j @ jt)), dtype=np.float64)
-    g_par = np.swapaxes(jt @ tri_solve(jjt, tri_solve(jjt, s12), transpose=True), -1, -2)
-    r = symmetrize(w - g_par @ np.swapaxes(g_par, -1, -2))
-    r_fac = sqrt_factor(r)  # any X with X X^T = R; the rotation is fitted below
-    us, _, vt = np.linalg.svd(np.swapaxes(r_fac, -1, -2) @ c)
-    g = g_par + r_fac @ (us @ vt) @ np.swapaxes(q_perp, -1, -2)
-    # G = g L^-1, i.e. L^T G^T = g^T
-    gain_g = np.swapaxes(tri_solve(lf, np.swapaxes(g, -1, -2), transpose=True), -1, -2)
-    ev = np.linalg.eigvalsh(r) if warn else np.zeros((r.shape[0], 1))
-    floor = 1e-6 * np.abs(np.trace(w, axis1=1, axis2=2))[:, None]
-    short = ev[:, 0] < -floor[:, 0]
-    if warn and np.any(short):
-        warnings.warn(
-            f"`control_noise` exceeds what the distribution allows at {int(short.sum())} "
-            f"step(s) (first at index {int(np.argmax(short))}); the closed loop is wider than "
-            "desired there (feedback at its tightest)",
-            ControlNoiseWarning,
-            stacklevel=4,
+
+_MISS_TOL = 0.03  # a closed-loop variance off by more than 3 % of its maximum is reported
+_SYNC_TOL = 1e-9  # moments this close (relative) to the predicted ones count as equal
+
+
+@dataclass(frozen=True)
+class _Design:
+    gain: FloatArray  # (n-1, D, 2D)
+    ff: FloatArray  # (n-1, D)
+    noise: FloatArray  # (n-1, D, D) W_t = Sigma_u,t / dt
+    mean: FloatArray  # (n, 2D) designed closed-loop mean
+    cov: FloatArray  # (n, 2D, 2D) designed closed-loop covariance
+    missed: NDArray[np.bool_]  # (n,) steps whose variance misses the desired one
+
+
+class _Plan:
+    """What every step of the discrete design needs: plant, coordinates, desired moments."""
+
+    def __init__(self, dist: TrajectoryDistribution, delay: int) -> None:
+        d = dist.n_dofs
+        self.n, self.d, self.s = dist.n_steps, d, 2 * d
+        self.dt = dt = float(dist.t[1] - dist.t[0])
+        self.ad, self.bd = discrete_matrices(d, dt)
+        self.v = np.linalg.pinv(self.bd)  # x2 = V y, V Bd = I: the part u sets this step
+        self.nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])  # x1 = N y, N Bd = 0
+        self.jm = self.nmat @ self.ad  # x1' = J y: the part of the next state no u reaches
+        self.vad = self.v @ self.ad
+        self.sig, self.mu = dist.cov, dist.mean
+        self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
+        self.nmu = self.mu @ self.nmat.T
+        self.adbd = [np.linalg.matrix_power(self.ad, i) @ self.bd for i in range(delay + 1)]
+        self.scale = np.max(np.diagonal(self.sig, axis1=1, axis2=2), axis=0)  # per component
+        self.scale = np.maximum(self.scale, 1e-300 + 1e-12 * float(np.max(self.scale)))
+        self.std = np.sqrt(self.scale)
+        # scaled variances below this are round-off of an exact zero (a deterministic start)
+        self.floor = 1e-10
+
+    def targets(
+        self, ts: NDArray[np.intp], a11: FloatArray, x1m: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Target moments of ``y_{t+1}`` for steps ``ts``, given ``Cov(x1_{t+1})`` and its mean.
+
+        ``x1 = q - dt/2 qd`` at ``t+1`` is fixed by the plant; the rest is chosen so that
+        ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}`` gets its desired mean and covariance (two-step
+        target), which corrects any deviation of ``x1`` in the next step. The last step has
+        no ``t+2`` and takes the desired velocity moments.
+        """
+        d, dt, n = self.d, self.dt, self.n
+        blk = self.sig[ts + 1]
+        vv, qv = blk[:, d:, d:], blk[:, :d, d:]
+        two = (ts + 2 < n)[:, None, None]
+        nxt = np.minimum(ts + 2, n - 1)
+        c_two = (self.d11[nxt] - a11) / (2 * dt) + 0.5 * (qv - np.swapaxes(qv, 1, 2))
+        c = np.where(two, c_two, qv)
+        ct = np.swapaxes(c, 1, 2)
+        vqq = np.where(
+            two,
+            0.5 * (a11 + self.d11[nxt]) - 0.25 * dt * dt * vv,
+            a11 + 0.5 * dt * (c + ct) - 0.25 * dt * dt * vv,
         )
-    return gain_g - (v @ ad)[None]
+        vm = np.where(two[:, :, 0], (self.nmu[nxt] - x1m) / dt, self.mu[ts + 1, d:])
+        tgt = np.concatenate(
+            [np.concatenate([vqq, c], axis=2), np.concatenate([ct, vv], axis=2)], axis=1
+        )
+        return symmetrize(tgt), np.concatenate([x1m + 0.5 * dt * vm, vm], axis=1)
+
+
+def _predicted_path(
+    plan: _Plan, g_ref: FloatArray, w_ref: FloatArray | None, w_fix: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The design for all steps at once, assuming each step reaches its target.
+
+    Without sensor delay a step that reaches its target leaves ``Cov(x1_{t+2})`` at the desired
+    value, so from step 2 on every target is known in closed form; this batches the design
+    over steps. Returns the predicted covariances and means ``(n, .)``, gains, feed-forward,
+    noise, and the steps where the prediction may not hold (rank-deficient or unreachable),
+    which the caller designs one by one.
+    """
+    n, d, s = plan.n, plan.d, plan.s
+    ts = np.arange(n - 1)
+    a11 = plan.d11[np.minimum(ts + 1, n - 1)].copy()
+    a11[0] = plan.jm @ plan.sig[0] @ plan.jm.T
+    x1m = plan.nmu[ts + 1].copy()
+    x1m[0] = plan.jm @ plan.mu[0]
+    tgt, tmean = plan.targets(ts, a11, x1m)
+    cov = np.concatenate([plan.sig[:1], tgt], axis=0)
+    mean = np.concatenate([plan.mu[:1], tmean], axis=0)
+    st, mt = cov[:-1], mean[:-1]
+    flag = np.zeros(n - 1, dtype=bool)
+    try:
+        lf = np.asarray(np.linalg.cholesky(st), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        # steps whose target is singular to round-off go to the step-by-step design (flag);
+        # the smallest eigenvalue's sign alone is not a safe test (Cholesky can still fail
+        # on a tiny positive one), so the cut is relative, and any step it misses is found
+        # one by one (this failure path only)
+        ev = np.linalg.eigvalsh(st)
+        bad = ev[:, 0] <= 1e-12 * np.maximum(ev[:, -1], 1e-300)
+        try:
+            lf = np.asarray(
+                np.linalg.cholesky(np.where(bad[:, None, None], np.eye(s), st)), dtype=np.float64
+            )
+        except np.linalg.LinAlgError:
+            lf = np.empty_like(st)
+            for i in range(st.shape[0]):
+                try:
+                    lf[i] = np.linalg.cholesky(np.eye(s) if bad[i] else st[i])
+                except np.linalg.LinAlgError:
+                    bad[i] = True
+                    lf[i] = np.eye(s)
+        flag |= bad
+    diag = np.diagonal(lf, axis1=1, axis2=2) / plan.std  # Cholesky of the scaled covariance
+    flag |= np.min(diag**2 / np.maximum(np.max(diag**2, axis=1, keepdims=True), 1e-300), 1) < 1e-10
+    p12 = plan.nmat @ tgt @ plan.v.T
+    p22 = plan.v @ tgt @ plan.v.T
+    j = plan.jm[None] @ lf  # (n-1, D, 2D)
+    q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
+    r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
+    x = tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
+    gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
+    q2 = q[:, :, d:]
+    total = symmetrize(p22 - np.swapaxes(x, 1, 2) @ x)
+    tol = 1e-9 * np.abs(np.trace(p22, axis1=1, axis2=2))
+    w_use = w_fix if w_fix is not None else w_ref
+    assert w_use is not None
+    eg, ug = np.linalg.eigh(symmetrize(total - w_use))
+    if w_fix is not None:
+        flag |= eg[:, 0] < -tol
+    y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+    us, _, vt = np.linalg.svd(np.swapaxes(y0, 1, 2) @ ((g_ref @ lf) @ q2))
+    y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
+    h = gpar + y @ np.swapaxes(q2, 1, 2)
+    if w_fix is None:
+        # where the feedback Gram matrix needed no clipping, the noise is the reference itself
+        noise = np.array(w_use)
+        cut = np.flatnonzero(eg[:, 0] < 0)
+        if cut.size:
+            ew, vw = np.linalg.eigh(symmetrize(total[cut] - y[cut] @ np.swapaxes(y[cut], 1, 2)))
+            flag[cut] |= ew[:, 0] < -tol[cut]
+            noise[cut] = (vw * np.maximum(ew, 0.0)[:, None, :]) @ np.swapaxes(vw, 1, 2)
+    else:
+        noise = w_fix
+    g = np.swapaxes(tri_solve(lf, np.swapaxes(h, 1, 2), transpose=True), 1, 2)
+    gain = g - plan.vad[None]
+    ff = tmean @ plan.v.T - np.einsum("tij,tj->ti", g, mt)
+    return cov, mean, gain, ff, noise, flag
+
+
+def _design_step(
+    plan: _Plan,
+    t: int,
+    m: FloatArray,
+    p: FloatArray,
+    e: FloatArray,
+    g_ref: FloatArray,
+    w_ref: FloatArray | None,
+    w_fix: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One step of the design from the actual moments ``m``, ``Cov(y_hat) = p``, error ``e``.
+
+    Coordinates ``x1 = N y`` (not actuated this step) and ``x2 = V y`` (``V Bd = I``). With
+    ``G = V Ad + K`` and ``g = G Z`` (``Z Z^T = p``, on its support) the closed loop gives
+    ``Cov(x1', x2') = J p G^T + J e (V Ad)^T`` and
+    ``Cov(x2') = G p G^T + V Ad e (V Ad)^T + Sigma_u / dt``. The first target is linear and
+    fixes the part of ``g`` in the row space of ``J Z``; the second fixes the Gram matrix of
+    the orthogonal part (less the noise), whose rotation is chosen nearest (orthogonal
+    Procrustes) to the reference map. Returns ``K_t``, ``k_t`` and ``Sigma_u,t / dt``.
+    """
+    d, s = plan.d, plan.s
+    st = p + e
+    tgt, tmean = plan.targets(np.array([t]), (plan.jm @ st @ plan.jm.T)[None], (plan.jm @ m)[None])
+    p12 = plan.nmat @ tgt[0] @ plan.v.T
+    p22 = plan.v @ tgt[0] @ plan.v.T
+    if e.any():
+        p12 = p12 - plan.jm @ e @ plan.vad.T
+        p22 = p22 - plan.vad @ e @ plan.vad.T
+    # rank decisions in units of each component's scale (positions and velocities differ)
+    dsc = plan.std
+    lam, u = np.linalg.eigh(p / np.outer(dsc, dsc))
+    live = lam > plan.floor + 1e-12 * max(float(lam[-1]), 0.0)
+    ul, sq = u[:, live], np.sqrt(lam[live])
+    zl = dsc[:, None] * (ul * sq)  # a factor of p on its support, (2D, r)
+    if zl.shape[1]:
+        uj, sj, vjh = np.linalg.svd(plan.jm @ zl)
+        rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
+        hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
+        nq = vjh[rank:].T  # the free directions, (r, k)
+    else:
+        hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
+    total = symmetrize(p22 - hpar @ hpar.T)
+    gram = symmetrize(total - (w_ref[t] if w_fix is None else w_fix[t]))  # type: ignore[index]
+    h = hpar
+    k = nq.shape[1]
+    if k:
+        eg, ug = np.linalg.eigh(gram)
+        keep = min(k, d)
+        y0 = np.zeros((d, k))
+        y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
+        a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
+        h = hpar + (y0 @ (a @ bh)) @ nq.T
+    if w_fix is None:
+        ew, vw = np.linalg.eigh(symmetrize(p22 - h @ h.T))
+        w = (vw * np.maximum(ew, 0.0)) @ vw.T
+    else:
+        w = w_fix[t]
+    g = ((h / sq) @ ul.T) / dsc if zl.shape[1] else np.zeros((d, s))  # G Z = g
+    return g - plan.vad, plan.v @ tmean[0] - g @ m, w
+
+
+def _design_discrete(
+    dist: TrajectoryDistribution,
+    g_ref: FloatArray,
+    w_ref: FloatArray | None,
+    w_fix: FloatArray | None,
+    delay: int,
+) -> _Design:
+    """Sequential moment matching against the closed loop's actual moments (see module doc).
+
+    ``g_ref (n-1, D, 2D)`` is the reference map (the distribution's one-step conditional,
+    ``V F``) that fixes the free rotation; ``w_ref`` the reference noise ``Sigma_u / dt`` of
+    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps. Without
+    delay the batched prediction is used wherever it holds, and the steps around any step it
+    cannot predict are designed one by one.
+    """
+    plan = _Plan(dist, delay)
+    n, d, s = plan.n, plan.d, plan.s
+    gain = np.empty((n - 1, d, s))
+    ff = np.empty((n - 1, d))
+    noise = np.empty((n - 1, d, d))
+    mean = np.empty((n, s))
+    cov = np.empty((n, s, s))
+    mean[0], cov[0] = plan.mu[0], plan.sig[0]
+    pre = None if delay else _predicted_path(plan, g_ref, w_ref, w_fix)
+    m = plan.mu[0].copy()
+    p = symmetrize(plan.sig[0].copy())  # Cov(y_hat_t): what the controller knows
+    e = np.zeros((s, s))  # Cov(y_t - y_hat_t): the noise of the last `delay` steps
+    synced = pre is not None
+    std = plan.std
+    ad, bd = plan.ad, plan.bd
+    for t in range(n - 1):  # sequential: each design uses the moments actually reached
+        if pre is not None and synced:
+            if not pre[5][t]:
+                gain[t], ff[t], noise[t] = pre[2][t], pre[3][t], pre[4][t]
+                cov[t + 1], mean[t + 1] = pre[0][t + 1], pre[1][t + 1]
+                continue
+            m, p = pre[1][t].copy(), pre[0][t].copy()
+        kt, ft, w = _design_step(plan, t, m, p, e, g_ref, w_ref, w_fix)
+        mcl = ad + bd @ kt
+        m = mcl @ m + bd @ ft
+        noise[t] = w
+        if delay:
+            p = mcl @ p @ mcl.T
+            if t >= delay:
+                p += plan.adbd[delay] @ noise[t - delay] @ plan.adbd[delay].T
+            e = np.zeros((s, s))
+            for i in range(min(delay, t + 1)):
+                e += plan.adbd[i] @ noise[t - i] @ plan.adbd[i].T
+        else:
+            p = mcl @ p @ mcl.T + bd @ w @ bd.T
+        p = symmetrize(p)
+        gain[t], ff[t] = kt, ft
+        mean[t + 1], cov[t + 1] = m, p + e
+        if pre is not None:  # back on the predicted path?
+            sc = np.sqrt(np.outer(plan.scale, plan.scale))
+            synced = bool(
+                np.max(np.abs(p - pre[0][t + 1]) / sc) < _SYNC_TOL
+                and np.max(np.abs(m - pre[1][t + 1]) / std) < _SYNC_TOL
+            )
+    var = np.diagonal(cov, axis1=1, axis2=2)
+    want = np.diagonal(plan.sig, axis1=1, axis2=2)
+    missed = np.max(np.abs(var - want) / plan.scale, axis=1) > _MISS_TOL
+    return _Design(gain, ff, noise, mean, cov, missed)
+
+
+def _warn_missed(design: _Design, dist: TrajectoryDistribution, given_noise: bool) -> None:
+    """A warning naming the steps the plant cannot follow and the expected shortfall."""
+    if not np.any(design.missed):
+        return
+    d = dist.n_dofs
+    var, want = (np.diagonal(c, axis1=1, axis2=2) for c in (design.cov, dist.cov))
+    rel = np.abs(var - want) / np.maximum(np.max(want, axis=0), 1e-300)
+    steps = np.flatnonzero(design.missed)
+    what = (
+        "`control_noise` exceeds what the distribution allows"
+        if given_noise
+        else "the distribution is not reachable by the double integrator"
+    )
+    warnings.warn(
+        f"{what} at {steps.size} step(s) ({_step_ranges(steps)}; first at "
+        f"t={dist.t[steps[0]]:.4g} s): the closed-loop variance is expected to miss the desired "
+        f"one by up to {100 * rel[:, :d].max():.3g} % (positions) and "
+        f"{100 * rel[:, d:].max():.3g} % (velocities) of its maximum",
+        ControlNoiseWarning if given_noise else ReachabilityWarning,
+        stacklevel=3,
+    )
+
+
+def _warn_exploding(gain: FloatArray, dt: float, t: FloatArray) -> None:
+    """Warn where the continuous gains change the state by more than itself in one step."""
+    d = gain.shape[1]
+    size = (
+        np.linalg.norm(gain[:, :, :d], ord=2, axis=(1, 2)) * dt * dt
+        + np.linalg.norm(gain[:, :, d:], ord=2, axis=(1, 2)) * dt
+    )
+    bad = np.flatnonzero(size > 1.0)
+    if bad.size:
+        warnings.warn(
+            f"the continuous design's gains explode at {bad.size} step(s) ({_step_ranges(bad)}; "
+            f"first at t={t[bad[0]]:.4g} s): |P| dt^2 + |D| dt reaches {size.max():.3g} (> 1), "
+            "so the discretised loop is far from the continuous one there; use "
+            "method='discrete'",
+            GainWarning,
+            stacklevel=3,
+        )
 
 
 @dataclass(frozen=True, eq=False)
 class FeedbackController:
     """Time-varying stochastic feedback controller ``u_t = K_t y_t + k_t + eps_u``.
 
-    Attributes
-    ----------
-    t : (n_steps,) uniform time grid.
-    K : (n_steps, D, 2D) gains ``[P_t, D_t]``.
-    k : (n_steps, D) feed-forward terms.
-    control_noise : (n_steps, D, D) ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
-    initial_mean, initial_cov : the desired state distribution at ``t[0]`` (for rollouts).
-    method : "discrete" or "continuous".
+    Construct it with :meth:`from_trajectory`. The control at the last step is never applied
+    by :func:`simulate` (there is no next step); it repeats the previous one.
 
-    The control at the last step is never applied by :func:`simulate` (there is no next step);
-    it repeats the previous one.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Uniform time grid in seconds.
+    K : numpy.ndarray, shape (n_steps, D, 2D)
+        Gains ``[P_t, D_t]``.
+    k : numpy.ndarray, shape (n_steps, D)
+        Feed-forward terms.
+    control_noise : numpy.ndarray, shape (n_steps, D, D)
+        ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
+    initial_mean : numpy.ndarray, shape (2D,)
+        The desired state mean at ``t[0]`` (for rollouts).
+    initial_cov : numpy.ndarray, shape (2D, 2D)
+        The desired state covariance at ``t[0]``.
+    method : str
+        "discrete" or "continuous".
+    sensor_delay : int, default 0
+        Steps by which the state reading arrives late; ``K`` and ``k`` then act on the
+        predicted state (see :class:`ControllerRunner`).
+
+    See Also
+    --------
+    ControllerRunner : The controller in a robot loop, with sensor delay.
 
     Examples
     --------
@@ -188,6 +473,7 @@ class FeedbackController:
     initial_mean: FloatArray
     initial_cov: FloatArray
     method: str
+    sensor_delay: int = 0
 
     @property
     def dt(self) -> float:
@@ -209,24 +495,60 @@ class FeedbackController:
         control_noise: ArrayLike | None = None,
         method: str = "discrete",
         regularization: ArrayLike | None = None,
+        sensor_delay: int = 0,
     ) -> FeedbackController:
         """Derive the controller that reproduces ``dist`` in closed loop.
 
         Parameters
         ----------
-        dist : TrajectoryDistribution on a uniform grid (unbatched). The discrete design needs
-            its ``cross_cov``; the continuous one its ``mean_dot`` and ``cov_dot`` (and uses
-            ``rate_cov`` when present).
-        control_noise : (D, D) PSD, or (n_steps, D, D), or None to derive it from the
-            distribution: ``Sigma_u dt = Bd^+ (Sigma_{t+1} - C^T Sigma_t^{-1} C) Bd^{+T}``,
-            projected onto the PSD cone.
-        method : "discrete" (default) or "continuous".
-        regularization : variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance added to
-            ``Sigma_t`` before inverting (default: the distribution's observation noise).
+        dist : TrajectoryDistribution
+            On a uniform grid, unbatched: a primitive's trajectory, conditioned (exactly or
+            softly), a product or a blend. The discrete design needs its ``cross_cov``; the
+            continuous one its ``mean_dot`` and ``cov_dot`` (and uses ``rate_cov`` if present).
+        control_noise : array_like, shape (D, D) or (n_steps, D, D), optional
+            The plant's noise ``Sigma_u`` (PSD); the gains compensate it. Default: derived from
+            the distribution (the residual of its one-step conditional, lowered where the
+            closed loop needs less).
+        method : {"discrete", "continuous"}, default "discrete"
+            The design (see the module documentation).
+        regularization : array_like, optional
+            Variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance ``R`` added to
+            ``Sigma_t`` before inverting it: in the continuous design, where it bounds the
+            gains; in the discrete one only for the reference conditional, which shapes the
+            split between feedback and noise (its accuracy does not depend on it). Default:
+            the distribution's observation noise.
+        sensor_delay : int, default 0
+            Steps by which the state reading arrives late (>= 0, < ``n_steps``; discrete
+            design only). The controller predicts the current state from the late reading and
+            the commands since (:class:`ControllerRunner`); the design accounts for the noise
+            of the last ``sensor_delay`` steps, which the prediction cannot know.
 
         Returns
         -------
         FeedbackController
+            Gains, feed-forward and control noise for every step.
+
+        Raises
+        ------
+        TypeError
+            If ``dist`` is not a TrajectoryDistribution, or ``sensor_delay`` not an integer.
+        ValueError
+            A batched ``dist``, a non-uniform or too short grid, a missing ``cross_cov`` (or
+            derivatives, for the continuous design), a bad ``control_noise``,
+            ``regularization`` or ``sensor_delay``, or gains that are not finite.
+
+        Warns
+        -----
+        ReachabilityWarning
+            Where the closed loop is expected to miss the desired variance by more than 3 % of
+            its maximum (the message names the steps and the shortfall);
+            :class:`ControlNoiseWarning` when a given ``control_noise`` is the cause.
+        GainWarning
+            Where the continuous design's gains explode for the time step.
+
+        References
+        ----------
+        Paraschos et al., Humanoids 2013, Section III, eq. 16-23.
 
         Examples
         --------
@@ -236,6 +558,16 @@ class FeedbackController:
         >>> ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 101)))
         >>> ctl.K.shape, ctl.k.shape, ctl.control_noise.shape
         ((101, 1, 2), (101, 1), (101, 1, 1))
+
+        Conditioned exactly on the robot's state (zero start variance), read one step late:
+
+        >>> start = p.condition(0.0, position=[0.2], velocity=[0.0])
+        >>> dist = start.trajectory(np.linspace(0, 1, 101))
+        >>> ctl = promp.FeedbackController.from_trajectory(dist, sensor_delay=1)
+        >>> cl = promp.closed_loop_moments(ctl)
+        >>> var, want = (np.diagonal(c, axis1=1, axis2=2) for c in (cl.cov, dist.cov))
+        >>> bool(np.abs(var - want).max() < 0.01 * want.max())
+        True
         """
         if not isinstance(dist, TrajectoryDistribution):
             raise TypeError(f"`dist` must be a TrajectoryDistribution, got {type(dist).__name__}")
@@ -245,6 +577,13 @@ class FeedbackController:
             raise ValueError(f"`method` must be 'discrete' or 'continuous', got {method!r}")
         dt = uniform_dt(dist.t)
         n, d = dist.n_steps, dist.n_dofs
+        delay = check_int(sensor_delay, "sensor_delay", low=0)
+        if delay >= n:
+            raise ValueError(
+                f"`sensor_delay` must be < n_steps={n} (the number of time steps), got {delay}"
+            )
+        if delay and method == "continuous":
+            raise ValueError("`sensor_delay` needs method='discrete'")
         reg = _regularizer(dist, regularization)
         sig = dist.cov
         sig_r = symmetrize(sig + reg)
@@ -253,11 +592,13 @@ class FeedbackController:
         bd_pinv = np.linalg.pinv(bd)  # (D, 2D)
 
         derived_noise = None
+        f = None
         if dist.cross_cov is not None:
             c = dist.cross_cov  # (n-1, 2D, 2D) = Cov(y_t, y_{t+1})
             ft = solve_psd(sig_r[:-1], c, "Sigma_t + regularization", _REMEDY)  # F^T
             f = np.swapaxes(ft, -1, -2)
-            # Noise that makes the next covariance exact for the regularised gain:
+            # The reference split of the next step's variance into feedback and noise: the
+            # residual of the (regularised) one-step conditional,
             # Q = Sigma_{t+1} - F Sigma_t F^T >= Sigma_{t+1} - C^T Sigma_t^-1 C >= 0.
             q = sig[1:] - f @ sig[:-1] @ ft
             derived_noise = clip_psd(dt * (bd_pinv @ q @ np.swapaxes(bd_pinv, -1, -2)))
@@ -287,17 +628,24 @@ class FeedbackController:
             su = np.array(su)
 
         if method == "discrete":
-            try:
-                gain = _match_moments(
-                    f, sig, sig_r, ad, bd, su[:-1] / dt, warn=control_noise is not None
-                )  # (n-1, D, 2D)
-            except np.linalg.LinAlgError:  # e.g. a (numerically) zero Sigma_t + R
-                raise ValueError(_NOT_FINITE.format(name="K")) from None
-            ff = (bd_pinv @ (mu[1:] - mu[:-1] @ ad.T)[..., None])[..., 0] - np.einsum(
-                "tij,tj->ti", gain, mu[:-1]
-            )
-            gain = np.concatenate([gain, gain[-1:]], axis=0)
-            ff = np.concatenate([ff, ff[-1:]], axis=0)
+            assert f is not None
+            given = control_noise is not None
+            with np.errstate(over="ignore", invalid="ignore"):
+                design = _design_discrete(
+                    dist,
+                    bd_pinv[None] @ f,
+                    None if given else su[:-1] / dt,
+                    su[:-1] / dt if given else None,
+                    delay,
+                )
+            gain = np.concatenate([design.gain, design.gain[-1:]], axis=0)
+            ff = np.concatenate([design.ff, design.ff[-1:]], axis=0)
+            if not given:
+                su = symmetrize(dt * np.concatenate([design.noise, design.noise[-1:]], axis=0))
+            for name, val in (("K", gain), ("k", ff)):
+                if not np.all(np.isfinite(val)):
+                    raise ValueError(_NOT_FINITE.format(name=name))
+            _warn_missed(design, dist, given)
         else:
             if dist.mean_dot is None or (dist.cov_dot is None and dist.rate_cov is None):
                 raise ValueError(
@@ -317,17 +665,38 @@ class FeedbackController:
             gain = np.swapaxes(solve_psd(sig_r, np.swapaxes(m, -1, -2), "Sigma_t", _REMEDY), -1, -2)
             acl = a[None] + b[None] @ gain
             ff = dist.mean_dot[:, d:] - np.einsum("tij,tj->ti", acl, mu)[:, d:]
-        for name, v in (("K", gain), ("k", ff)):
-            if not np.all(np.isfinite(v)):
-                raise ValueError(_NOT_FINITE.format(name=name))
-        return cls(_ro(dist.t), _ro(gain), _ro(ff), _ro(su), _ro(mu[0]), _ro(sig[0]), method)
+            for name, val in (("K", gain), ("k", ff)):
+                if not np.all(np.isfinite(val)):
+                    raise ValueError(_NOT_FINITE.format(name=name))
+            _warn_exploding(gain, dt, dist.t)
+        return cls(_ro(dist.t), _ro(gain), _ro(ff), _ro(su), _ro(mu[0]), _ro(sig[0]), method, delay)
 
     def control(
         self, step: int, state: ArrayLike, *, rng: Any = None, noise: bool = False
     ) -> FloatArray:
         """The control ``u = K y + k`` (plus ``eps_u`` if ``noise``) for one state at ``step``.
 
-        For use inside a robot loop: ``state`` is ``(2D,)`` or a batch ``(n, 2D)``.
+        Parameters
+        ----------
+        step : int
+            Time index, ``0 <= step < n_steps``.
+        state : array_like, shape (2D,) or (n, 2D)
+            The state ``[q, qd]`` (with a sensor delay: the predicted state, see
+            :class:`ControllerRunner`).
+        rng : numpy.random.Generator, int or None
+            Source of the noise.
+        noise : bool, default False
+            Add ``eps_u ~ N(0, Sigma_u,t / dt)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,) or (n, D)
+            The desired accelerations.
+
+        Raises
+        ------
+        ValueError
+            A ``step`` out of range or a ``state`` of the wrong shape or not finite.
 
         Examples
         --------
@@ -341,18 +710,31 @@ class FeedbackController:
         >>> ctl.control(5, y, noise=True, rng=0).shape
         (1,)
         """
-        i = check_int(step, "step", low=0)
-        if i >= self.n_steps:
-            raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
-        y = check_array(state, "state", ndim=(1, 2))
-        if y.shape[-1] != 2 * self.n_dofs:
-            raise ValueError(
-                f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
-            )
-        u = y @ self.K[i].T + self.k[i]
+        kmat = self.K
+        if (
+            type(step) is int
+            and 0 <= step < kmat.shape[0]
+            and type(state) is np.ndarray
+            and state.dtype == np.float64
+            and state.shape == (kmat.shape[2],)
+        ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
+            i, y = step, state
+            u = kmat[i] @ y + self.k[i]
+            if not math.isfinite(u.sum()):
+                check_array(state, "state")  # names the non-finite state
+        else:
+            i = check_int(step, "step", low=0)
+            if i >= self.n_steps:
+                raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
+            y = check_array(state, "state", ndim=(1, 2))
+            if y.shape[-1] != 2 * self.n_dofs:
+                raise ValueError(
+                    f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
+                )
+            u = y @ kmat[i].T + self.k[i]
         if noise:
             gen = check_rng(rng)
-            fac = np.linalg.cholesky(self.control_noise[i] / self.dt + 1e-300 * np.eye(self.n_dofs))
+            fac = psd_factor(self.control_noise[i][None] / self.dt, rank_tol=0.0)[0]
             u = u + gen.standard_normal(u.shape) @ fac.T
         return u
 
@@ -361,12 +743,161 @@ class FeedbackController:
         return self.control(step, state)
 
 
+class ControllerRunner:
+    """A :class:`FeedbackController` in a robot loop: one control per call, with sensor delay.
+
+    The one stateful piece of the controller. With ``controller.sensor_delay = L`` the reading
+    that arrives at step ``t`` is the state of step ``t - L``; the runner predicts the current
+    state from it and the commands it issued since,
+    ``y_hat_t = Ad^L y_{t-L} + sum_{i=1..L} Ad^(i-1) Bd u_cmd,t-i``, and returns
+    ``u_t = K_t y_hat_t + k_t`` (plus ``eps_u`` if ``noise``). The prediction uses the commands
+    without their noise: the noise stands for what the controller does not know, and the design
+    accounts for it. Before the first reading arrives (``t < L``) it predicts from
+    ``initial_state``. With ``L = 0`` it is :meth:`FeedbackController.control` at the next step.
+
+    Parameters
+    ----------
+    controller : FeedbackController
+        The controller to run, from :meth:`FeedbackController.from_trajectory`.
+    initial_state : array_like, shape (2D,), optional
+        The state at ``t[0]`` (the robot's measured start state); default: the controller's
+        ``initial_mean``.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a :class:`FeedbackController`.
+    ValueError
+        If ``initial_state`` has the wrong shape.
+
+    See Also
+    --------
+    FeedbackController.control : The stateless per-step law.
+    simulate : The same loop vectorised over rollouts.
+
+    Examples
+    --------
+    A loop on the double integrator whose position and velocity readings arrive one step late:
+
+    >>> import numpy as np, promp
+    >>> from promp.plant import step
+    >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(6),
+    ...                 weight_cov=np.eye(6), duration=1.0)
+    >>> ctl = promp.FeedbackController.from_trajectory(
+    ...     p.trajectory(np.linspace(0, 1, 51)), sensor_delay=1)
+    >>> y = np.zeros(2)
+    >>> run = promp.ControllerRunner(ctl, initial_state=y)
+    >>> readings = [None]                   # nothing has arrived at step 0
+    >>> for i in range(ctl.n_steps - 1):
+    ...     u = run.step(readings[i])       # the reading of step i - 1
+    ...     readings.append(y)
+    ...     y = step(y, u, ctl.dt)
+    >>> run.steps_done, y.shape
+    (50, (2,))
+    """
+
+    def __init__(self, controller: FeedbackController, initial_state: ArrayLike | None = None):
+        if not isinstance(controller, FeedbackController):
+            raise TypeError(
+                f"`controller` must be a FeedbackController, got {type(controller).__name__}"
+            )
+        s = 2 * controller.n_dofs
+        y0 = (
+            controller.initial_mean
+            if initial_state is None
+            else check_array(initial_state, "initial_state", shape=(s,))
+        )
+        self._ctl = controller
+        self._ad, self._bd = discrete_matrices(controller.n_dofs, controller.dt)
+        self._yhat = np.array(y0, dtype=np.float64)  # prediction of the current state
+        self._cmds: list[FloatArray] = []  # commands of the last `sensor_delay` steps
+        self._t = 0
+
+    @property
+    def steps_done(self) -> int:
+        """Number of controls returned so far (the index of the next step)."""
+        return self._t
+
+    def step(
+        self,
+        reading: ArrayLike | None = None,
+        *,
+        noise: bool = False,
+        rng: np.random.Generator | int | None = None,
+    ) -> FloatArray:
+        """The control for the next step, given the reading that has just arrived.
+
+        Parameters
+        ----------
+        reading : array_like, shape (2D,), or None
+            The measured state of step ``t - sensor_delay`` (``t`` the current step); None
+            before the first reading arrives (``t < sensor_delay``).
+        noise : bool, default False
+            Add the control noise ``eps_u ~ N(0, Sigma_u,t / dt)``.
+        rng : numpy.random.Generator, int or None
+            Source of the noise (pass one Generator for the whole loop).
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,)
+            The control ``u_t`` (the desired acceleration).
+
+        Raises
+        ------
+        ValueError
+            A reading of the wrong shape, a missing reading at ``t >= sensor_delay`` (or one
+            given before), or a call after the last step.
+
+        Examples
+        --------
+        >>> import numpy as np, promp
+        >>> p = promp.ProMP(basis=promp.GaussianBasis(6), weight_mean=np.zeros(6),
+        ...                 weight_cov=np.eye(6), duration=1.0)
+        >>> ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 51)))
+        >>> run = promp.ControllerRunner(ctl)
+        >>> bool(np.allclose(run.step(np.array([0.1, 0.0])), ctl.control(0, [0.1, 0.0])))
+        True
+        """
+        ctl, t, lag = self._ctl, self._t, self._ctl.sensor_delay
+        if t >= ctl.n_steps - 1:
+            raise ValueError(f"the movement has {ctl.n_steps - 1} control steps; all are done")
+        if t >= lag:
+            if reading is None:
+                raise ValueError(f"`reading` (the state of step {t - lag}) is needed at step {t}")
+            y = check_array(reading, "reading", shape=(2 * ctl.n_dofs,))
+            yhat = y
+            for u in self._cmds[len(self._cmds) - lag :] if lag else []:
+                yhat = self._ad @ yhat + self._bd @ u  # replay the commands since the reading
+        elif reading is not None:
+            raise ValueError(
+                f"`reading` must be None at step {t}: the first reading (of step 0) arrives at "
+                f"step {lag}"
+            )
+        else:
+            yhat = self._yhat
+        cmd = ctl.K[t] @ yhat + ctl.k[t]
+        if lag:
+            self._cmds = (self._cmds + [cmd])[-lag:]
+            self._yhat = self._ad @ yhat + self._bd @ cmd
+        self._t = t + 1
+        if noise:
+            fac = psd_factor(ctl.control_noise[t][None] / ctl.dt, rank_tol=0.0)[0]
+            return cmd + fac @ check_rng(rng).standard_normal(ctl.n_dofs)
+        return cmd
+
+
 @dataclass(frozen=True)
 class Rollouts:
     """Closed-loop simulation result.
 
-    ``states (n_rollouts, n_steps, 2D)``, ``controls (n_rollouts, n_steps - 1, D)`` (the
-    applied accelerations, noise included), ``t (n_steps,)``.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    states : numpy.ndarray, shape (n_rollouts, n_steps, 2D)
+        The plant's states ``[q, qd]``.
+    controls : numpy.ndarray, shape (n_rollouts, n_steps - 1, D)
+        The applied accelerations, noise included.
     """
 
     t: FloatArray
@@ -391,17 +922,31 @@ def simulate(
 ) -> Rollouts:
     """Run the controller on the noisy double integrator, vectorised over rollouts.
 
+    With ``controller.sensor_delay = L`` the controller acts on its prediction of the state
+    from the reading of step ``t - L`` and its commands since (as :class:`ControllerRunner`).
+
     Parameters
     ----------
     controller : FeedbackController
-    n_rollouts : int >= 1
-    initial_state : (2D,) or (n_rollouts, 2D); default: samples of the desired distribution at
-        ``t[0]``.
-    rng : Generator, int seed or None.
+        The controller to run.
+    n_rollouts : int
+        Number of rollouts, >= 1.
+    initial_state : array_like, shape (2D,) or (n_rollouts, 2D), optional
+        Default: samples of the desired distribution at ``t[0]``.
+    rng : numpy.random.Generator, int or None
+        Source of the initial states and the noise.
 
     Returns
     -------
     Rollouts
+        States ``(n_rollouts, n_steps, 2D)`` and applied controls.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        A bad ``n_rollouts`` or ``initial_state``, or a loop that diverges.
 
     Examples
     --------
@@ -430,38 +975,66 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    ad, bd = discrete_matrices(d, dt)
-    fac_t = np.swapaxes(
-        psd_factor(controller.control_noise[:-1] / dt, rank_tol=0.0), -1, -2
-    )  # (n-1, D, D)
-    # Time-major storage, so each step writes contiguous rows; the noise is drawn step by step
-    # into one buffer (the same stream as one (n-1, n_rollouts, D) draw, without two more
-    # arrays of that size, whose page faults cost more than the arithmetic).
-    states = np.empty((n, nr, s))
-    controls = np.empty((n - 1, nr, d))
-    states[0] = y0
+    fac = psd_factor(
+        controller.control_noise[:-1] / dt, rank_tol=0.0
+    )  # (n-1, D, D), L L^T = Sigma_u/dt
     k_mat, k_ff = controller.K, controller.k
-    z = np.empty((nr, d))
-    for i in range(n - 1):  # the recursion is sequential in time; rollouts are vectorised
-        u = controls[i]  # written in place: no temporaries per step
-        np.matmul(states[i], k_mat[i].T, out=u)
-        u += k_ff[i]
-        gen.standard_normal(out=z)
-        u += z @ fac_t[i]
-        y = states[i + 1]
-        np.matmul(states[i], ad.T, out=y)
-        y += u @ bd.T
-    if not np.all(np.isfinite(states[-1])):  # non-finite values propagate to the last step
+    delay = controller.sensor_delay
+    if not delay:
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            u: FloatArray = y @ k_mat[i].T
+            u += k_ff[i]
+            return u
+
+    else:
+        # The controller acts on its prediction from the reading of y_{t-delay} and its
+        # commands since (ControllerRunner's rule, batched over rollouts).
+        ad, bd = discrete_matrices(d, dt)
+        late: list[FloatArray] = []  # the last delay + 1 states, oldest first
+        cmds: list[FloatArray] = []  # the last `delay` commands, oldest first
+        pred = [np.array(y0)]  # before the first reading: from the initial state
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            late.append(np.array(y))
+            del late[: -(delay + 1)]
+            if i >= delay:
+                yhat = late[0]
+                for u_old in cmds:
+                    yhat = yhat @ ad.T + u_old @ bd.T
+            else:
+                yhat = pred[0]
+            u: FloatArray = yhat @ k_mat[i].T + k_ff[i]
+            cmds.append(u)
+            del cmds[:-delay]
+            pred[0] = yhat @ ad.T + u @ bd.T
+            return u
+
+    run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen)
+    if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end
         raise ValueError(_DIVERGES.format(what="the states"))
-    states.setflags(write=False)
-    controls.setflags(write=False)
-    # (n_rollouts, n_steps, .) views of the time-major arrays: values as documented, no copy
-    return Rollouts(_ro(controller.t), np.swapaxes(states, 0, 1), np.swapaxes(controls, 0, 1))
+    return Rollouts(_ro(controller.t), run.states, run.applied)
+
+
+def _gram_factor(cols: FloatArray) -> FloatArray:
+    """A square ``Z`` with ``Z Z^T = cols cols^T`` (from the QR factor of ``cols^T``)."""
+    r: FloatArray = np.asarray(np.linalg.qr(cols.T, mode="r"), dtype=np.float64)
+    return r.T
 
 
 @dataclass(frozen=True)
 class ClosedLoopMoments:
-    """Exact mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)`` of the closed loop."""
+    """Exact moments of the closed loop.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    mean : numpy.ndarray, shape (n_steps, 2D)
+        State mean.
+    cov : numpy.ndarray, shape (n_steps, 2D, 2D)
+        State covariance (PSD, no negative variance).
+    """
 
     t: FloatArray
     mean: FloatArray
@@ -477,9 +1050,32 @@ def closed_loop_moments(
 ) -> ClosedLoopMoments:
     """Propagate the state distribution through the closed loop exactly (no Monte Carlo).
 
-    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``.
-    Comparing this with the desired distribution measures a design's bias free of sampling
-    noise.
+    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``,
+    in square-root form (every covariance is a Gram matrix, so no variance is negative). With a
+    sensor delay the controller's prediction and its error (the noise of the last steps) are
+    propagated separately. Comparing this with the desired distribution measures a design's
+    bias free of sampling noise.
+
+    Parameters
+    ----------
+    controller : FeedbackController
+        The controller.
+    initial_mean : array_like, shape (2D,), optional
+        Default: the controller's ``initial_mean``.
+    initial_cov : array_like, shape (2D, 2D), optional
+        Default: the controller's ``initial_cov``.
+
+    Returns
+    -------
+    ClosedLoopMoments
+        Mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)``.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        Bad initial moments, or a loop that diverges.
 
     Examples
     --------
@@ -510,13 +1106,28 @@ def closed_loop_moments(
     )
     ad, bd = discrete_matrices(d, dt)
     mcl = ad[None] + bd[None] @ controller.K  # (n, 2D, 2D)
-    noise = bd[None] @ (controller.control_noise / dt) @ bd.T[None]
+    # Square-root form: every covariance is a Gram matrix Z Z^T, so no variance is negative
+    nfac = bd[None] @ psd_factor(controller.control_noise / dt, rank_tol=0.0)  # (n, 2D, D)
+    delay = controller.sensor_delay
+    late = [np.linalg.matrix_power(ad, i) for i in range(delay + 1)]
     mean = np.empty((n, s))
     cov = np.empty((n, s, s))
-    mean[0], cov[0] = m0, c0
+    zp = sqrt_factor(c0[None])[0]  # factor of Cov(y_hat_t), the state the controller sees
+    mean[0], cov[0] = m0, zp @ zp.T
     for i in range(n - 1):  # a sequential recursion on 2D x 2D matrices
         mean[i + 1] = mcl[i] @ mean[i] + bd @ controller.k[i]
-        cov[i + 1] = symmetrize(mcl[i] @ cov[i] @ mcl[i].T + noise[i])
+        if delay:
+            cols = [mcl[i] @ zp]
+            if i >= delay:
+                cols.append(late[delay] @ nfac[i - delay])
+            zp = _gram_factor(np.hstack(cols))
+            # the noise of the last `delay` steps, which the prediction cannot know
+            ze = np.hstack([late[j] @ nfac[i - j] for j in range(min(delay, i + 1))])
+            cov[i + 1] = zp @ zp.T + ze @ ze.T
+        else:
+            zp = _gram_factor(np.hstack([mcl[i] @ zp, nfac[i]]))
+            cov[i + 1] = zp @ zp.T
+    cov = symmetrize(cov)
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
         raise ValueError(_DIVERGES.format(what="its moments"))
     return ClosedLoopMoments(_ro(controller.t), _ro(mean), _ro(cov))

@@ -9,6 +9,7 @@ covariance.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import InitVar, dataclass
 from typing import Any
@@ -18,7 +19,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._linalg import freeze, symmetrize
 from ._validation import check_array, check_increasing
-from .gaussian import batched_product
 
 FloatArray = NDArray[np.float64]
 
@@ -219,11 +219,116 @@ def _activation_array(
     return a, da
 
 
-def _whitened_cross(cov: FloatArray, cross: FloatArray) -> FloatArray:
-    """``R_t = L_t^{-1} C_t L_{t+1}^{-T}``, the one-step correlation in whitened coordinates."""
-    lf = np.linalg.cholesky(cov)
-    left = np.linalg.solve(lf[:-1], cross)
-    return np.swapaxes(np.linalg.solve(lf[1:], np.swapaxes(left, -1, -2)), -1, -2)
+class ReachabilityWarning(UserWarning):
+    """A distribution the double integrator cannot follow at some steps; the warning names them.
+
+    Raised by :func:`blend` where the blended positions move faster than the blended velocity
+    variance allows, and by :meth:`promp.FeedbackController.from_trajectory` where the closed
+    loop is expected to miss the desired variance. The message gives the steps and the size of
+    the shortfall.
+    """
+
+
+def _sym_factor(
+    cov: FloatArray, sc: FloatArray, *, inverse: bool = False
+) -> FloatArray | tuple[FloatArray, FloatArray]:
+    """Square roots ``L = D S^(1/2)`` (``L L^T = cov``) of a batch of PSD matrices, ``S`` the
+    covariance in units of each component's scale ``D = diag(sc)``, and the pseudo-inverses.
+
+    Eigenvalues of ``S`` at most ``1e-12`` of its largest, or below ``1e-15`` (round-off of an
+    exact zero: a deterministic start or an exact via-point), count as zero.
+    """
+    w, u = np.linalg.eigh(symmetrize(cov / np.outer(sc, sc)))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), _FLOOR)
+    sq = np.sqrt(np.where(live, w, 0.0))
+    ut = np.swapaxes(u, -1, -2)
+    lf = sc[:, None] * ((u * sq[..., None, :]) @ ut)
+    if not inverse:
+        return lf
+    inv = np.where(live, 1.0 / np.where(live, sq, 1.0), 0.0)
+    return lf, ((u * inv[..., None, :]) @ ut) / sc
+
+
+def _pinv_psd(a: FloatArray, sc: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Pseudo-inverses of a batch of PSD matrices (in units of ``sc``) and the projectors
+    along their ranges onto their null spaces (same thresholds as :func:`_sym_factor`)."""
+    w, u = np.linalg.eigh(symmetrize(a / np.outer(sc, sc)))
+    live = w > np.maximum(1e-12 * np.max(w, axis=-1, keepdims=True), _FLOOR)
+    inv = np.where(live, 1.0 / np.where(live, w, 1.0), 0.0)
+    ut = np.swapaxes(u, -1, -2)
+    null = (u * (~live)[..., None, :]) @ ut
+    return ((u * inv[..., None, :]) @ ut) / np.outer(sc, sc), sc[:, None] * null / sc
+
+
+_FLOOR = 1e-15  # scaled variances below this are round-off of an exact zero
+
+
+def _scales(covs: FloatArray) -> FloatArray:
+    """Per-component std scale: the largest std over factors and steps (floored)."""
+    var = np.max(np.diagonal(covs, axis1=-2, axis2=-1).reshape(-1, covs.shape[-1]), axis=0)
+    return np.sqrt(np.maximum(var, 1e-300 + 1e-12 * float(np.max(var))))
+
+
+def _whitened_cross(cov: FloatArray, cross: FloatArray, sc: FloatArray) -> FloatArray:
+    """``R_t = L_t^+ C_t L_{t+1}^{+T}``, the one-step correlation in whitened coordinates.
+
+    Eigen-based square roots, so directions without variance (exact via-points, a
+    deterministic start) get no correlation instead of a failed Cholesky factorisation.
+    """
+    _, inv = _sym_factor(cov, sc, inverse=True)  # type: ignore[misc]
+    return inv[:-1] @ cross @ np.swapaxes(inv[1:], -1, -2)
+
+
+def _product(
+    means: FloatArray, covs: FloatArray, a: FloatArray, sc: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-step products ``prod_i N(mu_i, Sigma_i)^{a_i}`` for covariances singular anywhere.
+
+    Sequential update form (one Kalman update per factor, starting from the most active one),
+    ``G = Sigma (Sigma + Sigma_i / a_i)^+``, Joseph-form covariance, so that a zero variance (an
+    exact start or via-point) is the exact limit instead of a failed inverse. In a direction
+    where two factors both have zero variance the mean is their ``a``-weighted average, the
+    limit of equal small variances.
+
+    Returns the mean ``(n, s)``, covariance ``(n, s, s)`` and ``Sigma P_i`` per factor
+    ``(p, n, s, s)`` (``P_i = Sigma_i^{-1}``, finite in the limit), for the derivatives.
+    """
+    p, n, s = means.shape
+    steps = np.arange(n)
+    eye = np.broadcast_to(np.eye(s), (n, s, s))
+    base = np.argmax(a, axis=1)
+    tot = a[steps, base]
+    mu = means[base, steps].copy()
+    sig = covs[base, steps] / tot[:, None, None]
+    hh = np.zeros((p, n, s, s))
+    hh[base, steps] = eye / tot[:, None, None]
+    for i in range(p):  # a handful of factors; steps are vectorised
+        on = base != i
+        ai = np.where(on, a[:, i], 0.0)
+        sinv, null = _pinv_psd(ai[:, None, None] * sig + covs[i], sc)
+        ghat = sig @ sinv
+        share = np.where(on, ai / (tot + ai), 0.0)[:, None, None]
+        g = ai[:, None, None] * ghat + share * null
+        imk = eye - g
+        mu = mu + np.einsum("tij,tj->ti", g, means[i] - mu)
+        gs = ghat @ covs[i] @ np.swapaxes(ghat, -1, -2)
+        sig = symmetrize(imk @ sig @ np.swapaxes(imk, -1, -2) + ai[:, None, None] * gs)
+        hh = imk[None] @ hh
+        hh[i] = np.where(on[:, None, None], ghat + null / (tot + ai)[:, None, None], hh[i])
+        tot = tot + ai
+    return mu, _clip_negative(sig), hh
+
+
+def _clip_negative(cov: FloatArray) -> FloatArray:
+    """Symmetric PSD matrices: round-off negative eigenvalues (of an exact zero) set to zero."""
+    w, u = np.linalg.eigh(cov)
+    bad = w[..., 0] < 0
+    if not np.any(bad):
+        return cov
+    fixed = (u[bad] * np.maximum(w[bad], 0.0)[..., None, :]) @ np.swapaxes(u[bad], -1, -2)
+    out = cov.copy()
+    out[bad] = symmetrize(fixed)
+    return out
 
 
 def blend(
@@ -237,7 +342,14 @@ def blend(
 
     At each step ``Sigma_new = (sum_i alpha_i Sigma_i^{-1})^{-1}`` and
     ``mu_new = Sigma_new sum_i alpha_i Sigma_i^{-1} mu_i`` (the seed's eq. 15 prints the inverse
-    of ``Sigma_new``; the product of Gaussians has ``Sigma_new`` itself).
+    of ``Sigma_new``; the product of Gaussians has ``Sigma_new`` itself). It is computed in
+    sequential-update form, one Kalman update ``G = Sigma (Sigma + Sigma_i / alpha_i)^+`` per
+    primitive, so covariances that are singular somewhere (primitives conditioned exactly on
+    the robot's start state or on an exact via-point) give the exact limit instead of a failed
+    inverse: zero variance where one primitive has none, and in a direction where several have
+    none the ``alpha``-weighted average of their means. (At a step that falls exactly on an
+    exact via-point the velocity part of ``mean_dot``, an acceleration, is the pseudo-inverse
+    value rather than the two-sided limit.)
 
     The time derivatives of the blended mean and covariance are analytic, given the primitives'
     own derivatives and ``d alpha / dt`` (central differences for a callable, ``np.gradient``
@@ -259,19 +371,41 @@ def blend(
     velocity covariance stays eq. 14. The derivatives of these replaced moments (the velocity
     part of ``mean_dot`` and ``cov_dot``) are then finite differences (``np.gradient``) on
     ``t``. ``kinematics="per_step"`` returns eq. 14-15 for the whole
-    state unchanged. (A step where the replacement would not be positive definite keeps the
-    per-step covariance.)
+    state unchanged. Where the implied ``Cov(q, qd)`` needs more velocity variance than eq. 14
+    gives (the positions' variance changes faster than the velocities can carry: activations
+    switching fast), the velocity covariance is raised by the least amount that keeps the
+    step PSD, and a :class:`ReachabilityWarning` names the steps and the size of the change
+    when it exceeds 1 % of the largest velocity variance.
 
     Parameters
     ----------
-    primitives : sequence of ProMP (or TrajectoryDistribution on the same ``t``), same DoFs.
-    t : (n_steps,) times.
-    activations : (n_steps, n_primitives) array >= 0, or a callable ``t -> array``.
-    kinematics : "consistent" (default) or "per_step", see above.
+    primitives : sequence of ProMP or TrajectoryDistribution
+        The primitives (distributions on the same ``t``), all with the same DoFs.
+    t : array_like, shape (n_steps,)
+        Times in seconds.
+    activations : array_like, shape (n_steps, n_primitives), or callable
+        Activations ``alpha_i(t) >= 0``, not all zero at any step, or a callable
+        ``t -> array``.
+    kinematics : {"consistent", "per_step"}, default "consistent"
+        See above.
 
     Returns
     -------
     TrajectoryDistribution
+        The blend, with ``cross_cov`` and time derivatives for the controller.
+
+    Raises
+    ------
+    TypeError
+        If ``primitives`` is not a sequence of primitives.
+    ValueError
+        Empty or batched primitives, mismatched DoFs or grids, bad activations or
+        ``kinematics``.
+
+    Warns
+    -----
+    ReachabilityWarning
+        Where consistent kinematics raise the velocity variance by more than 1 %.
 
     Examples
     --------
@@ -314,40 +448,44 @@ def blend(
     a, da = _activation_array(activations, tt, p)
     means = np.stack([d.mean for d in dists])
     covs = np.stack([d.cov for d in dists])
-    mean, cov, prec = batched_product(means, covs, a)
+    sc = _scales(covs)
+    mean, cov, hh = _product(means, covs, a, sc)
 
     mean_dot = cov_dot = None
     if all(d.mean_dot is not None and d.cov_dot is not None for d in dists):
-        # d(Lambda) = sum_i (a_i' P_i - a_i P_i dS_i P_i); dS = -S dLambda S
+        # Sigma = (sum_i a_i P_i)^-1, so with Hh_i = Sigma P_i (finite even where Sigma_i is
+        # singular): dSigma = sum_i (a_i Hh_i dSigma_i Hh_i^T - a_i' Hh_i Sigma) and
+        # dmu = sum_i Hh_i (a_i' (mu_i - mu) + a_i dmu_i - a_i dSigma_i P_i (mu_i - mu)).
         mdots = np.stack([d.mean_dot for d in dists])  # type: ignore[misc]
         cdots = np.stack([d.cov_dot for d in dists])  # type: ignore[misc]
-        dprec = -prec @ cdots @ prec
-        dlam = np.einsum("tp,ptij->tij", da, prec) + np.einsum("tp,ptij->tij", a, dprec)
-        eta = np.einsum("tp,ptij,ptj->ti", a, prec, means)
-        deta = (
-            np.einsum("tp,ptij,ptj->ti", da, prec, means)
-            + np.einsum("tp,ptij,ptj->ti", a, dprec, means)
-            + np.einsum("tp,ptij,ptj->ti", a, prec, mdots)
+        hht = np.swapaxes(hh, -1, -2)
+        cov_dot = symmetrize(
+            np.einsum("tp,ptij->tij", a, hh @ cdots @ hht)
+            - np.einsum("tp,ptij->tij", da, hh @ cov[None])
         )
-        cov_dot = symmetrize(-cov @ dlam @ cov)
-        mean_dot = np.einsum("tij,tj->ti", cov_dot, eta) + np.einsum("tij,tj->ti", cov, deta)
+        dev = means - mean[None]
+        pinv_i, _ = _pinv_psd(covs, sc)
+        inner = (
+            da.T[:, :, None] * dev
+            + a.T[:, :, None] * mdots
+            - a.T[:, :, None] * np.einsum("ptij,ptj->pti", cdots @ pinv_i, dev)
+        )
+        mean_dot = np.einsum("ptij,ptj->ti", hh, inner)
 
     cross = None
     if tt.shape[0] > 1 and all(d.cross_cov is not None for d in dists):
         w = a[:-1] / a[:-1].sum(axis=1, keepdims=True)
-        eye = np.broadcast_to(np.eye(cov.shape[1]), cov.shape)
         rs = np.zeros((p,) + cov.shape[:1] + cov.shape[1:])[:, :-1]
         for i, d in enumerate(dists):  # a primitive enters only where it is active
             on = a[:, i] > 0
             pair = on[:-1] & on[1:]
-            ci = np.where(on[:, None, None], d.cov, eye)
             cc = np.where(pair[:, None, None], d.cross_cov, 0.0)  # type: ignore[arg-type]
-            rs[i] = _whitened_cross(ci, cc)
+            rs[i] = _whitened_cross(d.cov, cc, sc)
             w[~pair, i] = 0.0
         w = w / np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
         r = np.einsum("tp,ptij->tij", w, rs)
-        lf = np.linalg.cholesky(cov)
-        cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)
+        lf = _sym_factor(cov, sc)
+        cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)  # type: ignore[index]
 
     noise = None
     if all(d.observation_noise is not None for d in dists):
@@ -358,7 +496,9 @@ def blend(
                 'kinematics="consistent" needs the primitives\' mean_dot and cov_dot; use '
                 'kinematics="per_step"'
             )
-        mean, cov, cross, mean_dot, cov_dot = _consistent(tt, mean, cov, cross, mean_dot, cov_dot)
+        mean, cov, cross, mean_dot, cov_dot = _consistent(
+            tt, mean, cov, cross, mean_dot, cov_dot, sc
+        )
     elif kinematics != "per_step":
         raise ValueError(f"`kinematics` must be 'consistent' or 'per_step', got {kinematics!r}")
     return TrajectoryDistribution(tt, mean, cov, cross, mean_dot, cov_dot, noise, _validate=False)
@@ -371,8 +511,15 @@ def _consistent(
     cross: FloatArray | None,
     mean_dot: FloatArray,
     cov_dot: FloatArray,
+    sc: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray]:
-    """Velocity moments implied by the blended positions (see :func:`blend`)."""
+    """Velocity moments implied by the blended positions (see :func:`blend`).
+
+    Where the implied ``Cov(q, qd)`` is larger than the blended velocity variance allows
+    (positions whose variance changes faster than the velocities can carry, a fast switch), the
+    velocity covariance is raised by the least amount that makes the step covariance PSD, and a
+    :class:`ReachabilityWarning` names the steps.
+    """
     d = mean.shape[-1] // 2
     new_mean = mean.copy()
     new_mean[:, d:] = mean_dot[:, :d]
@@ -382,13 +529,33 @@ def _consistent(
     block = 0.5 * cov_dot[:, :d, :d] + anti
     s[:, :d, d:] = block
     s[:, d:, :d] = np.swapaxes(block, 1, 2)
-    ok = np.all(np.linalg.eigvalsh(s) > 0, axis=1)
-    s = np.where(ok[:, None, None], s, cov)
+    # Schur complement Sigma_vv - C^T Sigma_qq^+ C must be PSD; add its negative part
+    qq_inv, _ = _pinv_psd(s[:, :d, :d], sc[:d])
+    schur = symmetrize(s[:, d:, d:] - np.swapaxes(block, 1, 2) @ qq_inv @ block)
+    ev, vec = np.linalg.eigh(schur)
+    neg = np.minimum(ev, 0.0)
+    raise_by = -(vec * neg[:, None, :]) @ np.swapaxes(vec, 1, 2)
+    vv = np.maximum(np.max(np.diagonal(cov[:, d:, d:], axis1=1, axis2=2), axis=0), 1e-300)
+    with np.errstate(over="ignore", invalid="ignore"):  # only compared with 1 % below
+        rel = np.max(np.diagonal(raise_by, axis1=1, axis2=2) / vv, axis=1)
+    s[:, d:, d:] += raise_by
+    s = _clip_negative(symmetrize(s))
+    bad = np.flatnonzero(rel > 0.01)
+    if bad.size:
+        warnings.warn(
+            "the blend is not reachable by a double integrator at "
+            f"{bad.size} step(s) ({_ranges(bad)}; first at t={t[bad[0]]:.4g} s): its positions "
+            "move faster than its velocity variance allows (activations switching too fast); "
+            f"the velocity variance is raised there, by up to {100 * rel.max():.3g} % of its "
+            "maximum",
+            ReachabilityWarning,
+            stacklevel=3,
+        )
     new_cross = None
     if cross is not None:
-        r = _whitened_cross(cov, cross)
-        lf = np.linalg.cholesky(s)
-        new_cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)
+        r = _whitened_cross(cov, cross, sc)
+        lf = _sym_factor(s, sc)
+        new_cross = lf[:-1] @ r @ np.swapaxes(lf[1:], -1, -2)  # type: ignore[index]
     new_mean_dot = mean_dot.copy()
     if t.shape[0] > 1:
         new_mean_dot[:, d:] = np.gradient(mean_dot[:, :d], t, axis=0)
@@ -396,3 +563,15 @@ def _consistent(
     else:
         new_cov_dot = cov_dot
     return new_mean, s, new_cross, new_mean_dot, new_cov_dot
+
+
+def _ranges(steps: NDArray[np.intp]) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3, 7"`` (at most eight ranges)."""
+    out: list[str] = []
+    lo = prev = int(steps[0])
+    for k in [int(x) for x in steps[1:]] + [-10]:
+        if k != prev + 1:
+            out.append(f"{lo}-{prev}" if prev > lo else f"{lo}")
+            lo = k
+        prev = k
+    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
