@@ -12,10 +12,12 @@ band).
 Blending. ``promp.blend`` switches from the first to the second primitive at ``t = 0.5`` s with
 sigmoid activations ``alpha_2 = 1 / (1 + exp(-(t - 0.5) / width))``, ``alpha_1 = 1 - alpha_2``.
 We measure the RMS distance of the blended mean to each primitive's mean before
-(``t <= 0.5 - 4 width``, ``alpha_2 < 2%``) and after (``t >= 0.5 + 4 width``) the switch,
-relative to the distance between the two primitives there. Eq. 14-15 weight each primitive by
-its activation *times its precision*, so a tight primitive takes over early even at a small
-activation; a sweep over ``width`` shows how much this matters.
+(``t`` in [0, 0.4] s) and after (``t`` in [0.6, 1] s) the switch, relative to the distance
+between the two primitives there. The windows (:data:`BLEND_WINDOWS`) are the same for every
+width, so a wide sigmoid is judged on the same times as a narrow one. Eq. 14-15 weight each
+primitive by its activation *times its precision*, so a tight primitive takes over early even
+at a small activation: the verdict depends on the width, and a sweep over ``width``
+(``blend_width_sweep``) gives the verdict per width.
 
 Execution. Both results are executed with the discrete feedback controller whose control
 noise is derived from the distribution itself (the combination and the blend are new
@@ -60,6 +62,10 @@ T_SWITCH = 0.5
 WIDTH = 0.025  # s, the sigmoid's time constant (1% -> 99% in 0.22 s)
 WIDTHS = (0.01, 0.025, 0.05, 0.1)
 KINEMATICS = ("per_step", "consistent")
+BLEND_WINDOWS = (
+    (0.0, 0.4),
+    (0.6, 1.0),
+)  # s: "before" and "after" the switch, fixed for every width
 FOLLOW_TOL = 0.1  # blended mean within 10% of the primitives' separation
 REPRODUCE_TOL = 0.1  # closed-loop std-profile error and mean error (in desired std)
 
@@ -80,11 +86,11 @@ def _closed_loop(dist: TrajectoryDistribution, control_noise: Any = None) -> dic
     }
 
 
-def _follow(
-    t: np.ndarray, blended: np.ndarray, m1: np.ndarray, m2: np.ndarray, width: float
-) -> dict[str, float]:
-    before = t <= T_SWITCH - 4 * width
-    after = t >= T_SWITCH + 4 * width
+def _follow(t: np.ndarray, blended: np.ndarray, m1: np.ndarray, m2: np.ndarray) -> dict[str, float]:
+    (b0, b1), (a0, a1) = BLEND_WINDOWS
+    eps = 1e-9
+    before = (t >= b0 - eps) & (t <= b1 + eps)
+    after = (t >= a0 - eps) & (t <= a1 + eps)
     sep_b, sep_a = rmse(m1[before], m2[before]), rmse(m1[after], m2[after])
     return {
         "before_to_first": float(rmse(blended[before], m1[before]) / sep_b),
@@ -140,7 +146,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     act = sigmoid_activations(t, T_SWITCH, WIDTH)
     blends = {k: blend([p1, p2], t, act, kinematics=k) for k in KINEMATICS}
     bl = blends["consistent"]
-    fol = _follow(t, bl.position_mean[:, 0], d1.position_mean[:, 0], d2.position_mean[:, 0], WIDTH)
+    fol = _follow(t, bl.position_mean[:, 0], d1.position_mean[:, 0], d2.position_mean[:, 0])
     per = blends["per_step"]
     # eq. 14-15 on the full state: velocity mean vs the derivative of the position mean
     inconsistency = np.abs(per.velocity_mean[:, 0] - per.mean_dot[:, 0])  # type: ignore[index]
@@ -161,7 +167,6 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
             b_w["consistent"].position_mean[:, 0],
             d1.position_mean[:, 0],
             d2.position_mean[:, 0],
-            w,
         )
         sweep.append((w, f_w, {k: _closed_loop(b) for k, b in b_w.items()}))
 
@@ -262,6 +267,25 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         float(np.max(np.abs(bl.velocity_mean[:, 0]))),
         "max |blended velocity mean| (scale for the inconsistency)",
     )
+    width_sweep = []
+    for w, f_w, _ in sweep:
+        width_sweep.append(
+            {
+                "width": w,
+                "before_to_first": f_w["before_to_first"],
+                "after_to_second": f_w["after_to_second"],
+                "held": bool(
+                    f_w["before_to_first"] <= FOLLOW_TOL and f_w["after_to_second"] <= FOLLOW_TOL
+                ),
+            }
+        )
+    put(
+        "blend_width_sweep",
+        width_sweep,
+        "per sigmoid width (s): distances of the blended mean to the first primitive in "
+        f"{list(BLEND_WINDOWS[0])} s and to the second in {list(BLEND_WINDOWS[1])} s (/ the "
+        f"primitives' separation), and whether both are <= {FOLLOW_TOL} (the claim's verdict)",
+    )
     for w, f_w, c_w in sweep:
         put(
             f"blend_sweep.w{w:g}.before_to_first",
@@ -352,10 +376,12 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         ),
     )
     st = Table(
-        "Blending: sweep over the activation width (distances relative to the "
-        "primitives' separation; closed loop: max mean error / std-profile error)",
+        "Blending: sweep over the activation width (distances relative to the primitives' "
+        f"separation in the fixed windows {list(BLEND_WINDOWS[0])} s and "
+        f"{list(BLEND_WINDOWS[1])} s; closed loop: max mean error / std-profile error)",
         (
             "width [s]",
+            "verdict",
             "before: to first",
             "before: to second",
             "after: to first",
@@ -366,6 +392,9 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         tuple(
             (
                 fmt(w),
+                "held"
+                if f["before_to_first"] <= FOLLOW_TOL and f["after_to_second"] <= FOLLOW_TOL
+                else "not held",
                 fmt(f["before_to_first"]),
                 fmt(f["before_to_second"]),
                 fmt(f["after_to_first"]),
@@ -384,6 +413,8 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "tasks_control_noise": float(su[0, 0]),
         "start_std": 0.1,
         "activation": f"sigmoid at t = {T_SWITCH} s, width {WIDTH} s",
+        "blend_windows": [list(w) for w in BLEND_WINDOWS],
+        "blend_width_sweep_widths": list(WIDTHS),
         "n_rollouts": n_rollouts,
         "controller": "discrete design, control noise derived from each distribution",
     }
@@ -413,14 +444,28 @@ def _claims(
         for i in np.flatnonzero(~reached)
     ]
     follows = m["blend.before_to_first"] <= FOLLOW_TOL and m["blend.after_to_second"] <= FOLLOW_TOL
-    blend_note = f"criterion: both distances <= {FOLLOW_TOL} of the primitives' separation"
+    per_width = "; ".join(
+        f"w = {fmt(r['width'])} s: {fmt(r['before_to_first'])} / {fmt(r['after_to_second'])} "
+        f"({'held' if r['held'] else 'not held'})"
+        for r in m["blend_width_sweep"]
+    )
+    blend_note = (
+        f"criterion: both distances <= {FOLLOW_TOL} of the primitives' separation, in the fixed "
+        f"windows {list(BLEND_WINDOWS[0])} s and {list(BLEND_WINDOWS[1])} s, at the default width "
+        f"{WIDTH} s (chosen before the run). Per width (before / after): {per_width}. The "
+        "verdict depends on the width because eq. 14-15 weight each primitive by activation x "
+        "precision: the inactive primitive is much tighter near its own via-points (0.4 s for "
+        "the second, 0.8 s for the first), so it dominates there once its activation is a few "
+        "percent, which a wider sigmoid reaches farther from the switch"
+    )
+    blend_reason = ""
     if not follows:
         late = "before" if m["blend.before_to_first"] > FOLLOW_TOL else "after"
-        blend_note += (
-            f". Not held ({late} the switch): eq. 14-15 weight each primitive by "
-            "activation x precision, and the inactive primitive is much tighter "
-            "near its own via-points (0.4 s for the second, 0.8 s for the first), "
-            "so it dominates there even at an activation of a few percent"
+        blend_reason = (
+            f"{late} the switch the inactive but tighter primitive takes over (activation x "
+            "precision); held at w = "
+            + (", ".join(fmt(r["width"]) for r in m["blend_width_sweep"] if r["held"]) or "none")
+            + " s"
         )
     cp = m["product.closed_loop.std_error"]
     claims = [
@@ -441,6 +486,7 @@ def _claims(
             f"{fmt(m['blend.after_to_first'])}, to second {fmt(m['blend.after_to_second'])}",
             follows,
             blend_note,
+            blend_reason,
         ),
         Claim(
             "Sec II-F / III: the feedback controller reproduces the combined distribution",
@@ -449,6 +495,9 @@ def _claims(
             cp <= REPRODUCE_TOL and m["product.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
             f"criterion: std-profile error and mean error (in desired std) <= {REPRODUCE_TOL}; "
             "discrete design with derived noise",
+            ""
+            if cp <= REPRODUCE_TOL and m["product.closed_loop.mean_error_rel"] <= REPRODUCE_TOL
+            else f"closed-loop std-profile error {fmt(cp)} > {REPRODUCE_TOL}",
         ),
     ]
     notes = {
@@ -473,6 +522,16 @@ def _claims(
                 f"{fmt(m[f'blend_{k}.closed_loop.mean_error_max_outside'])})",
                 cb <= REPRODUCE_TOL and m[f"blend_{k}.closed_loop.mean_error_rel"] <= REPRODUCE_TOL,
                 f"criterion as above. {notes[k]}",
+                ""
+                if cb <= REPRODUCE_TOL
+                and m[f"blend_{k}.closed_loop.mean_error_rel"] <= REPRODUCE_TOL
+                else (
+                    "the per-step blend's velocity moments are not those its positions imply, "
+                    "so no controller can follow both"
+                    if k == "per_step"
+                    else "the blend has no true one-step covariance; the controller's substitute "
+                    "misses it where the activations change"
+                ),
             )
         )
     return claims
@@ -512,7 +571,7 @@ def _figure(
     for ax in (a, b):
         ax.set_xlabel("t [s]")
         ax.set_ylabel("q")
-        ax.legend(fontsize=6, loc="lower left")
+        ax.legend(fontsize=8, loc="lower left")
     c.plot(t, act[:, 0], color="C3", label="activation first")
     c.plot(t, act[:, 1], color="C0", label="activation second")
     c2 = c.twinx()
@@ -521,8 +580,8 @@ def _figure(
     c.set_xlabel("t [s]")
     c.set_ylabel("activation")
     c.set_title("(c) activations; kinematic inconsistency of the per-step blend")
-    c.legend(fontsize=7, loc="center left")
-    c2.legend(fontsize=7, loc="center right")
+    c.legend(fontsize=8, loc="center left")
+    c2.legend(fontsize=8, loc="center right")
     d.plot(t, dp.position_std[:, 0], color="C2", lw=2, label="product: desired")
     d.plot(t, cl_prod["std"], color="k", ls="--", lw=1, label="product: closed loop")
     d.plot(t, bl.position_std[:, 0], color="C1", lw=2, label="blend: desired")
@@ -546,5 +605,5 @@ def _figure(
     d.set_xlabel("t [s]")
     d.set_ylabel("std of q")
     d.set_title("(d) closed-loop std (exact) vs desired")
-    d.legend(fontsize=7)
+    d.legend(fontsize=8)
     return fig

@@ -37,6 +37,7 @@ class Claim:
     measured : the measured number(s), as text.
     held : whether the claim held under the stated criterion.
     note : the criterion, and the reason when it did not hold.
+    reason : one line: why the claim did not hold (empty when it held); the report opens with it.
 
     Examples
     --------
@@ -48,6 +49,7 @@ class Claim:
     measured: str
     held: bool
     note: str = ""
+    reason: str = ""
 
 
 @dataclass(frozen=True)
