@@ -24,18 +24,19 @@ from typing import Any
 import numpy as np
 
 from promp.basis import GaussianBasis
-from promp.control import FeedbackController, simulate
+from promp.control import FeedbackController, closed_loop_moments, simulate
 from promp.datasets.synthetic import target_demos
 from promp.dmp import DMP, simulate_dmp
 from promp.primitive import ProMP
 
-from .common import Claim, ExperimentResult, Table, fmt, new_figure, require, rmse
+from .common import Claim, ExperimentResult, Table, dmp_controller, fmt, new_figure, require, rmse
 
 NAME = "targets"
 
 TRAIN_TARGETS = (0.4, 0.7, 1.0, 1.3, 1.6)
 TEST_TARGETS = (0.1, 0.55, 0.85, 1.15, 1.45, 1.9)  # 0.1 and 1.9 lie outside the training range
 
+VIA_GAINS = (0.0, 0.5, 1.0)  # via-point height = 1.0 + gain * target; 0.5 is the main run
 REACH_TOL = 0.02  # |q(T) - target| for "reaches the target"
 SHAPE_TOL = 0.05  # shape RMSE / reference peak-to-peak for "keeps the shape"
 
@@ -115,6 +116,19 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         )
     )
 
+    sweep = [
+        _gain_sweep(
+            g,
+            n_per_target=n_per_target,
+            n_ref=n_ref,
+            n_basis=n_basis,
+            dt=dt,
+            pos_std=pos_std,
+            vel_std=vel_std,
+            seeds=np.random.SeedSequence([seed, 2, i]).spawn(2),
+        )
+        for i, g in enumerate(VIA_GAINS)
+    ]
     labels = {
         "promp": "ProMP conditioned on the target",
         "dmp": "DMP, new goal",
@@ -134,6 +148,13 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "of each target (the demonstrator's own variability)",
         "reference.ptp": "peak-to-peak of the reference mean trajectory of each target",
     }
+    metrics["via_gain_sweep"] = sweep
+    docs["via_gain_sweep"] = (
+        "per via-point gain (via height = 1.0 + gain * target): ProMP and DMP shape RMSE / "
+        "reference peak-to-peak (mean over in-range targets, exact closed-loop means, fresh "
+        f"demonstrations), and the two shape verdicts (ProMP < {SHAPE_TOL}; DMP >= {SHAPE_TOL} "
+        "and > 2x the ProMP's)"
+    )
     for k in shape:
         metrics[f"{k}.shape_rmse"] = shape[k].tolist()
         docs[f"{k}.shape_rmse"] = (
@@ -201,6 +222,8 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         "dmp": "trained on the mean of all "
         "demonstrations (goal = mean target), n_basis=30; with_goal(target)",
         "generator": "target_demos: via-point at 0.5 s at height 1.0 + 0.5 * target",
+        "via_gain_sweep_gains": list(VIA_GAINS),
+        "shape_claims_judged_on": "every gain of via_gain_sweep (chosen before the run)",
     }
     claims = _claims(metrics, inside)
     fig = _figure(t, y, require(demos.targets, "targets")[:, 0], test, means, stds, ref_mean, shape)
@@ -224,6 +247,70 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
     return ExperimentResult(NAME, metrics, {NAME: fig}, claims, docs, (table,), parameters, summary)
 
 
+def _gain_sweep(
+    gain: float,
+    *,
+    n_per_target: int,
+    n_ref: int,
+    n_basis: int,
+    dt: float,
+    pos_std: float,
+    vel_std: float,
+    seeds: Any,
+) -> dict[str, float]:
+    """Shape errors (/ reference peak-to-peak, mean over in-range targets) for one via gain.
+
+    Exact closed-loop means (:func:`promp.closed_loop_moments`), no rollouts: the ProMP
+    conditioned on each held-out target and executed by its controller, the DMP (learned on
+    the mean demonstration) with the target as its goal, both under the demos' ``Sigma_u``.
+    """
+    train, test = np.array(TRAIN_TARGETS), np.array(TEST_TARGETS)
+    inside = (test >= train.min()) & (test <= train.max())
+    s0, s1 = seeds
+    demos = target_demos(
+        train,
+        n_per_target=n_per_target,
+        dt=dt,
+        via_target_gain=gain,
+        rng=np.random.default_rng(s0),
+    )
+    ref = target_demos(
+        test, n_per_target=n_ref, dt=dt, via_target_gain=gain, rng=np.random.default_rng(s1)
+    )
+    t = demos.times[0]
+    su = np.asarray(demos.control_noise)
+    y = np.stack(demos.positions)
+    ref_mean = np.stack(ref.positions)[:, :, 0].reshape(test.size, n_ref, -1).mean(axis=1)
+    ref_ptp = np.ptp(ref_mean, axis=1)
+    model = ProMP.fit(list(y), GaussianBasis(n_basis), dt=dt)
+    cond = model.condition(
+        float(t[-1]),
+        position=test[:, None],
+        position_std=pos_std,
+        velocity=np.zeros((test.size, 1)),
+        velocity_std=vel_std,
+    )
+    dmp = DMP.fit(t, y.mean(axis=0))
+    pm = np.empty((test.size, t.size))
+    dm = np.empty((test.size, t.size))
+    for j, g in enumerate(test):
+        ctl = FeedbackController.from_trajectory(cond.unbatched(j).trajectory(t), control_noise=su)
+        pm[j] = closed_loop_moments(ctl).mean[:, 0]
+        dm[j] = closed_loop_moments(dmp_controller(dmp.with_goal([g]), t, control_noise=su)).mean[
+            :, 0
+        ]
+    p_rel = rmse(pm, ref_mean, axis=1) / ref_ptp
+    d_rel = rmse(dm, ref_mean, axis=1) / ref_ptp
+    p_shape, d_shape = float(np.mean(p_rel[inside])), float(np.mean(d_rel[inside]))
+    return {
+        "gain": gain,
+        "promp_shape_rmse_rel": p_shape,
+        "dmp_shape_rmse_rel": d_shape,
+        "promp_keeps_shape": bool(p_shape < SHAPE_TOL),
+        "dmp_loses_shape": bool(d_shape >= SHAPE_TOL and d_shape > 2 * p_shape),
+    }
+
+
 def _claims(m: dict[str, Any], inside: np.ndarray) -> list[Claim]:
     p_err, d_err = m["promp.target_error_in_range"], m["dmp.target_error_in_range"]
     p_shape, d_shape = m["promp.shape_rmse_rel_in_range"], m["dmp.shape_rmse_rel_in_range"]
@@ -235,6 +322,12 @@ def _claims(m: dict[str, Any], inside: np.ndarray) -> list[Claim]:
             f"{fmt([m['promp.shape_rmse'][i] for i in out])}, DMP "
             f"{fmt([m['dmp.shape_rmse'][i] for i in out])}"
         )
+    sweep = m["via_gain_sweep"]
+    gains = [r["gain"] for r in sweep]
+    p_sweep = [r["promp_shape_rmse_rel"] for r in sweep]
+    d_sweep = [r["dmp_shape_rmse_rel"] for r in sweep]
+    p_keeps = all(r["promp_keeps_shape"] for r in sweep)
+    d_lost = all(r["dmp_loses_shape"] for r in sweep)
     return [
         Claim(
             "Fig 4b: the ProMPs can reach the target states",
@@ -244,22 +337,39 @@ def _claims(m: dict[str, Any], inside: np.ndarray) -> list[Claim]:
         ),
         Claim(
             "Fig 4b: ... while keeping the demonstrated shape of the trajectory",
-            f"shape RMSE / peak-to-peak = {fmt(p_shape)} (in-range){extra}",
-            p_shape < SHAPE_TOL,
-            f"criterion: < {SHAPE_TOL}",
+            f"shape RMSE / peak-to-peak over the via gains {fmt(gains)}: {fmt(p_sweep)} "
+            f"(main run, gain 0.5, rollouts: {fmt(p_shape)} in-range{extra})",
+            p_keeps,
+            f"criterion: < {SHAPE_TOL} at every via gain of the sweep (exact closed-loop means)",
+            ""
+            if p_keeps
+            else "the conditioned ProMP's shape error exceeds the tolerance at "
+            "gain(s) "
+            + fmt([g for g, r in zip(gains, sweep, strict=True) if not r["promp_keeps_shape"]]),
         ),
         Claim(
             "Fig 4c: the DMPs can reach the target states",
             f"mean |q(T) - target| = {fmt(d_err)} (in-range)",
             d_err < REACH_TOL,
             f"criterion: < {REACH_TOL}",
+            "" if d_err < REACH_TOL else "the DMP's goal attractor leaves a final error",
         ),
         Claim(
             "Fig 4c / Sec IV-A: with the DMPs the similarity with the demonstrations is lost",
-            f"shape RMSE / peak-to-peak = {fmt(d_shape)} (in-range; with (g - y0) scaling "
-            f"{fmt(m['dmp_goal_scaling.shape_rmse_rel_in_range'])}), ProMP {fmt(p_shape)}",
-            d_shape >= SHAPE_TOL and d_shape > 2 * p_shape,
-            f"criterion: DMP shape error >= {SHAPE_TOL} and > 2x the ProMP's",
+            f"DMP shape RMSE / peak-to-peak over the via gains {fmt(gains)}: {fmt(d_sweep)}, "
+            f"ProMP {fmt(p_sweep)} (main run, gain 0.5: DMP {fmt(d_shape)}, with (g - y0) "
+            f"scaling {fmt(m['dmp_goal_scaling.shape_rmse_rel_in_range'])}, ProMP "
+            f"{fmt(p_shape)})",
+            d_lost,
+            f"criterion: DMP shape error >= {SHAPE_TOL} and > 2x the ProMP's at every via gain "
+            "of the sweep (how the demonstrated via-point moves with the target decides how "
+            "far a fixed-amplitude DMP is from it; chosen before the run)",
+            ""
+            if d_lost
+            else "where the via-point moves with the target about as much as the goal (gain "
+            + fmt([g for g, r in zip(gains, sweep, strict=True) if not r["dmp_loses_shape"]])
+            + f"), shifting the goal keeps the DMP's shape error under {SHAPE_TOL} (still "
+            "larger than the ProMP's)",
         ),
     ]
 
