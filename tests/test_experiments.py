@@ -121,21 +121,39 @@ def test_metrics_json_layout_is_documented(
 ) -> None:
     assert set(metrics) == set(reproduce.TOP_LEVEL_DOCS)
     assert metrics["quick"] is True and metrics["seed"] == 0
-    report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
+    keys_md = (quick_run[1] / "metrics.md").read_text(encoding="utf-8")
     for key in reproduce.TOP_LEVEL_DOCS:
-        assert f"`{key}`" in report
+        assert f"`{key}`" in keys_md
     for name, exp in metrics["experiments"].items():
         assert exp["status"] in ("ok", "not available", "failed")
         if exp["status"] != "ok":
             continue
-        # every metric key is documented, in metric_docs and in the report
+        # every metric key is documented, in metric_docs and in metrics.md
         assert set(exp["metrics"]) <= set(exp["metric_docs"]), name
-        section = report.split(f"`experiments.{name}.metrics`")[1]
+        section = keys_md.split(f"`experiments.{name}.metrics`")[1]
         for key in exp["metrics"]:
             assert f"`{key}`" in section, (name, key)
         for claim in exp["claims"]:
-            assert set(claim) == {"text", "measured", "held", "note"}
+            assert set(claim) == {"text", "measured", "held", "note", "reason"}
             assert isinstance(claim["held"], bool)
+            # a claim that did not hold says why in one line; one that held has no reason
+            assert not (claim["held"] and claim["reason"]), claim["text"]
+
+
+def test_report_is_small_and_opens_with_the_verdicts(
+    quick_run: tuple[int, Path], metrics: dict[str, Any]
+) -> None:
+    report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
+    assert len(report.encode("utf-8")) <= 40_000
+    claims = [c for e in metrics["experiments"].values() for c in e.get("claims", [])]
+    held = sum(c["held"] for c in claims)
+    head = report.split("## Summary")[0]
+    assert f"**{held} of {len(claims)} claims held.**" in head.splitlines()[2]
+    for c in claims:
+        if not c["held"]:
+            assert c["text"] in head
+            if c["reason"]:
+                assert c["reason"] in head
 
 
 @pytest.mark.parametrize("name", MINE)
@@ -197,10 +215,53 @@ def test_claims_agree_with_their_numbers(metrics: dict[str, Any]) -> None:
     tg = metrics["experiments"]["targets"]
     lost = next(c for c in tg["claims"] if "similarity" in c["text"])
     mt = tg["metrics"]
-    assert lost["held"] == (
-        mt["dmp.shape_rmse_rel_in_range"] >= 0.05
-        and mt["dmp.shape_rmse_rel_in_range"] > 2 * mt["promp.shape_rmse_rel_in_range"]
+    sweep = mt["via_gain_sweep"]
+    assert [r["gain"] for r in sweep] == [0.0, 0.5, 1.0]
+    assert lost["held"] == all(
+        r["dmp_shape_rmse_rel"] >= 0.05 and r["dmp_shape_rmse_rel"] > 2 * r["promp_shape_rmse_rel"]
+        for r in sweep
     )
+    # the via-point effort claim is judged at matched accuracy
+    effort = next(
+        c
+        for c in vp["claims"]
+        if "non-relevant areas, at matched accuracy" in c["text"]
+        and "discrete design, demos'" in c["text"]
+    )
+    assert effort["held"] == (
+        m["matched_accuracy.dmp_effort_away"] > m["matched_accuracy.promp_effort_away"]
+    )
+    # and the blending claim in the fixed windows at the default width
+    cb = metrics["experiments"]["combination"]
+    blend = next(c for c in cb["claims"] if c["text"].startswith("Fig 3c"))
+    row = next(r for r in cb["metrics"]["blend_width_sweep"] if r["width"] == 0.025)
+    assert blend["held"] == row["held"]
+    assert cb["parameters"]["blend_windows"] == [[0.0, 0.4], [0.6, 1.0]]
+
+
+def test_matched_accuracy_equalises_the_errors(metrics: dict[str, Any]) -> None:
+    m = metrics["experiments"]["viapoint"]["metrics"]
+    for p in ("matched_accuracy.", "matched_accuracy.promp_continuous."):
+        assert m[p + "dmp_via_rms_error"] == pytest.approx(m[p + "promp_via_rms_error"], rel=1e-4)
+        assert 25.0 < m[p + "dmp_alpha_z"] < 200.0  # stiffer than the default gain
+    # the DMP's exact effort at that gain lies between the sweep's neighbours (monotone in alpha_z)
+    az = m["matched_accuracy.dmp_alpha_z"]
+    lo = max(a for a in (12.5, 25.0, 50.0, 100.0) if a <= az)
+    hi = min(a for a in (12.5, 25.0, 50.0, 100.0) if a >= az)
+    e = m["matched_accuracy.dmp_effort_away"]
+    assert m[f"dmp_sweep.alpha_z{lo:g}.effort_away_exact"] <= e
+    assert e <= m[f"dmp_sweep.alpha_z{hi:g}.effort_away_exact"]
+
+
+def test_blend_width_sweep_has_the_verdict_per_width(metrics: dict[str, Any]) -> None:
+    sweep = metrics["experiments"]["combination"]["metrics"]["blend_width_sweep"]
+    assert len(sweep) >= 3
+    for r in sweep:
+        assert set(r) == {"width", "before_to_first", "after_to_second", "held"}
+        assert r["held"] == (r["before_to_first"] <= 0.1 and r["after_to_second"] <= 0.1)
+    # wider sigmoids leave more of the inactive primitive in the fixed windows
+    before = [r["before_to_first"] for r in sorted(sweep, key=lambda r: r["width"])]
+    assert before == sorted(before)
 
 
 def test_missing_and_failing_experiments_are_reported(

@@ -31,15 +31,22 @@ def _axes(n_dofs: int, title: str | None) -> tuple[Any, Any]:
 
 
 def band(
-    ax: Any, t: np.ndarray, mean: np.ndarray, std: np.ndarray, color: str, label: str | None = None
+    ax: Any,
+    t: ArrayLike,
+    mean: ArrayLike,
+    std: ArrayLike,
+    color: str,
+    label: str | None = None,
+    alpha: float = 0.25,
 ) -> None:
-    """Mean line and a +/- 2 std band."""
+    """Mean line and a +/- 2 std band (``alpha``: the band's opacity)."""
+    t, mean, std = (np.asarray(v, dtype=float) for v in (t, mean, std))
     ax.fill_between(
         t,
         mean - 2 * std,
         mean + 2 * std,
         color=color,
-        alpha=0.25,
+        alpha=alpha,
         lw=0,
         label=None if label is None else f"{label} ±2 std",
     )

@@ -40,6 +40,7 @@ import numpy as np
 from promp.basis import GaussianBasis
 from promp.control import FeedbackController, closed_loop_moments, simulate
 from promp.datasets.synthetic import two_via_point_tasks
+from promp.plotting import band
 from promp.primitive import ProMP, product
 from promp.trajectory import TrajectoryDistribution, blend
 
@@ -47,7 +48,6 @@ from .common import (
     Claim,
     ExperimentResult,
     Table,
-    band,
     fmt,
     new_figure,
     profile_error,

@@ -367,26 +367,3 @@ def new_figure(nrows: int, ncols: int, *, figsize: tuple[float, float]) -> tuple
     fig = Figure(figsize=figsize, layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
-
-
-def band(
-    ax: Any,
-    t: ArrayLike,
-    mean: ArrayLike,
-    std: ArrayLike,
-    color: str,
-    label: str | None = None,
-    alpha: float = 0.25,
-) -> None:
-    """Mean line and a +/- 2 std band on ``ax``."""
-    tt, m, s = (np.asarray(v, dtype=float) for v in (t, mean, std))
-    ax.fill_between(
-        tt,
-        m - 2 * s,
-        m + 2 * s,
-        color=color,
-        alpha=alpha,
-        lw=0,
-        label=None if label is None else f"{label} ±2 std",
-    )
-    ax.plot(tt, m, color=color, lw=1.8, label=None if label is None else f"{label} mean")

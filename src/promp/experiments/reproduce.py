@@ -8,8 +8,11 @@ Runs every experiment module of :data:`EXPERIMENTS` (each a ``run(*, quick, seed
 ``metrics.json``
     every number, see :func:`metrics_document` for the layout;
 ``report.md``
-    tables, figures, each claim of the seed beside the measured number and whether it held,
-    the parameters that matter, and the meaning of every key of ``metrics.json``.
+    the number of claims held and a one-line reason for each that did not, then per
+    experiment the figures, each claim beside the measured number and its criterion, tables,
+    the parameters that matter and the warnings;
+``metrics.md``
+    the meaning of every key of ``metrics.json``.
 
 An experiment whose module is missing (or whose optional dependency is not installed) is
 reported as "not available"; one that raises is reported as "failed" and makes the exit code 1.
@@ -29,6 +32,7 @@ import importlib
 import json
 import os
 import platform
+import re
 import sys
 import time
 import traceback
@@ -49,6 +53,7 @@ EXPERIMENTS: tuple[tuple[str, str], ...] = (
 """``(module name in promp.experiments, title)`` of every experiment, in report order."""
 
 SCHEMA_VERSION = 1
+MAX_WARNINGS_SHOWN = 5  # per experiment in report.md; metrics.json keeps the count
 
 TOP_LEVEL_DOCS = {
     "schema_version": "layout version of this file",
@@ -146,7 +151,14 @@ def _run_one(name: str, title: str, *, quick: bool, seed: int) -> Outcome:
         )
     # library warnings (e.g. a control noise larger than a distribution allows) go into the
     # report, once each, instead of the terminal
-    seen = list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
+    # (messages that differ only in their numbers are counted as one)
+    groups: dict[str, list[str]] = {}
+    for w in caught:
+        text = f"{w.category.__name__}: {w.message}"
+        groups.setdefault(re.sub(r"\d+(\.\d+)?", "#", text), []).append(text)
+    seen = [
+        v[0] if len(v) == 1 else f"{v[0]} (and {len(v) - 1} more like it)" for v in groups.values()
+    ]
     return Outcome(name, title, "ok", time.perf_counter() - t0, result=result, warnings=seen)
 
 
@@ -222,26 +234,79 @@ def _held(c: Claim) -> str:
     return "**held**" if c.held else "**not held**"
 
 
+def _reason(c: Claim) -> str:
+    """The one-line reason of a claim that did not hold (its ``reason``, else its criterion)."""
+    if c.reason:
+        return c.reason
+    first = c.note.split(". ")[0].rstrip(".")
+    return f"{first} (measured: {c.measured})" if first else f"measured: {c.measured}"
+
+
 def report_markdown(
     outcomes: Sequence[Outcome], *, seed: int, quick: bool, argv: Sequence[str]
 ) -> str:
-    """The content of ``report.md``."""
+    """The content of ``report.md``: verdicts first, then one section per experiment.
+
+    It opens with the number of claims held and a one-line reason for each claim that did not
+    hold; figures, tables, claims with their criteria, parameters and warnings follow. The
+    meaning of every key of ``metrics.json`` is in ``metrics.md`` (:func:`metrics_markdown`).
+
+    Parameters
+    ----------
+    outcomes : Sequence[Outcome]
+        What happened to each experiment, in report order.
+    seed : int
+        The ``--seed`` of the run.
+    quick : bool
+        Whether the run was ``--quick``.
+    argv : Sequence[str]
+        The command-line arguments (shown in the header).
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     from promp import __version__
 
     mode = "quick (reduced rollouts and samples)" if quick else "full"
+    n_claims = sum(len(o.result.claims) for o in outcomes if o.result is not None)
+    n_held = sum(c.held for o in outcomes if o.result is not None for c in o.result.claims)
     lines = [
         "# promp: reproduction of the seed paper's experiments",
         "",
+        f"**{n_held} of {n_claims} claims held.**",
+        "",
+    ]
+    not_held = [
+        (o.title, c)
+        for o in outcomes
+        if o.result is not None
+        for c in o.result.claims
+        if not c.held
+    ]
+    if not_held:
+        lines += ["Not held, and why:", ""]
+        lines += [f"- *{t}*: {c.text} — {_reason(c)}" for t, c in not_held]
+        lines.append("")
+    unavailable = [o for o in outcomes if o.result is None]
+    if unavailable:
+        lines += ["Not run:", ""]
+        lines += [
+            f"- *{o.title}*: {o.status}" + (f" ({o.reason})" if o.reason else "")
+            for o in unavailable
+        ]
+        lines.append("")
+    lines += [
         "A. Paraschos, G. Neumann, J. Peters, *A Probabilistic Approach to Robot Trajectory "
-        "Generation* (Humanoids 2013), Sections II and IV, in simulation.",
-        "",
+        "Generation* (Humanoids 2013), Sections II and IV, in simulation. "
         f"Command: `promp reproduce {' '.join(argv)}` · mode: {mode} · seed: {seed} · "
-        f"promp {__version__} · Python {platform.python_version()}",
+        f"promp {__version__} · Python {platform.python_version()}.",
         "",
-        "Every number below comes from this run; `metrics.json` holds all of them (keys "
-        "documented at the end of each section). A claim is marked *held* only under the "
-        "criterion written beside it; the criteria were fixed in the code, not adjusted to "
-        "the results.",
+        "Every number comes from this run; `metrics.json` holds all of them and `metrics.md` "
+        "says what each key means. A claim is marked *held* only under the criterion written "
+        "beside it; the criteria and the setups were fixed in the code before the runs, not "
+        "adjusted to the results.",
         "",
         "## Summary",
         "",
@@ -249,13 +314,11 @@ def report_markdown(
     rows = []
     for o in outcomes:
         if o.result is None:
-            rows.append((o.title, o.status + (f": {o.reason}" if o.reason else ""), "", ""))
+            rows.append((o.title, o.status, ""))
             continue
         for c in o.result.claims:
-            rows.append((o.title, c.text, c.measured, _held(c)))
-    lines += _md_table(("experiment", "claim of the seed", "measured", "result"), rows)
-    n_claims = sum(len(o.result.claims) for o in outcomes if o.result is not None)
-    n_held = sum(c.held for o in outcomes if o.result is not None for c in o.result.claims)
+            rows.append((o.title, c.text, _held(c)))
+    lines += _md_table(("experiment", "claim of the seed", "result"), rows)
     lines += ["", f"{n_held} of {n_claims} claims held.", ""]
     lines += _md_table(
         ("experiment", "status", "runtime [s]", "warnings"),
@@ -267,35 +330,68 @@ def report_markdown(
             lines += [f"*{o.status}*" + (f": {o.reason}" if o.reason else ""), ""]
             continue
         r = o.result
-        if o.warnings:
-            lines += ["Warnings raised while it ran:", ""]
-            lines += [f"- {w}" for w in o.warnings] + [""]
         if r.summary:
             lines += [r.summary, ""]
         for f in o.files:
             lines += [f"![{o.name}]({f})", ""]
-        for tb in r.tables:
-            lines += _table_md(tb)
         lines += ["### Claims", ""]
         lines += _md_table(
             ("claim of the seed", "measured", "result", "criterion and notes"),
             [(c.text, c.measured, _held(c), c.note) for c in r.claims],
         )
+        lines.append("")
+        for tb in r.tables:
+            lines += _table_md(tb)
         if r.parameters:
-            lines += ["", "### Parameters that matter", ""]
+            lines += ["### Parameters that matter", ""]
             lines += [f"- `{k}`: {_md_cell(jsonable(v))}" for k, v in r.parameters.items()]
-        lines += ["", f"### Keys of `metrics.json` → `experiments.{o.name}.metrics`", ""]
+            lines.append("")
+        if o.warnings:
+            lines += [f"### Warnings raised while it ran ({len(o.warnings)})", ""]
+            shown = o.warnings[:MAX_WARNINGS_SHOWN]
+            lines += [f"- {_md_cell(w)[:300]}" for w in shown]
+            if len(o.warnings) > len(shown):
+                lines.append(f"- ... and {len(o.warnings) - len(shown)} more")
+            lines.append("")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def metrics_markdown(outcomes: Sequence[Outcome]) -> str:
+    """The content of ``metrics.md``: the meaning (and value) of every key of ``metrics.json``.
+
+    Parameters
+    ----------
+    outcomes : Sequence[Outcome]
+        What happened to each experiment, in report order.
+
+    Returns
+    -------
+    str
+        Markdown, one section per experiment and the layout of the file.
+    """
+    lines = ["# Keys of `metrics.json`", ""]
+    for o in outcomes:
+        if o.result is None:
+            continue
+        r = o.result
+        lines += [f"## `experiments.{o.name}.metrics` ({o.title})", ""]
         lines += _md_table(
             ("key", "value", "meaning"),
             [
-                (f"`{k}`", fmt(jsonable(v)), r.metric_docs.get(k, "(undocumented)"))
+                (f"`{k}`", _short(fmt(jsonable(v))), r.metric_docs.get(k, "(undocumented)"))
                 for k, v in r.metrics.items()
             ],
         )
-    lines += ["", "## Layout of `metrics.json`", ""]
+        lines.append("")
+    lines += ["## Layout of `metrics.json`", ""]
     lines += _md_table(("key", "meaning"), [(f"`{k}`", v) for k, v in TOP_LEVEL_DOCS.items()])
     lines.append("")
     return "\n".join(lines)
+
+
+def _short(text: str, limit: int = 160) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _table_md(tb: Table) -> list[str]:
@@ -373,6 +469,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         json.dump(doc, fh, indent=1, allow_nan=False)
     with open(os.path.join(args.out, "report.md"), "w", encoding="utf-8") as fh:
         fh.write(report_markdown(outcomes, seed=args.seed, quick=args.quick, argv=args_list))
+    with open(os.path.join(args.out, "metrics.md"), "w", encoding="utf-8") as fh:
+        fh.write(metrics_markdown(outcomes))
     for o in outcomes:
         if o.status != "ok":
             print(

@@ -40,13 +40,13 @@ from promp.basis import VonMisesBasis
 from promp.datasets.synthetic import rhythmic_demos
 from promp.dmp import DMP, simulate_dmp
 from promp.phase import SpeedProfilePhase
+from promp.plotting import band
 from promp.primitive import ProMP
 
 from .common import (
     Claim,
     ExperimentResult,
     Table,
-    band,
     fmt,
     new_figure,
     profile_error,
@@ -525,25 +525,29 @@ def _figure(
         a.plot(t, yi, color="0.3", lw=0.7)
         k = np.flatnonzero(np.diff(np.floor(z)) > 0) + 1  # start of each estimated period
         a.plot(t[k], yi[k], "rx", ms=6)
+    a.plot([], [], color="0.3", lw=0.7, label="demonstrations")
+    a.plot([], [], "rx", ms=6, label="start of a period (estimated phase)")
+    a.set_ylabel("q")
+    a.legend(fontsize=8, loc="lower right")
     a.set_title("(a) demonstrations; x = start of each period (estimated phase)")
     for s in q[:10]:
         b.plot(t, s, color="0.55", lw=0.6)
     band(b, t, q.mean(axis=0), q.std(axis=0, ddof=1) / 2, "C0", None)
     b.plot(t, qd[0], color="C2", lw=1.2, ls="--", label="DMP (every execution)")
     b.set_title("(b) ProMP samples (grey), mean ± std (blue), estimated phase + timing")
-    b.legend(fontsize=7, loc="lower right")
+    b.legend(fontsize=8, loc="lower right")
     c.plot(t, demo_std, color="C3", lw=2, label="demonstrations")
     c.plot(t, q.std(axis=0, ddof=1), color="C0", label="ProMP samples")
     c.plot(t, qd.std(axis=0), color="C2", ls="--", label="DMP")
     c.set_ylabel("std of q")
     c.set_title("(c) variability across movements")
-    c.legend(fontsize=7)
+    c.legend(fontsize=8)
     d.plot(t[one], true_speed, color="k", label="generator")
     d.plot(t[one], est_speed, color="C0", ls="--", label="estimated")
     d.axhline(1.0 / period, color="0.6", lw=0.8, label="constant")
     d.set_ylabel("dz/dt [periods/s]")
     d.set_title("(d) speed profile of the phase (one period)")
-    d.legend(fontsize=7)
+    d.legend(fontsize=8)
     for ax in (a, b, c, d):
         ax.set_xlabel("t [s]")
     return fig

@@ -413,11 +413,22 @@ def _figure(
                 label="reference demonstrations" if j == 0 else None,
             )
             ax.plot(t[-1], g, "kx", ms=8, mew=2)
+        ax.plot([], [], color="0.4", lw=1.8, label="mean of the executions ±2 std")
+        ax.plot([], [], "kx", ms=8, mew=2, label="target")
         ax.set_title(title)
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=8, loc="lower right")
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    # viridis over [0, 0.9] of its range, as color() uses it
+    sm = ScalarMappable(
+        norm=Normalize(lo, lo + (hi - lo) / 0.9), cmap=colormaps["viridis"]
+    )
     for ax in (a, b, c):
         ax.set_xlabel("t [s]")
         ax.set_ylabel("q")
+        fig.colorbar(sm, ax=ax, label="target q(T)", boundaries=np.linspace(lo, hi, 256))
     width = 0.07
     for i, (k, lab) in enumerate(
         (
@@ -428,9 +439,10 @@ def _figure(
         )
     ):
         d.bar(test + (i - 1.5) * width, shape[k], width=width, label=lab)
+    d.set_yscale("log")  # the ProMP's errors are one to two decades below the DMP's
     d.set_xticks(test)
     d.set_xlabel("held-out target")
-    d.set_ylabel("shape RMSE to reference")
+    d.set_ylabel("shape RMSE to reference (log)")
     d.set_title("(d) shape distance to the demonstrator's trajectories")
-    d.legend(fontsize=7)
+    d.legend(fontsize=8)
     return fig

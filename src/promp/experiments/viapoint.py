@@ -35,6 +35,7 @@ from promp.basis import GaussianBasis
 from promp.control import FeedbackController, closed_loop_moments, simulate
 from promp.datasets.synthetic import via_point_demos
 from promp.dmp import DMP, simulate_dmp
+from promp.plotting import band
 from promp.primitive import ProMP
 
 from .common import (
@@ -42,7 +43,6 @@ from .common import (
     ExperimentResult,
     Table,
     away_mask,
-    band,
     commanded_controls,
     dmp_controller,
     expected_effort,
@@ -679,7 +679,7 @@ def _figure(
         ax.plot(task_t, task_q, "kx", ms=9, mew=2)
         ax.set_ylabel("q")
         ax.set_xlabel("t [s]")
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=8, loc="lower left")
     d.plot(t, demo_std, color="C3", lw=2, label="demonstrations")
     d.plot(t, dist.position_std[:, 0], color="k", ls=":", label="learned ProMP")
     styles = {
@@ -695,5 +695,5 @@ def _figure(
     d.set_title("(d) position std (exact closed-loop moments)")
     d.set_xlabel("t [s]")
     d.set_ylabel("std of q")
-    d.legend(fontsize=7)
+    d.legend(fontsize=8)
     return fig
