@@ -48,6 +48,7 @@ opponent's half within 0.4 m of the target.
 
 from __future__ import annotations
 
+import inspect
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -60,6 +61,7 @@ from promp.basis import GaussianBasis
 from promp.control import ControlNoiseWarning, FeedbackController
 from promp.dmp import DMP
 from promp.primitive import ProMP
+from promp.sim.arm import ArmSimulator
 from promp.sim.table_tennis import (
     AnalyticalPlayer,
     BallFlight,
@@ -72,6 +74,9 @@ from .common import Claim, ExperimentResult, Table, fmt, new_figure
 FloatArray = NDArray[np.float64]
 
 NAME = "table_tennis"
+_HAS_SENSOR_DELAY = (
+    "sensor_delay" in inspect.signature(FeedbackController.from_trajectory).parameters
+)
 
 SERVES = (  # initial ball (position, velocity) on the opponent's side
     ((0.0, 1.6, 1.0), (0.0, -5.0, 2.5)),
@@ -102,7 +107,16 @@ class Settings:
         at 100 Hz with that position noise has a std of about 0.1 m/s. Chosen before the runs
         and the same for both methods.
     control_noise : ``Sigma_u = control_noise * I`` (rad^2/s^3), the acceleration noise.
-    measurement_delay : control periods of lag on the measured joint state (the seed: one).
+    sensor_delay_steps : control periods of lag on the measured joint state (the seed: one).
+    id_model_error : relative error of every link's mass and inertia in the model the inverse
+        dynamics uses (sign per link drawn once per run from the seed).
+    torque_limit_factor : the per-joint torque limit is this factor times the largest torque
+        any demonstration needs on that joint (exact model, no noise): an arm sized for the
+        demonstrated strokes with some headroom, as a light arm like the BioRob is.
+    estimation_noise_levels : multipliers of the estimation noise for
+        ``estimation_noise_sweep`` (0: exact ball state, 1: the main condition).
+    n_reference_trials : trials per combination also run without control noise (the racket
+        velocity deviation diagnostic), in the condition without estimation noise.
     dt : control period (s).
     n_basis, dmp_n_basis : basis functions per joint of the ProMP and the DMP.
     after_hit : seconds of the stroke executed after the planned hitting time.
@@ -115,7 +129,11 @@ class Settings:
     est_position_std: float = 0.01
     est_velocity_std: float = 0.1
     control_noise: float = 0.5
-    measurement_delay: int = 1
+    sensor_delay_steps: int = 1
+    id_model_error: float = 0.15
+    torque_limit_factor: float = 1.5
+    estimation_noise_levels: tuple[float, ...] = (0.0, 1.0, 2.0)
+    n_reference_trials: int = 5
     dt: float = 0.002
     n_basis: int = 25
     dmp_n_basis: int = 30
@@ -135,6 +153,7 @@ class _Trials:
     peak_acceleration: FloatArray  # max |u| commanded (rad/s^2)
     contact_offset: FloatArray  # actual - planned contact time (ms), NaN without contact
     velocity_deviation: FloatArray | None  # (n, len(OFFSETS_MS)) noise-induced racket |dv|
+    saturation: FloatArray | None = None  # fraction of the swing's control steps at a limit
     design_warnings: int = 0  # ProMP controllers whose design warned (ControlNoiseWarning)
     invalid_plans: int = 0  # trials whose estimate gave no valid hitting plan (no stroke)
 
@@ -162,7 +181,10 @@ def _run(
     combos: tuple[int, ...] | None = None,
     n_trials: int | None = None,
 ) -> ExperimentResult:
-    seeds = np.random.SeedSequence([seed, 5]).spawn(3)
+    levels = tuple(float(v) for v in s.estimation_noise_levels)
+    if 0.0 not in levels or 1.0 not in levels:
+        raise ValueError("`estimation_noise_levels` must contain 0 and 1")
+    seeds = np.random.SeedSequence([seed, 5]).spawn(3 + len(levels))
     player = AnalyticalPlayer()
     t, q, qd = _demonstrations(player, s, np.random.default_rng(seeds[0]))
     promp_model = ProMP.fit(list(q), GaussianBasis(s.n_basis), dt=s.dt)
@@ -175,64 +197,123 @@ def _run(
         velocities=qd[i_dmp, : k_hit + 1],
         n_basis=s.dmp_n_basis,
     )
+    # The plant both methods are tracked on: inverse dynamics from a perturbed model, torque
+    # limits sized on the demonstrations, and the sensor lag (in RacketArm.run).
+    demo_torque = _demo_torque_peak(player, t, q, qd)
+    limit = s.torque_limit_factor * demo_torque
+    plant = player.arm.plant(
+        torque_limit=limit,
+        id_model_error=s.id_model_error,
+        rng=np.random.default_rng(seeds[1]),
+    )
 
     if combos is None:
         combos = QUICK_COMBINATIONS if quick else tuple(range(len(COMBINATIONS)))
     if n_trials is None:
         n_trials = 3 if quick else 20
-    conditions = {"": s, "exec_only.": replace(s, est_position_std=0.0, est_velocity_std=0.0)}
+    n_ref = min(n_trials, s.n_reference_trials)
+    prefixes = {lv: _prefix(lv) for lv in levels}
     results: dict[str, dict[str, list[_Trials]]] = {}
-    for (prefix, sc), sub in zip(conditions.items(), seeds[1:], strict=True):
+    for lv, sub in zip(levels, seeds[3:], strict=True):
+        sc = replace(
+            s, est_position_std=lv * s.est_position_std, est_velocity_std=lv * s.est_velocity_std
+        )
         gen = np.random.default_rng(sub)
         res: dict[str, list[_Trials]] = {m: [] for m in METHODS}
         for c in combos:
             out = _trials(
-                player, promp_model, dmp, c, n_trials, sc, gen, reference=prefix == "exec_only."
+                player,
+                promp_model,
+                dmp,
+                c,
+                n_trials,
+                sc,
+                gen,
+                plant,
+                n_reference=n_ref if lv == 0.0 else 0,
             )
             for m in METHODS:
                 res[m].append(out[m])
-        results[prefix] = res
+        results[prefixes[lv]] = res
 
     metrics: dict[str, Any] = {
         "combinations": [_combo_label(c) for c in combos],
         "n_trials": n_trials,
+        "torque_limit": limit.tolist(),
+        "demo_torque_peak": demo_torque.tolist(),
     }
     docs: dict[str, str] = {
         "combinations": "serve (S1-S5) / target (T1-T3) of each combination",
         "n_trials": "trials per combination",
+        "torque_limit": "per-joint torque limit of the plant (N m)",
+        "demo_torque_peak": "per joint, the largest |torque| any demonstration needs with the "
+        "exact model and no noise (N m; the limits are a fixed factor of it)",
     }
-    for prefix, res in results.items():
+    for prefix in ("", "exec_only."):
         what = "" if not prefix else "without ball-state estimation noise (execution noise only): "
-        mm, dd = _metrics(res)
+        mm, dd = _metrics(results[prefix])
         metrics.update({prefix + k: v for k, v in mm.items()})
         docs.update({prefix + k: what + v for k, v in dd.items()})
+    sweep = []
+    for lv in levels:
+        res = results[prefixes[lv]]
+        row: dict[str, Any] = {
+            "level": lv,
+            "est_position_std": lv * s.est_position_std,
+            "est_velocity_std": lv * s.est_velocity_std,
+        }
+        for m in METHODS:
+            err = np.concatenate([r.error for r in res[m]])
+            row[f"{m}_error_mean"] = float(np.mean(err))
+            row[f"{m}_error_median"] = float(np.median(err))
+            row[f"{m}_success_rate"] = float(np.mean(np.concatenate([r.success for r in res[m]])))
+            row[f"{m}_hit_rate"] = float(np.mean(np.concatenate([r.hit for r in res[m]])))
+        diff = np.concatenate([r.error for r in res["dmp"]]) - np.concatenate(
+            [r.error for r in res["promp"]]
+        )
+        row["paired_error_difference_mean"] = float(np.mean(diff))
+        row["paired_wilcoxon_p"] = _wilcoxon(diff)
+        sweep.append(row)
+    metrics["estimation_noise_sweep"] = sweep
+    docs["estimation_noise_sweep"] = (
+        "per estimation-noise level (multiplier of est_position_std / est_velocity_std): both "
+        "methods' mean and median landing error (m), success and hit rate over all trials, the "
+        "paired mean DMP - ProMP error and its Wilcoxon p"
+    )
     claims = _claims(metrics, len(combos))
-    fig = _figure(results[""], results["exec_only."], combos)
+    fig = _figure(results[""], combos, sweep)
     rows = []
     for j, c in enumerate(combos):
         p, d = results[""]["promp"][j], results[""]["dmp"][j]
         rows.append(
             (
                 _combo_label(c),
-                f"{np.mean(p.error):.3f} ± {np.std(p.error):.3f}",
-                f"{np.mean(d.error):.3f} ± {np.std(d.error):.3f}",
+                _median_iqr(p.error),
+                _median_iqr(d.error),
+                fmt(_nanmean(np.where(p.hit, p.error, np.nan))),
+                fmt(_nanmean(np.where(d.hit, d.error, np.nan))),
                 fmt(np.mean(p.success)),
                 fmt(np.mean(d.success)),
                 fmt(np.mean(p.hit)),
                 fmt(np.mean(d.hit)),
+                fmt(metrics["paired_wilcoxon_p_per_combination"][j]),
             )
         )
     table = Table(
-        f"Landing error (m, mean ± std over {n_trials} trials) and success rate "
-        f"(< {SUCCESS_RADIUS} m on the opponent's half) per combination",
+        f"Per combination ({n_trials} trials, with estimation noise): landing error (m, median "
+        f"[IQR]), mean over the trials the method hit, success (< {SUCCESS_RADIUS} m on the "
+        "opponent's half), hit rate, paired Wilcoxon p",
         (
             "serve/target",
             "ProMP error",
             "DMP error",
+            "ProMP hits-only",
+            "DMP hits-only",
             "ProMP success",
             "DMP success",
             "ProMP hit rate",
             "DMP hit rate",
+            "p",
         ),
         tuple(rows),
     )
@@ -245,29 +326,56 @@ def _run(
                     LABELS[m],
                     fmt(metrics[f"{prefix}{m}.overall_error_mean"]),
                     fmt(metrics[f"{prefix}{m}.overall_error_median"]),
+                    fmt(metrics[f"{prefix}{m}.hit_only_error_mean"]),
                     fmt(metrics[f"{prefix}{m}.overall_success_rate"]),
                     fmt(metrics[f"{prefix}{m}.overall_racket_error_at_hit"]),
-                    fmt(metrics[f"{prefix}{m}.overall_qd_error_at_hit"]),
                     fmt(metrics[f"{prefix}{m}.overall_shape_rmse"]),
                     fmt(metrics[f"{prefix}{m}.overall_peak_acceleration"]),
+                    fmt(metrics[f"{prefix}{m}.overall_saturation"]),
                 )
             )
     table2 = Table(
-        "All trials: landing error (m), success rate, accuracy at the hitting time "
-        "(racket centre, m; joint velocity, rad/s), shape RMSE to the player's stroke "
-        "(rad) and peak commanded acceleration (rad/s^2)",
+        "All trials: landing error (m; mean, median, mean over hits), success rate, racket "
+        "centre error at the hitting time (m), shape RMSE to the player's stroke (rad), peak "
+        "commanded acceleration (rad/s^2) and the fraction of swing steps at a torque limit",
         (
             "condition",
             "method",
             "mean error",
             "median error",
+            "hits-only error",
             "success",
             "racket err at hit",
-            "qd err at hit",
             "shape RMSE",
             "peak |qdd|",
+            "at torque limit",
         ),
         tuple(rows2),
+    )
+    table3 = Table(
+        "Estimation-noise sweep (all combinations and trials; level x "
+        f"({s.est_position_std} m, {s.est_velocity_std} m/s))",
+        (
+            "level",
+            "ProMP mean / median error",
+            "DMP mean / median error",
+            "ProMP success",
+            "DMP success",
+            "paired DMP - ProMP",
+            "Wilcoxon p",
+        ),
+        tuple(
+            (
+                fmt(r["level"]),
+                f"{fmt(r['promp_error_mean'])} / {fmt(r['promp_error_median'])}",
+                f"{fmt(r['dmp_error_mean'])} / {fmt(r['dmp_error_median'])}",
+                fmt(r["promp_success_rate"]),
+                fmt(r["dmp_success_rate"]),
+                fmt(r["paired_error_difference_mean"]),
+                fmt(r["paired_wilcoxon_p"]),
+            )
+            for r in sweep
+        ),
     )
     parameters: dict[str, Any] = {
         **asdict(s),
@@ -282,24 +390,65 @@ def _run(
         "flight_time": player.flight_time,
         "swing_time": player.swing_time,
         "return_time": player.return_time,
+        "torque_limit": [round(float(v), 3) for v in limit],
         "ball": "c_d = 0.14 1/m, table e = 0.9 (vertical), k = 0.85 (horizontal), racket e = 0.8",
-        "controller": "ProMP: discrete design with the control noise the conditioned "
-        "distribution implies (control_noise=None), regularised by the EM "
-        "observation noise; DMP: alpha_z = 25, beta_z = 6.25, moving goal",
+        "plant": f"MuJoCo arm, inverse dynamics from a model with every link's mass and inertia "
+        f"off by {s.id_model_error:.0%} (sign per link from the seed), torques clipped at "
+        f"{s.torque_limit_factor} x the demonstrations' peak per joint, joint state read with "
+        f"{s.sensor_delay_steps} control period(s) of lag; the same for both methods",
+        "controller": "ProMP: discrete design for the plant's Σu"
+        + (
+            f" and the {s.sensor_delay_steps}-step sensor delay (sensor_delay)"
+            if _HAS_SENSOR_DELAY
+            else " (this promp has no sensor_delay design: the lag is only in the tracking loop)"
+        )
+        + "; DMP: alpha_z = 25, beta_z = 6.25, moving goal",
+        "chosen_before_the_run": "id_model_error, torque_limit_factor, sensor_delay_steps, the "
+        "noise levels and the criteria; none was changed after seeing the results",
     }
     summary = (
         f"{q.shape[0]} demonstrations by the analytical player ({s.n_demos_per_combination} per "
-        f"combination); {len(combos)} combinations x {n_trials} trials, under two conditions: "
-        f"ball-state estimation noise {s.est_position_std} m / {s.est_velocity_std} m/s (std per "
-        "axis; the Fig. 6 analogue) and, as a diagnostic, no estimation noise. Both conditions "
-        f"have control noise Σu = {s.control_noise} I and one control period (2 ms) of "
-        "measurement lag. Both methods receive the same hitting state from the analytical player "
-        "in every trial, so they differ only in how accurately they reach it and along which "
-        "path."
+        f"combination); {len(combos)} combinations x {n_trials} trials per estimation-noise "
+        f"level ({fmt(list(levels))} x {s.est_position_std} m / {s.est_velocity_std} m/s, std "
+        "per axis; level 1 is the Fig. 6 analogue, level 0 the execution-only diagnostic). The "
+        "arm is the seed's imperfect robot: inverse dynamics from a model with "
+        f"{s.id_model_error:.0%} mass/inertia error, torque limits "
+        f"{fmt(limit.tolist(), 2)} N m, {s.sensor_delay_steps} control period (2 ms) of sensor "
+        f"lag and control noise Σu = {s.control_noise} I. Both methods receive the same hitting "
+        "state from the analytical player, the same estimates and the same noise draws in "
+        "every trial (paired), and run through the same tracking loop. A miss counts about 3 m, "
+        "so medians and the mean over hits are reported beside the mean."
     )
     return ExperimentResult(
-        NAME, metrics, {NAME: fig}, claims, docs, (table, table2), parameters, summary
+        NAME, metrics, {NAME: fig}, claims, docs, (table, table2, table3), parameters, summary
     )
+
+
+def _prefix(level: float) -> str:
+    """Metric prefix of an estimation-noise level: "" for 1, "exec_only." for 0."""
+    if level == 1.0:
+        return ""
+    if level == 0.0:
+        return "exec_only."
+    return f"est_noise_x{level:g}."
+
+
+def _median_iqr(x: FloatArray) -> str:
+    q1, q2, q3 = np.percentile(x, [25, 50, 75])
+    return f"{q2:.3f} [{q1:.3f}, {q3:.3f}]"
+
+
+def _demo_torque_peak(
+    player: AnalyticalPlayer, t: FloatArray, q: FloatArray, qd: FloatArray
+) -> FloatArray:
+    """Per joint, the largest |torque| of the demonstrations with the exact model (N m)."""
+    sim = ArmSimulator(player.arm.model)
+    qdd = np.gradient(qd, t, axis=1)
+    peak = np.zeros(q.shape[2])
+    for qi, vi, ai in zip(q, qd, qdd, strict=True):  # MuJoCo is sequential
+        for k in range(0, qi.shape[0], 2):
+            peak = np.maximum(peak, np.abs(sim.inverse_dynamics(qi[k], vi[k], ai[k])))
+    return peak
 
 
 def _combo_label(c: int) -> str:
@@ -341,6 +490,14 @@ def _landing_error(
     return err
 
 
+def _promp_controller(cond: ProMP, t_grid: FloatArray, s: Settings, nd: int) -> Any:
+    """The conditioned ProMP's controller, designed for the plant: its Σu and its sensor lag."""
+    kw: dict[str, Any] = {"control_noise": s.control_noise * np.eye(nd)}
+    if _HAS_SENSOR_DELAY:
+        kw["sensor_delay"] = s.sensor_delay_steps
+    return FeedbackController.from_trajectory(cond.trajectory(t_grid), **kw)
+
+
 def _trials(
     player: AnalyticalPlayer,
     promp_model: ProMP,
@@ -349,12 +506,13 @@ def _trials(
     n: int,
     s: Settings,
     gen: np.random.Generator,
+    plant: Any,
     *,
-    reference: bool = False,
+    n_reference: int = 0,
 ) -> dict[str, _Trials]:
-    """``n`` paired trials of one combination. With ``reference``, each method is also run
-    without control noise (same lag) to measure the noise-induced racket velocity deviation
-    around the planned hitting time."""
+    """``n`` paired trials of one combination on ``plant``. The first ``n_reference`` trials
+    are also run without control noise (same plant and lag) to measure the noise-induced
+    racket velocity deviation around the planned hitting time."""
     si, gi = COMBINATIONS[combo]
     p_true = np.tile(np.array(SERVES[si][0], dtype=float), (n, 1))
     v_true = np.tile(np.array(SERVES[si][1], dtype=float), (n, 1))
@@ -369,10 +527,12 @@ def _trials(
     _, q_ref, _ = player.strokes(plan, dt=s.dt)  # what the demonstrator would do
     sigma_u = s.control_noise * np.eye(player.arm.n_dofs)
     nd = player.arm.n_dofs
+    limit = plant.torque_limit
     runs: dict[str, list[Any]] = {m: [] for m in METHODS}
     peak: dict[str, FloatArray] = {m: np.zeros(n) for m in METHODS}
+    sat: dict[str, FloatArray] = {m: np.zeros(n) for m in METHODS}
     ks = [k_hit + round(1e-3 * o / s.dt) for o in OFFSETS_MS]
-    dev: dict[str, FloatArray] = {m: np.zeros((n, len(ks))) for m in METHODS}
+    dev: dict[str, FloatArray] = {m: np.full((n, len(ks)), np.nan) for m in METHODS}
     n_warned = 0
     for i in range(n):  # MuJoCo is sequential: one execution per trial and method
         if not plan.valid[i]:
@@ -385,20 +545,18 @@ def _trials(
                 )
             continue
         cond = promp_model.condition(player.swing_time, position=plan.q[i], velocity=plan.qd[i])
-        # Designed with the noise the conditioned distribution implies (control_noise=None):
-        # designing for the plant's Sigma_u asks for gains that a one-period lag cannot take.
-        # Where rounding makes that implied noise exceed what the (nearly singular) conditioned
-        # covariance allows, the design warns; the warnings are counted, not shown.
+        # Where rounding makes the design's noise exceed what the (nearly singular) conditioned
+        # covariance allows, it warns; the warnings are counted, not shown.
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ControlNoiseWarning)
-            ctl = FeedbackController.from_trajectory(cond.trajectory(t_grid))
+            ctl = _promp_controller(cond, t_grid, s, nd)
         n_warned += any(issubclass(w.category, ControlNoiseWarning) for w in caught)
         for w in caught:
             if not issubclass(w.category, ControlNoiseWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         adapted = dmp.with_goal(plan.q[i], goal_velocity=plan.qd[i])
         policies = {
-            "promp": lambda k, y, c=ctl: c.K[k] @ y + c.k[k],
+            "promp": _promp_policy(ctl),
             "dmp": lambda k, y, d=adapted: d.acceleration(k * s.dt, y[:nd], y[nd:]),
         }
         for m in METHODS:
@@ -408,18 +566,23 @@ def _trials(
                 n_steps=n_arm,
                 dt=s.dt,
                 control_noise=sigma_u,
-                measurement_delay=s.measurement_delay,
+                measurement_delay=s.sensor_delay_steps,
+                simulator=plant,
                 rng=int(noise_seeds[i]),
             )
             runs[m].append(run_)
             peak[m][i] = float(np.max(np.abs(run_.accelerations[:k_hit])))
-            if reference:
+            if limit is not None and run_.torques is not None:
+                at = np.any(np.abs(run_.torques[:k_hit]) >= limit * (1 - 1e-9), axis=1)
+                sat[m][i] = float(np.mean(at))
+            if i < n_reference:
                 ref = player.arm.run(
                     policies[m],
                     q0=player.q_rest,
                     n_steps=n_arm,
                     dt=s.dt,
-                    measurement_delay=s.measurement_delay,
+                    measurement_delay=s.sensor_delay_steps,
+                    simulator=plant,
                 )
                 dev[m][i] = np.linalg.norm(
                     run_.racket.velocity[ks] - ref.racket.velocity[ks], axis=1
@@ -457,14 +620,24 @@ def _trials(
                 )
             ),
             peak_acceleration=valid_only(peak[m]),
+            saturation=valid_only(sat[m]),
             invalid_plans=int(np.sum(bad)),
             contact_offset=np.where(
                 flight.hit_step >= 0, (flight.hit_step * player.model.dt - plan.t_hit) * 1e3, np.nan
             ),
-            velocity_deviation=valid_only(dev[m].T).T if reference else None,
+            velocity_deviation=valid_only(dev[m].T).T if n_reference else None,
             design_warnings=n_warned if m == "promp" else 0,
         )
     return out
+
+
+def _promp_policy(ctl: Any) -> Callable[[int, FloatArray], FloatArray]:
+    """``u_k = K_k y + k_k`` on the (lagged) measured state."""
+
+    def policy(k: int, y: FloatArray) -> FloatArray:
+        return np.asarray(ctl.K[k] @ y + ctl.k[k])
+
+    return policy
 
 
 def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[str, str]]:
@@ -507,6 +680,12 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
             _nanmean,
             "max over the swing and joints of the commanded |qdd|, mean over trials (rad/s^2)",
         ),
+        "saturation": (
+            "saturation",
+            _nanmean,
+            "fraction of the swing's control steps with a joint at its torque limit, mean "
+            "over trials",
+        ),
     }
     overall: dict[str, tuple[str, Callable[[Any], Any]]] = {
         "error_mean": ("error", np.mean),
@@ -517,6 +696,7 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
         "qd_error_at_hit": ("qd_error", _nanmean),
         "shape_rmse": ("shape_rmse", _nanmean),
         "peak_acceleration": ("peak_acceleration", _nanmean),
+        "saturation": ("saturation", _nanmean),
     }
     for m in METHODS:
         for key, (field_, fn, doc) in per.items():
@@ -530,6 +710,17 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
                 "trials of all combinations (units as above)"
             )
     for m in METHODS:
+        hits = [np.where(r.hit, r.error, np.nan) for r in results[m]]
+        metrics[f"{m}.hit_only_error_mean_per_combination"] = [_nanmean(h) for h in hits]
+        docs[f"{m}.hit_only_error_mean_per_combination"] = (
+            f"{LABELS[m]}: mean landing error over the trials in which it hit the ball, per "
+            "combination (m; NaN: no hit)"
+        )
+        metrics[f"{m}.hit_only_error_mean"] = _nanmean(np.concatenate(hits))
+        docs[f"{m}.hit_only_error_mean"] = (
+            f"{LABELS[m]}: mean landing error over all trials in which it hit the ball (m): the "
+            "error without the ~3 m of a miss"
+        )
         off = [np.abs(r.contact_offset) for r in results[m]]
         metrics[f"{m}.contact_offset_ms"] = [_nanmean(o) for o in off]
         docs[f"{m}.contact_offset_ms"] = (
@@ -564,6 +755,8 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
     )
     pe = np.concatenate([r.error for r in results["promp"]])
     de = np.concatenate([r.error for r in results["dmp"]])
+    pe_hit = np.concatenate([r.hit for r in results["promp"]])
+    de_hit = np.concatenate([r.hit for r in results["dmp"]])
     diff = de - pe
     metrics["paired_error_difference_mean"] = float(np.mean(diff))
     metrics["paired_error_difference_sem"] = float(
@@ -581,6 +774,36 @@ def _metrics(results: dict[str, list[_Trials]]) -> tuple[dict[str, Any], dict[st
         "two-sided Wilcoxon signed-rank p-value of the paired differences (NaN if all are zero)"
     )
     docs["promp_better_fraction"] = "fraction of paired trials where the ProMP landed closer"
+    per_diff = [d.error - p.error for p, d in zip(results["promp"], results["dmp"], strict=True)]
+    metrics["paired_error_difference_per_combination"] = [float(np.mean(x)) for x in per_diff]
+    docs["paired_error_difference_per_combination"] = (
+        "per combination, mean over its trials of DMP error - ProMP error (m; > 0 favours the "
+        "ProMP)"
+    )
+    metrics["paired_wilcoxon_p_per_combination"] = [_wilcoxon(x) for x in per_diff]
+    docs["paired_wilcoxon_p_per_combination"] = (
+        "per combination, two-sided Wilcoxon signed-rank p of the paired differences (NaN if "
+        "all are zero)"
+    )
+    both = np.concatenate(
+        [p.hit & d.hit for p, d in zip(results["promp"], results["dmp"], strict=True)]
+    )
+    metrics["both_hit_fraction"] = float(np.mean(both))
+    docs["both_hit_fraction"] = "fraction of paired trials in which both methods hit the ball"
+    metrics["both_hit_error_difference_mean"] = (
+        float(np.mean(diff[both])) if both.any() else float("nan")
+    )
+    docs["both_hit_error_difference_mean"] = (
+        "mean DMP - ProMP error over the paired trials in which both hit (m): the comparison "
+        "free of misses"
+    )
+    metrics["both_hit_wilcoxon_p"] = _wilcoxon(diff[both])
+    docs["both_hit_wilcoxon_p"] = "its Wilcoxon signed-rank p"
+    metrics["hit_flips"] = [int(np.sum(pe_hit & ~de_hit)), int(np.sum(~pe_hit & de_hit))]
+    docs["hit_flips"] = (
+        "paired trials in which only the ProMP hit, and in which only the DMP hit (the trials "
+        "that decide the mean, since a miss costs ~3 m)"
+    )
     return metrics, docs
 
 
@@ -613,10 +836,23 @@ def _claims(m: dict[str, Any], n_combos: int) -> list[Claim]:
 
     diff, sem, p_val, significant = paired("")
     ediff, esem, ep_val, esig = paired("exec_only.")
-    hit_acc = (
-        f"racket centre error at the planned hitting time "
-        f"{fmt(m['promp.overall_racket_error_at_hit'])} (ProMP) vs "
-        f"{fmt(m['dmp.overall_racket_error_at_hit'])} m (DMP)"
+    hits = (
+        f"mean over hits {fmt(m['promp.hit_only_error_mean'])} (ProMP) vs "
+        f"{fmt(m['dmp.hit_only_error_mean'])} m (DMP); median "
+        f"{fmt(m['promp.overall_error_median'])} vs {fmt(m['dmp.overall_error_median'])} m"
+    )
+    flips = m["hit_flips"]
+    sat = (
+        f"swing steps at a torque limit {fmt(m['promp.overall_saturation'])} (ProMP) vs "
+        f"{fmt(m['dmp.overall_saturation'])} (DMP); peak commanded |qdd| "
+        f"{fmt(m['promp.overall_peak_acceleration'])} vs "
+        f"{fmt(m['dmp.overall_peak_acceleration'])} rad/s^2"
+    )
+    sweep = m["estimation_noise_sweep"]
+    sweep_txt = "; ".join(
+        f"x{fmt(r['level'])}: {fmt(r['promp_error_mean'])} vs {fmt(r['dmp_error_mean'])} m, "
+        f"success {fmt(r['promp_success_rate'])} vs {fmt(r['dmp_success_rate'])}"
+        for r in sweep
     )
     pv = m.get("exec_only.promp.racket_velocity_deviation")
     dv = m.get("exec_only.dmp.racket_velocity_deviation")
@@ -624,11 +860,23 @@ def _claims(m: dict[str, Any], n_combos: int) -> list[Claim]:
     why = ""
     if pv is not None and dv is not None:
         why = (
-            " The estimate moves the actual contact by "
-            f"{fmt(m['promp.overall_contact_offset_ms'])} ms on average from the planned "
-            "instant t*, where the conditioned ProMP's "
-            "controller is most accurate: its noise-induced racket velocity deviation is "
-            f"{fmt(pv, 2)} m/s at t* + {fmt(offs)} ms, the DMP's {fmt(dv, 2)} m/s."
+            f" Noise-induced racket velocity deviation at t* + {fmt(offs)} ms: ProMP "
+            f"{fmt(pv, 2)} m/s, DMP {fmt(dv, 2)} m/s; the estimate moves the contact by "
+            f"{fmt(m['promp.overall_contact_offset_ms'])} ms on average from t*."
+        )
+    held1 = n_err == n_combos and n_succ == n_combos and significant
+    if held1:
+        reason1 = ""
+    elif significant:
+        reason1 = (
+            f"better overall (paired p = {fmt(p_val)}), but not in every combination (error "
+            f"smaller in {n_err}/{n_combos}, success not lower in {n_succ}/{n_combos})"
+        )
+    else:
+        reason1 = (
+            f"no significant paired difference (DMP - ProMP {fmt(diff)} m, p = {fmt(p_val)}); "
+            f"misses common to both dominate and {flips[0]} + {flips[1]} hit/miss flips decide "
+            "the mean"
         )
     return [
         Claim(
@@ -636,94 +884,128 @@ def _claims(m: dict[str, Any], n_combos: int) -> list[Claim]:
             "generally to smaller errors with an increased success rate",
             f"ProMP mean error smaller in {n_err}/{n_combos} combinations, success rate >= "
             f"DMP's in {n_succ}/{n_combos}; overall error {fmt(m['promp.overall_error_mean'])}"
-            f" vs {fmt(m['dmp.overall_error_mean'])} m, success "
+            f" vs {fmt(m['dmp.overall_error_mean'])} m, {hits}; success "
             f"{fmt(m['promp.overall_success_rate'])} vs {fmt(m['dmp.overall_success_rate'])}",
-            n_err == n_combos and n_succ == n_combos and significant,
+            held1,
             "criterion: smaller mean error in every combination, success rate never lower, "
             "and the paired difference significant (Wilcoxon p < 0.05). Both methods get the "
-            "same hitting state from the analytical player, and the landing error is "
-            f"dominated by the ball-state estimate; {hit_acc}." + why,
+            "same hitting state from the analytical player and run on the same imperfect "
+            f"plant; {sat}; trials where only the ProMP / only the DMP hit: {flips[0]} / "
+            f"{flips[1]}." + why,
+            reason1,
         ),
         Claim(
             "Sec IV-A: the DMP approach has inferior performance when executed in a noisy "
             "environment",
             f"paired DMP - ProMP landing error {fmt(diff)} ± {fmt(sem)} m (mean ± sem, "
             f"Wilcoxon p = {fmt(p_val)}) with estimation noise; {fmt(ediff)} ± {fmt(esem)} m "
-            f"(p = {fmt(ep_val)}) with execution noise only",
+            f"(p = {fmt(ep_val)}) with execution noise only; over the trials both hit "
+            f"{fmt(m['both_hit_error_difference_mean'])} m (p = "
+            f"{fmt(m['both_hit_wilcoxon_p'])}). Estimation-noise sweep (ProMP vs DMP): "
+            f"{sweep_txt}",
             significant,
             "criterion: DMP error larger on the paired trials with estimation and execution "
-            "noise, Wilcoxon p < 0.05. With execution noise only the difference is "
+            "noise (level 1), Wilcoxon p < 0.05. With execution noise only the difference is "
             + ("significant in the ProMP's favour" if esig else "not significant")
             + f" ({fmt(m['exec_only.promp.overall_error_mean'])} vs "
-            f"{fmt(m['exec_only.dmp.overall_error_mean'])} m), far below the 0.4 m "
-            "success radius.",
+            f"{fmt(m['exec_only.dmp.overall_error_mean'])} m).",
+            ""
+            if significant
+            else f"paired DMP - ProMP {fmt(diff)} m, p = {fmt(p_val)}: the imperfect plant "
+            "does not make the DMP measurably worse at this noise level",
         ),
         Claim(
             "Sec IV-A: the generalization capabilities of the DMP destroy the shape of the "
             "demonstrated trajectory",
             f"RMSE of the executed swing to the analytical player's stroke for the same "
             f"hitting state: ProMP {fmt(m['promp.overall_shape_rmse'])} rad, DMP "
-            f"{fmt(m['dmp.overall_shape_rmse'])} rad; peak commanded |qdd| "
-            f"{fmt(m['promp.overall_peak_acceleration'])} vs "
-            f"{fmt(m['dmp.overall_peak_acceleration'])} rad/s^2",
+            f"{fmt(m['dmp.overall_shape_rmse'])} rad; {sat}",
             m["dmp.overall_shape_rmse"] > 2 * m["promp.overall_shape_rmse"],
-            "criterion: DMP shape RMSE > 2x the ProMP's. The changed shape does not by itself "
-            "change the landing error here: only the hitting state reaches the ball, and the "
-            "simulated arm has no torque or acceleration limits.",
+            "criterion: DMP shape RMSE > 2x the ProMP's.",
+            ""
+            if m["dmp.overall_shape_rmse"] > 2 * m["promp.overall_shape_rmse"]
+            else "the DMP's swing stays within 2x the ProMP's distance to the demonstrated stroke",
         ),
     ]
 
 
 def _figure(
-    results: dict[str, list[_Trials]], exec_only: dict[str, list[_Trials]], combos: tuple[int, ...]
+    results: dict[str, list[_Trials]], combos: tuple[int, ...], sweep: list[dict[str, Any]]
 ) -> Any:
-    fig, axes = new_figure(3, 1, figsize=(12, 9))
-    top, middle, bottom = axes[0, 0], axes[1, 0], axes[2, 0]
+    fig, axes = new_figure(2, 2, figsize=(13, 8.5))
+    a, b, c, d = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
     x = np.arange(len(combos))
     w = 0.38
     colors = {"promp": "tab:blue", "dmp": "tab:red"}
+    labels = [_combo_label(cb) for cb in combos]
     for j, m in enumerate(METHODS):
         off = (j - 0.5) * w
-        for ax, res in ((top, results), (bottom, exec_only)):
-            mean = np.array([np.mean(r.error) for r in res[m]])
-            std = np.array([np.std(r.error) for r in res[m]])
-            # errors are >= 0: the lower bar is cut at zero (misses make the std large)
-            ax.bar(
-                x + off,
-                mean,
-                w,
-                yerr=np.stack([np.minimum(std, mean), std]),
-                capsize=2,
-                color=colors[m],
-                label=LABELS[m],
+        q1, q2, q3 = np.percentile(np.stack([r.error for r in results[m]]), [25, 50, 75], axis=1)
+        a.errorbar(
+            x + off,
+            q2,
+            yerr=np.stack([q2 - q1, q3 - q2]),
+            fmt="o",
+            color=colors[m],
+            capsize=3,
+            label=f"{LABELS[m]}: median, IQR",
+        )
+        hit_mean = [_nanmean(np.where(r.hit, r.error, np.nan)) for r in results[m]]
+        b.bar(x + off, hit_mean, w, color=colors[m], label=LABELS[m])
+        for k, r in enumerate(results[m]):
+            b.text(
+                x[k] + off, 0.002, f"{np.mean(r.hit):.0%}", ha="center", va="bottom", fontsize=6.5
             )
-            ax.plot(
-                x + off,
-                [np.median(r.error) for r in res[m]],
-                "o",
-                color="k",
-                ms=3,
-                label="median" if m == METHODS[-1] else None,
-            )
-        middle.bar(
+        c.bar(
             x + off, [np.mean(r.success) for r in results[m]], w, color=colors[m], label=LABELS[m]
         )
-    top.axhline(SUCCESS_RADIUS, color="k", ls="--", lw=0.8, label=f"{SUCCESS_RADIUS} m")
-    top.set_ylabel("landing error [m]")
-    top.set_title(
-        "(a) Landing error with ball-state estimation noise (bars: mean ± std, "
-        "dots: median; a miss counts about 3 m)"
+        lv = [r["level"] for r in sweep]
+        d.plot(
+            lv,
+            [r[f"{m}_error_median"] for r in sweep],
+            "o-",
+            color=colors[m],
+            label=f"{LABELS[m]}: median error",
+        )
+        d.plot(
+            lv,
+            [r[f"{m}_error_mean"] for r in sweep],
+            "s--",
+            color=colors[m],
+            alpha=0.6,
+            label=f"{LABELS[m]}: mean error",
+        )
+    a.axhline(
+        SUCCESS_RADIUS, color="k", ls="--", lw=0.8, label=f"success radius {SUCCESS_RADIUS} m"
     )
-    top.legend(fontsize=8)
-    middle.set_ylabel("success rate")
-    middle.set_ylim(0, 1.05)
-    middle.set_title(f"(b) Success: landing on the opponent's half within {SUCCESS_RADIUS} m")
-    bottom.set_ylabel("landing error [m]")
-    bottom.set_title(
-        "(c) Diagnostic: landing error without estimation noise (execution noise and lag only)"
-    )
-    for ax in (top, middle, bottom):
+    a.set_yscale("log")
+    a.set_ylabel("landing error [m] (log)")
+    a.set_title("(a) landing error with estimation noise: median and IQR (a miss ≈ 3 m)")
+    b.set_ylabel("mean landing error over hits [m]")
+    b.set_title("(b) hits only: mean error over the trials the method hit (label: hit rate)")
+    c.set_ylabel("success rate")
+    c.set_ylim(0, 1.05)
+    c.set_title(f"(c) success: lands on the opponent's half within {SUCCESS_RADIUS} m")
+    for ax in (a, b, c):
         ax.set_xticks(x)
-        ax.set_xticklabels([_combo_label(c) for c in combos], fontsize=8)
-    bottom.set_xlabel("combination (serve / target)")
+        ax.set_xticklabels(labels, fontsize=8, rotation=45)
+        ax.set_xlabel("combination (serve / target)")
+        ax.legend(fontsize=8)
+    d2 = d.twinx()
+    for m in METHODS:
+        d2.plot(
+            [r["level"] for r in sweep],
+            [r[f"{m}_success_rate"] for r in sweep],
+            ":",
+            color=colors[m],
+            marker="^",
+            label=f"{LABELS[m]}: success",
+        )
+    d2.set_ylabel("success rate (dotted)")
+    d2.set_ylim(0, 1.05)
+    d.set_xlabel("estimation noise level (x 1 cm, x 0.1 m/s)")
+    d.set_ylabel("landing error [m]")
+    d.set_title("(d) estimation-noise sweep, all combinations")
+    d.legend(fontsize=8, loc="upper left")
+    d2.legend(fontsize=8, loc="lower right")
     return fig

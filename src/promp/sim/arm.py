@@ -288,6 +288,10 @@ class ArmSimulator:
     torque_limit : float or array_like, shape (n_dofs,), optional
         Symmetric torque limits (N m), > 0; torques are clipped to ``[-limit, limit]``. Clipping
         makes the realised acceleration differ from the commanded one.
+    inverse_model : mujoco.MjModel, optional
+        The model the inverse dynamics computes the torques with (same joints as ``model``);
+        default ``model`` itself. A perturbed copy (other masses and inertias) gives the
+        imperfect tracking of a real robot. It is copied.
     discrete_inverse : bool, default True
         Set ``mjENBL_INVDISCRETE`` for the inverse dynamics, so that the commanded acceleration
         is realised exactly by the discrete-time integrator. ``False`` gives MuJoCo's
@@ -319,6 +323,7 @@ class ArmSimulator:
         model: mujoco.MjModel | None = None,
         *,
         torque_limit: float | ArrayLike | None = None,
+        inverse_model: mujoco.MjModel | None = None,
         discrete_inverse: bool = True,
     ) -> None:
         mj = _import_mujoco()
@@ -346,7 +351,19 @@ class ArmSimulator:
         self._model = copy.copy(model)
         # The inverse runs on its own copy: invdiscrete on or off as asked, and no constraints,
         # so that joint limits act only on the simulated arm (the controller does not know them).
-        self._inverse_model = copy.copy(model)
+        if inverse_model is not None and not isinstance(inverse_model, mj.MjModel):
+            raise TypeError(
+                f"`inverse_model` must be a mujoco.MjModel, got {type(inverse_model).__name__}"
+            )
+        if inverse_model is not None and (inverse_model.nv, inverse_model.nq) != (
+            model.nv,
+            model.nq,
+        ):
+            raise ValueError(
+                f"`inverse_model` must have the joints of `model` (nv={model.nv}), "
+                f"got nv={inverse_model.nv}"
+            )
+        self._inverse_model = copy.copy(model if inverse_model is None else inverse_model)
         inv_bit = int(mj.mjtEnableBit.mjENBL_INVDISCRETE)
         if discrete_inverse:
             self._inverse_model.opt.enableflags |= inv_bit
