@@ -65,6 +65,7 @@ from promp.sim.table_tennis.racket_arm import (
     RacketArm,
     RacketStates,
     load_tt_arm_model,
+    perturbed_model,
     racket_on_ball_grid,
 )
 
@@ -84,6 +85,7 @@ __all__ = [
     "Table",
     "impact",
     "load_tt_arm_model",
+    "perturbed_model",
     "predict_hit",
     "quintic",
     "racket_for_return",

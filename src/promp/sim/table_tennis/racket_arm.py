@@ -87,13 +87,63 @@ class RacketStates:
 @dataclass(frozen=True, eq=False)
 class ArmRunResult:
     """One execution on the racket arm: ``t (n + 1,)`` from the stroke's start, joint
-    ``states (n + 1, 14)``, the policy's ``accelerations (n, 7)`` (before the control noise) and
-    the racket along the states."""
+    ``states (n + 1, 14)``, the policy's ``accelerations (n, 7)`` (before the control noise),
+    the racket along the states and the applied ``torques (n, 7)``."""
 
     t: FloatArray
     states: FloatArray
     accelerations: FloatArray
     racket: RacketStates
+    torques: FloatArray | None = None
+    """(n, 7) applied joint torques (after the limits), mean over each control period."""
+
+
+def perturbed_model(
+    model: mujoco.MjModel,
+    relative_error: float,
+    *,
+    rng: np.random.Generator | int | None = None,
+) -> mujoco.MjModel:
+    """A copy of ``model`` whose links' masses and inertias are off by ``relative_error``.
+
+    Every body with mass gets the factor ``1 + s_b * relative_error`` on its mass and its
+    principal inertia, with a sign ``s_b = +-1`` drawn per body from ``rng``: the model an
+    inverse-dynamics controller of a real robot computes its torques with. The caller's model is
+    not changed.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The true model.
+    relative_error : float
+        In ``[0, 1)``; 0 returns an unperturbed copy.
+    rng : numpy.random.Generator or int or None
+        Draws the signs (fixed for the returned model).
+
+    Returns
+    -------
+    mujoco.MjModel
+        The perturbed copy.
+
+    Examples
+    --------
+    >>> m = load_tt_arm_model()
+    >>> p = perturbed_model(m, 0.1, rng=0)
+    >>> ratio = p.body_mass[1:] / m.body_mass[1:]
+    >>> bool(np.allclose(np.abs(ratio - 1.0), 0.1))
+    True
+    """
+    mj = import_mujoco()
+    if not isinstance(model, mj.MjModel):
+        raise TypeError(f"`model` must be a mujoco.MjModel, got {type(model).__name__}")
+    e = check_scalar(relative_error, "relative_error", low=0.0, high=1.0, high_inclusive=False)
+    gen = np.random.default_rng(rng)
+    out = copy.copy(model)
+    sign = gen.choice([-1.0, 1.0], size=out.nbody)
+    factor = np.where(out.body_mass > 0, 1.0 + e * sign, 1.0)
+    out.body_mass[:] = out.body_mass * factor
+    out.body_inertia[:] = out.body_inertia * factor[:, None]
+    return out
 
 
 def racket_on_ball_grid(
@@ -256,6 +306,7 @@ class RacketArm:
         qd0: ArrayLike | None = None,
         control_noise: ArrayLike | None = None,
         measurement_delay: int = 0,
+        simulator: ArmSimulator | None = None,
         rng: np.random.Generator | int | None = None,
     ) -> ArmRunResult:
         """Execute a joint-acceleration policy by inverse dynamics (:class:`ArmSimulator`).
@@ -273,6 +324,8 @@ class RacketArm:
         n_steps, dt : number and length (s) of the control periods.
         control_noise : (7, 7) ``Sigma_u`` (the acceleration noise ``N(0, Sigma_u / dt)``).
         measurement_delay : int >= 0.
+        simulator : the plant to run on (e.g. :meth:`plant`: torque limits, a perturbed
+            inverse-dynamics model); default the arm's own exact one.
         rng : seed of the control noise.
 
         Returns
@@ -281,15 +334,24 @@ class RacketArm:
             The joint states and the racket along them.
         """
         delay = check_int(measurement_delay, "measurement_delay", low=0)
+        if simulator is not None and not isinstance(simulator, ArmSimulator):
+            raise TypeError(
+                f"`simulator` must be a promp.sim.ArmSimulator, got {type(simulator).__name__}"
+            )
+        if simulator is not None and simulator.n_dofs != self._n:
+            raise ValueError(
+                f"`simulator` must have {self._n} degrees of freedom, got {simulator.n_dofs}"
+            )
         if self._sim is None:
             self._sim = ArmSimulator(self._model)
+        sim = self._sim if simulator is None else simulator
         history: list[FloatArray] = []
 
         def delayed(k: int, y: FloatArray) -> ArrayLike:
             history.append(y)
             return policy(k, history[max(k - delay, 0)])
 
-        run = self._sim.run(
+        run = sim.run(
             delayed if delay else policy,
             q0=q0,
             qd0=np.zeros(self._n) if qd0 is None else qd0,
@@ -304,6 +366,49 @@ class RacketArm:
             states=run.states,
             accelerations=run.accelerations_desired,
             racket=self.racket_states(run.states),
+            torques=run.torques,
+        )
+
+    def plant(
+        self,
+        *,
+        torque_limit: float | ArrayLike | None = None,
+        id_model_error: float = 0.0,
+        rng: np.random.Generator | int | None = None,
+    ) -> ArmSimulator:
+        """An imperfect arm to track on: torque limits and a perturbed inverse-dynamics model.
+
+        The simulated arm is this arm's model; the torques are computed from
+        :func:`perturbed_model` ``(model, id_model_error)`` and clipped at ``torque_limit``
+        (pass the result as ``simulator=`` to :meth:`run`; the sensor lag is ``run``'s
+        ``measurement_delay``).
+
+        Parameters
+        ----------
+        torque_limit : float or array_like, optional
+            Symmetric per-joint limits (N m), > 0; ``None``: no limits.
+        id_model_error : float
+            Relative mass/inertia error of the inverse-dynamics model, in ``[0, 1)``.
+        rng : numpy.random.Generator or int or None
+            Draws the signs of the model error.
+
+        Returns
+        -------
+        ArmSimulator
+            The plant.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> arm = RacketArm()
+        >>> sim = arm.plant(torque_limit=50.0, id_model_error=0.1, rng=0)
+        >>> sim.torque_limit.tolist() == [50.0] * 7
+        True
+        """
+        return ArmSimulator(
+            self._model,
+            torque_limit=torque_limit,
+            inverse_model=perturbed_model(self._model, id_model_error, rng=rng),
         )
 
     def inverse_kinematics(
