@@ -4,7 +4,11 @@ from ._validation import PlausibilityWarning
 from .basis import GaussianBasis, VonMisesBasis
 from .control import (
     ClosedLoopMoments,
+    ControllerRunner,
+    ControlNoiseWarning,
     FeedbackController,
+    GainWarning,
+    ReachabilityWarning,
     Rollouts,
     closed_loop_moments,
     simulate,
@@ -25,7 +29,11 @@ __all__ = [
     "DMPSimulation",
     "Demonstrations",
     "ClosedLoopMoments",
+    "ControllerRunner",
+    "ControlNoiseWarning",
     "FeedbackController",
+    "GainWarning",
+    "ReachabilityWarning",
     "Rollouts",
     "closed_loop_moments",
     "simulate",
