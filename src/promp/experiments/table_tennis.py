@@ -51,14 +51,14 @@ from __future__ import annotations
 import inspect
 import warnings
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from promp.basis import GaussianBasis
-from promp.control import ControlNoiseWarning, FeedbackController
+from promp.control import ControllerRunner, FeedbackController, GainWarning, ReachabilityWarning
 from promp.dmp import DMP
 from promp.primitive import ProMP
 from promp.sim.arm import ArmSimulator
@@ -69,11 +69,12 @@ from promp.sim.table_tennis import (
     simulate_ball,
 )
 
-from .common import Claim, ExperimentResult, Table, fmt, new_figure
+from .common import Claim, ExperimentResult, Table, dmp_controller, fmt, new_figure
 
 FloatArray = NDArray[np.float64]
 
 NAME = "table_tennis"
+_DESIGN_WARNINGS: tuple[type[Warning], ...] = (ReachabilityWarning, GainWarning)
 _HAS_SENSOR_DELAY = (
     "sensor_delay" in inspect.signature(FeedbackController.from_trajectory).parameters
 )
@@ -490,6 +491,16 @@ def _landing_error(
     return err
 
 
+def _select(flight: BallFlight, rows: slice) -> BallFlight:
+    """The balls ``rows`` of a batch."""
+    return BallFlight(
+        **{
+            f.name: getattr(flight, f.name) if f.name == "t" else getattr(flight, f.name)[rows]
+            for f in fields(BallFlight)
+        }
+    )
+
+
 def _promp_controller(cond: ProMP, t_grid: FloatArray, s: Settings, nd: int) -> Any:
     """The conditioned ProMP's controller, designed for the plant: its Σu and its sensor lag."""
     kw: dict[str, Any] = {"control_noise": s.control_noise * np.eye(nd)}
@@ -527,13 +538,13 @@ def _trials(
     _, q_ref, _ = player.strokes(plan, dt=s.dt)  # what the demonstrator would do
     sigma_u = s.control_noise * np.eye(player.arm.n_dofs)
     nd = player.arm.n_dofs
-    limit = plant.torque_limit
     runs: dict[str, list[Any]] = {m: [] for m in METHODS}
     peak: dict[str, FloatArray] = {m: np.zeros(n) for m in METHODS}
     sat: dict[str, FloatArray] = {m: np.zeros(n) for m in METHODS}
     ks = [k_hit + round(1e-3 * o / s.dt) for o in OFFSETS_MS]
     dev: dict[str, FloatArray] = {m: np.full((n, len(ks)), np.nan) for m in METHODS}
     n_warned = 0
+    y_start = np.concatenate([player.q_rest, np.zeros(nd)])
     for i in range(n):  # MuJoCo is sequential: one execution per trial and method
         if not plan.valid[i]:
             # The estimate predicts no legal hit (or IK fails): the arm stays at rest, a miss.
@@ -548,20 +559,23 @@ def _trials(
         # Where rounding makes the design's noise exceed what the (nearly singular) conditioned
         # covariance allows, it warns; the warnings are counted, not shown.
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ControlNoiseWarning)
+            warnings.simplefilter("always")
             ctl = _promp_controller(cond, t_grid, s, nd)
-        n_warned += any(issubclass(w.category, ControlNoiseWarning) for w in caught)
+        design = [w for w in caught if issubclass(w.category, _DESIGN_WARNINGS)]
+        n_warned += bool(design)
         for w in caught:
-            if not issubclass(w.category, ControlNoiseWarning):
+            if not issubclass(w.category, _DESIGN_WARNINGS):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        adapted = dmp.with_goal(plan.q[i], goal_velocity=plan.qd[i])
+        # the DMP's acceleration K_p (g_m(t) - q) + K_d (gd - qd) + f(t) as the same affine law
+        # on the grid (exactly DMP.acceleration at t = k dt, without its per-call overhead)
+        dctl = dmp_controller(dmp.with_goal(plan.q[i], goal_velocity=plan.qd[i]), t_grid)
         policies = {
-            "promp": _promp_policy(ctl),
-            "dmp": lambda k, y, d=adapted: d.acceleration(k * s.dt, y[:nd], y[nd:]),
+            "promp": lambda c=ctl: _promp_policy(c, y_start),
+            "dmp": lambda c=dctl: _affine_policy(c),
         }
         for m in METHODS:
             run_ = player.arm.run(
-                policies[m],
+                policies[m](),
                 q0=player.q_rest,
                 n_steps=n_arm,
                 dt=s.dt,
@@ -572,12 +586,11 @@ def _trials(
             )
             runs[m].append(run_)
             peak[m][i] = float(np.max(np.abs(run_.accelerations[:k_hit])))
-            if limit is not None and run_.torques is not None:
-                at = np.any(np.abs(run_.torques[:k_hit]) >= limit * (1 - 1e-9), axis=1)
-                sat[m][i] = float(np.mean(at))
+            if run_.saturated is not None:
+                sat[m][i] = float(np.mean(run_.saturated[:k_hit]))
             if i < n_reference:
                 ref = player.arm.run(
-                    policies[m],
+                    policies[m](),
                     q0=player.q_rest,
                     n_steps=n_arm,
                     dt=s.dt,
@@ -592,11 +605,23 @@ def _trials(
     n_ball = round(s.ball_time / player.model.dt)
     z_plane = player.table.height + player.model.radius
     out = {}
-    for m in METHODS:
-        racket = racket_on_ball_grid(runs[m], t_start, n_ball, dt=player.model.dt)
-        flight = simulate_ball(
-            p_true, v_true, n_ball, model=player.model, table=player.table, racket=racket
-        )
+    # one ball simulation for both methods (the balls are independent, vectorised)
+    racket = racket_on_ball_grid(
+        [r for m in METHODS for r in runs[m]],
+        np.tile(t_start, len(METHODS)),
+        n_ball,
+        dt=player.model.dt,
+    )
+    flights = simulate_ball(
+        np.tile(p_true, (len(METHODS), 1)),
+        np.tile(v_true, (len(METHODS), 1)),
+        n_ball,
+        model=player.model,
+        table=player.table,
+        racket=racket,
+    )
+    for j, m in enumerate(METHODS):
+        flight = _select(flights, slice(j * n, (j + 1) * n))
         err = _landing_error(flight, target, z_plane, player.hitting_y)
         landed = np.isfinite(flight.landing[:, 0])
         on_half = landed & player.table.on_opponent_half(np.nan_to_num(flight.landing))
@@ -631,8 +656,23 @@ def _trials(
     return out
 
 
-def _promp_policy(ctl: Any) -> Callable[[int, FloatArray], FloatArray]:
-    """``u_k = K_k y + k_k`` on the (lagged) measured state."""
+def _promp_policy(ctl: FeedbackController, y_start: FloatArray) -> Callable[[int, Any], Any]:
+    """A fresh ProMP policy for one run: with a sensor-delay design, the controller's
+    :class:`~promp.control.ControllerRunner` predicts the current state from the lagged
+    reading and the commands since (before the first reading: from the known start)."""
+    if not _HAS_SENSOR_DELAY or ctl.sensor_delay == 0:
+        return _affine_policy(ctl)
+    runner = ControllerRunner(ctl, initial_state=y_start)
+    lag = ctl.sensor_delay
+
+    def policy(k: int, y: FloatArray) -> FloatArray:
+        return runner.step(None if k < lag else y)
+
+    return policy
+
+
+def _affine_policy(ctl: FeedbackController) -> Callable[[int, Any], Any]:
+    """``u_k = K_k y + k_k`` on the measured (lagged) state."""
 
     def policy(k: int, y: FloatArray) -> FloatArray:
         return np.asarray(ctl.K[k] @ y + ctl.k[k])

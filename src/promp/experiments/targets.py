@@ -277,7 +277,7 @@ def _gain_sweep(
     ref = target_demos(
         test, n_per_target=n_ref, dt=dt, via_target_gain=gain, rng=np.random.default_rng(s1)
     )
-    t = demos.times[0]
+    t = require(demos.times, "times")[0]
     su = np.asarray(demos.control_noise)
     y = np.stack(demos.positions)
     ref_mean = np.stack(ref.positions)[:, :, 0].reshape(test.size, n_ref, -1).mean(axis=1)
@@ -422,9 +422,7 @@ def _figure(
     from matplotlib.colors import Normalize
 
     # viridis over [0, 0.9] of its range, as color() uses it
-    sm = ScalarMappable(
-        norm=Normalize(lo, lo + (hi - lo) / 0.9), cmap=colormaps["viridis"]
-    )
+    sm = ScalarMappable(norm=Normalize(lo, lo + (hi - lo) / 0.9), cmap=colormaps["viridis"])
     for ax in (a, b, c):
         ax.set_xlabel("t [s]")
         ax.set_ylabel("q")

@@ -229,6 +229,9 @@ class ArmRun:
         The applied joint torques averaged over each control period (N m), pushes excluded.
     dt : float
         The control period (s).
+    saturated : ndarray of bool, shape (n_steps,), optional
+        Whether a joint's torque was clipped at ``torque_limit`` in some physics step of each
+        control period (all False without limits).
     """
 
     t: FloatArray
@@ -237,6 +240,7 @@ class ArmRun:
     accelerations_commanded: FloatArray
     torques: FloatArray
     dt: float
+    saturated: NDArray[np.bool_] | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -588,6 +592,7 @@ class ArmSimulator:
         states = np.empty((n_steps + 1, 2 * d))
         u_des = np.empty((n_steps, d))
         torques = np.empty((n_steps, d))
+        clipped = np.zeros(n_steps, dtype=bool)
         for k in range(n_steps):
             y = np.concatenate([data.qpos, data.qvel])
             states[k] = y
@@ -603,6 +608,7 @@ class ArmSimulator:
                 if i > 0 and not torque_hold:
                     tau = self._inverse(data.qpos, data.qvel, u_cmd * profile[i])
                 if lim is not None:
+                    clipped[k] |= bool(np.any(np.abs(tau) > lim))
                     tau = np.clip(tau, -lim, lim)
                 tau_sum += tau
                 data.qfrc_applied[:] = tau + push_frc[k * n_sub + i]
@@ -610,6 +616,7 @@ class ArmSimulator:
             torques[k] = tau_sum / n_sub
         states[n_steps] = np.concatenate([data.qpos, data.qvel])
         data.qfrc_applied[:] = 0.0
+        clipped.setflags(write=False)
 
         return ArmRun(
             t=_readonly(dt * np.arange(n_steps + 1)),
@@ -618,6 +625,7 @@ class ArmSimulator:
             accelerations_commanded=_readonly(u_des + noise),
             torques=_readonly(torques),
             dt=dt,
+            saturated=clipped,
         )
 
     def _check_pushes(self, push: Any) -> list[Push]:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from promp._validation import check_array, check_int, check_scalar
 from promp._validation import frozen_copy as _ro
@@ -96,6 +96,8 @@ class ArmRunResult:
     racket: RacketStates
     torques: FloatArray | None = None
     """(n, 7) applied joint torques (after the limits), mean over each control period."""
+    saturated: NDArray[np.bool_] | None = None
+    """(n,) whether a joint's torque was clipped at its limit within each control period."""
 
 
 def perturbed_model(
@@ -367,6 +369,7 @@ class RacketArm:
             accelerations=run.accelerations_desired,
             racket=self.racket_states(run.states),
             torques=run.torques,
+            saturated=run.saturated,
         )
 
     def plant(
