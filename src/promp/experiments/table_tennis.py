@@ -118,6 +118,8 @@ class Settings:
         ``estimation_noise_sweep`` (0: exact ball state, 1: the main condition).
     n_reference_trials : trials per combination also run without control noise (the racket
         velocity deviation diagnostic), in the condition without estimation noise.
+    n_sweep_trials : trials per combination at the sweep's levels other than 0 and 1 (those
+        two run ``n_trials``), to keep the run time within budget.
     dt : control period (s).
     n_basis, dmp_n_basis : basis functions per joint of the ProMP and the DMP.
     after_hit : seconds of the stroke executed after the planned hitting time.
@@ -135,6 +137,7 @@ class Settings:
     torque_limit_factor: float = 1.5
     estimation_noise_levels: tuple[float, ...] = (0.0, 1.0, 2.0)
     n_reference_trials: int = 5
+    n_sweep_trials: int = 10
     dt: float = 0.002
     n_basis: int = 25
     dmp_n_basis: int = 30
@@ -221,13 +224,16 @@ def _run(
         )
         gen = np.random.default_rng(sub)
         res: dict[str, list[_Trials]] = {m: [] for m in METHODS}
+        n_lv = n_trials if lv in (0.0, 1.0) else min(n_trials, s.n_sweep_trials)
+        if quick and lv not in (0.0, 1.0):
+            n_lv = min(n_lv, 2)
         for c in combos:
             out = _trials(
                 player,
                 promp_model,
                 dmp,
                 c,
-                n_trials,
+                n_lv,
                 sc,
                 gen,
                 plant,
@@ -260,6 +266,7 @@ def _run(
         res = results[prefixes[lv]]
         row: dict[str, Any] = {
             "level": lv,
+            "n_trials_per_combination": len(res["promp"][0].error),
             "est_position_std": lv * s.est_position_std,
             "est_velocity_std": lv * s.est_velocity_std,
         }
