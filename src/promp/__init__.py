@@ -14,7 +14,7 @@ from .control import (
     simulate,
 )
 from .demonstrations import Demonstrations
-from .dmp import DMP, DMPSimulation, simulate_dmp
+from .dmp import DMP, DMPController, DMPSimulation, simulate_dmp
 from .gaussian import ConditioningError
 from .io import ModelFileError, load
 from .learning import ConvergenceWarning
@@ -26,6 +26,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "DMP",
+    "DMPController",
     "DMPSimulation",
     "Demonstrations",
     "ClosedLoopMoments",

@@ -45,7 +45,7 @@ from promp._validation import (
 )
 from promp.basis import VonMisesBasis
 from promp.control import FeedbackController, closed_loop_moments, simulate
-from promp.datasets.synthetic import rhythmic_demos
+from promp.datasets import rhythmic_demos
 from promp.phase import SpeedProfilePhase
 from promp.primitive import ProMP
 
