@@ -35,6 +35,7 @@ def rhythmic_demos(
     period_std: float = 0.0,
     speed_modulation: float = 0.3,
     speed_peak: float = 0.25,
+    per_period_variability: float = 0.0,
     rng: np.random.Generator | int | None = None,
 ) -> Demonstrations:
     """Periodic demonstrations with variability and a non-uniform phase speed (seed Fig. 3a).
@@ -60,6 +61,15 @@ def rhythmic_demos(
     period ``T_i = period * exp(period_std * N(0, 1))``. Each lasts ``n_periods * T_i``, sampled
     every ``dt`` from 0, so with ``period_std > 0`` the durations differ.
 
+    Period-to-period variability (``v = per_period_variability > 0``): each period ``p`` of a
+    demonstration has its own coefficients ``K_i,p = (1 + v N(0, 1)) (c_i + (v / 2) N(0, 1))``
+    (an amplitude and a shape change, ``c_i`` the demonstration's coefficients), attached to
+    the period's centre ``z = p + 1/2`` and blended smoothly between neighbouring centres,
+    ``K_i(z) = (1 - w) K_i,p + w K_i,p+1`` with ``w = (1 - cos(pi (z - p - 1/2))) / 2``, so the
+    movement stays smooth while no two periods are alike. The velocities include the change
+    of the coefficients. ``v = 0`` (the default) gives exactly periodic demonstrations and
+    draws nothing more from ``rng``.
+
     Parameters
     ----------
     n_demos : int, default 10
@@ -81,6 +91,8 @@ def rhythmic_demos(
         ``m`` in ``[0, 1)``; 0 gives a constant phase speed.
     speed_peak : float, default 0.25
         ``p``: the fraction of each period (in ``u``) at which ``dz/dt`` is largest.
+    per_period_variability : float, default 0.0
+        ``v`` >= 0, the period-to-period variability described above.
     rng : numpy.random.Generator, int or None
 
     Returns
@@ -131,6 +143,7 @@ def rhythmic_demos(
     period_std = check_scalar(period_std, "period_std", low=0.0)
     m = check_scalar(speed_modulation, "speed_modulation", low=0.0, high=1.0, high_inclusive=False)
     speed_peak = check_scalar(speed_peak, "speed_peak")
+    v = check_scalar(per_period_variability, "per_period_variability", low=0.0)
     generator = check_rng(rng)
 
     n_harmonics = coef.shape[1]
@@ -158,6 +171,31 @@ def rhythmic_demos(
         * np.pi
         * (np.einsum("ith,idh->itd", -sin, a * h) + np.einsum("ith,idh->itd", cos, b * h))
     )
+    if v > 0:  # coefficients per period, blended between the periods' centres
+        n_sets = n_periods + 4  # centres p + 1/2 for p = -2 .. n_periods + 1 (phi may be < 0)
+        amp = 1.0 + v * generator.standard_normal((n_demos, n_sets))
+        k_sets = amp[:, :, None, None, None] * (
+            demo_coef[:, None] + 0.5 * v * generator.standard_normal((n_demos, n_sets, *coef.shape))
+        )  # (n_demos, n_sets, n_dofs, n_harmonics, 2)
+        zc = z - 0.5
+        j = np.floor(zc)
+        frac = zc - j
+        w = 0.5 * (1.0 - np.cos(np.pi * frac))
+        dw = 0.5 * np.pi * np.sin(np.pi * frac)
+        idx = np.clip(j.astype(np.int64) + 2, 0, n_sets - 2)
+        rows = np.arange(n_demos)[:, None]
+        k0, k1 = k_sets[rows, idx], k_sets[rows, idx + 1]  # (n_demos, n_t, n_dofs, n_h, 2)
+        kz = (1.0 - w)[..., None, None, None] * k0 + w[..., None, None, None] * k1
+        dkz = dw[..., None, None, None] * (k1 - k0)
+        a, b = kz[..., 0], kz[..., 1]  # (n_demos, n_t, n_dofs, n_harmonics)
+        f = np.einsum("ith,itdh->itd", cos, a) + np.einsum("ith,itdh->itd", sin, b)
+        df = (
+            np.einsum("ith,itdh->itd", cos, dkz[..., 0])
+            + np.einsum("ith,itdh->itd", sin, dkz[..., 1])
+            + 2.0
+            * np.pi
+            * (np.einsum("ith,itdh->itd", -sin, a * h) + np.einsum("ith,itdh->itd", cos, b * h))
+        )
     positions = offset_arr + scale[:, None, None] * f
     velocities = scale[:, None, None] * df * dz[:, :, None]
     cut = [slice(0, int(n)) for n in n_steps]

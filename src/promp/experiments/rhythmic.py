@@ -487,6 +487,7 @@ def run(*, quick: bool = False, seed: int = 0) -> ExperimentResult:
         period=period,
         dt=dt,
         coefficients=NOMINAL_COEFFICIENTS,
+        per_period_variability=PER_PERIOD_VARIABILITY,
         rng=np.random.default_rng(seeds[0]),
     )
     t = require(demos.times, "times")[0]
@@ -804,6 +805,12 @@ def _claims(m: dict[str, Any]) -> list[Claim]:
             if held_cl
             else (
                 f"closed-loop std ratio {fmt(rc)} outside [{lo}, {hi}]"
+                + (
+                    ": one weight vector spans all periods, so the period-to-period part of "
+                    "the demonstrations' variance is left out of the distribution"
+                    if rc < lo
+                    else ""
+                )
                 if not lo <= rc <= hi
                 else "the executions repeat themselves from period to period (the noise the "
                 "design derives is too small to vary them)"
@@ -819,7 +826,10 @@ def _claims(m: dict[str, Any]) -> list[Claim]:
             f"criterion: std ratio in [{lo}, {hi}] and the mean repeats every period; samples "
             "only (each exactly periodic); the phase estimate uses the generator's nominal "
             "shape as its template",
-            "" if held_s else f"sampled std ratio {fmt(r)} outside [{lo}, {hi}]",
+            ""
+            if held_s
+            else f"sampled std ratio {fmt(r)} outside [{lo}, {hi}]"
+            + (" (the period-to-period variance is not in the weights)" if r < lo else ""),
         ),
         Claim(
             "Sec IV-B: the DMP approach would repeat always exactly the same movement",
@@ -831,8 +841,9 @@ def _claims(m: dict[str, Any]) -> list[Claim]:
             "variability: its spread is the noise's, not the demonstrations')",
             ""
             if held_d
-            else f"under the same noise the DMP's spread (ratio {fmt(rd)}) is as large as the "
-            "demonstrations'",
+            else f"under the ProMP's control noise (Σu = {fmt(m['control_noise'])}) the DMP's "
+            f"spread (ratio {fmt(rd)}) is as large as the demonstrations': a noisy DMP does not "
+            "repeat itself",
         ),
         Claim(
             "Fig 3a (bottom): the speed profile of the phase variable is adapted (learned)",
