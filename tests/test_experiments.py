@@ -33,8 +33,10 @@ from promp.experiments.common import (
 )
 from promp.experiments.rhythmic import (
     NOMINAL_COEFFICIENTS,
+    RhythmicDMP,
     estimate_phase,
     fourier_template,
+    period_to_period_std,
     sample_with_timing,
 )
 
@@ -511,3 +513,99 @@ def test_sample_with_timing_shifts_time() -> None:
     assert q[:, :, 0].std(axis=0).max() > 0.01  # the timing spread makes the samples differ
     with pytest.raises(ValueError, match="`n_samples` must be >= 1"):
         sample_with_timing(p, t, np.zeros(2), 0, rng=np.random.default_rng(0))
+
+
+# ----------------------------------------------------------------------------- rhythmic
+
+
+def test_period_to_period_std_matches_explicit_loops() -> None:
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(3, 350))
+    n = 100
+    total = []
+    for r in range(3):  # brute force: every trajectory, every time within the period
+        for j in range(n):
+            vals = [q[r, p * n + j] for p in range(3)]
+            total.append(np.std(vals, ddof=1))
+    assert period_to_period_std(q, n) == pytest.approx(np.mean(total), rel=1e-12)
+    with pytest.raises(ValueError, match="at least two periods"):
+        period_to_period_std(q, 200)
+    with pytest.raises(ValueError, match="steps_per_period"):
+        period_to_period_std(q, 0)
+
+
+def test_rhythmic_dmp_reproduces_its_demonstration_without_noise() -> None:
+    t = np.arange(301) * 0.01
+    y = (np.sin(2 * np.pi * t) + 0.3 * np.cos(4 * np.pi * t))[:, None]
+    yd = (2 * np.pi * np.cos(2 * np.pi * t) - 1.2 * np.pi * np.sin(4 * np.pi * t))[:, None]
+    dmp = RhythmicDMP.fit(t, y, yd, period=1.0, n_basis=25)
+    assert dmp.stiffness == pytest.approx(25.0 * 6.25) and dmp.damping == pytest.approx(25.0)
+    # the forcing term is the least-squares fit of tau^2 ydd - alpha (beta (g - y) - tau yd)
+    ydd = np.gradient(yd, t, axis=0)
+    target = ydd - 156.25 * (y.mean() - y) + 25.0 * yd
+    phi = promp.VonMisesBasis(25)(t)
+    w_ref = np.linalg.lstsq(phi, target, rcond=None)[0]
+    assert_allclose(dmp.forcing(t), phi @ w_ref, atol=1e-4 * np.abs(target).max())
+    ctl = dmp.controller(t, initial_mean=[y[0, 0], yd[0, 0]], initial_cov=np.zeros((2, 2)))
+    mom = promp.closed_loop_moments(ctl)
+    assert np.max(np.abs(mom.mean[:, 0] - y[:, 0])) < 0.02
+    assert np.max(mom.cov) < 1e-20  # no noise, exact start: a deterministic policy
+    # with noise, the exact std is that of Monte-Carlo rollouts
+    noisy = dmp.controller(
+        t, initial_mean=[y[0, 0], yd[0, 0]], initial_cov=np.zeros((2, 2)), control_noise=2.0
+    )
+    std = np.sqrt(promp.closed_loop_moments(noisy).cov[:, 0, 0])
+    mc = promp.simulate(noisy, 4000, rng=1).states[:, :, 0].std(axis=0, ddof=1)
+    assert_allclose(mc[50:], std[50:], rtol=0.08)
+    # periodic: after the transient every period repeats the last
+    assert np.max(np.abs(mom.mean[200:, 0] - mom.mean[100:201, 0])) < 1e-2
+
+
+def test_rhythmic_dmp_validation() -> None:
+    t = np.arange(101) * 0.01
+    y = np.sin(2 * np.pi * t)[:, None]
+    with pytest.raises(ValueError, match="period"):
+        RhythmicDMP.fit(t, y, y, period=0.0)
+    with pytest.raises(ValueError, match="positions"):
+        RhythmicDMP.fit(t, y[:-1], y[:-1], period=1.0)
+    with pytest.raises(ValueError, match="velocities"):
+        RhythmicDMP.fit(t, y, y[:-1], period=1.0)
+    with pytest.raises(ValueError, match="ridge"):
+        RhythmicDMP.fit(t, y, y, period=1.0, ridge=-1.0)
+    with pytest.raises(ValueError, match="alpha_z"):
+        RhythmicDMP.fit(t, y, y, period=1.0, alpha_z=0.0)
+    dmp = RhythmicDMP.fit(t, y, y, period=1.0)
+    with pytest.raises(ValueError, match="initial_mean"):
+        dmp.controller(t, initial_mean=[0.0], initial_cov=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="control_noise"):
+        dmp.controller(t, initial_mean=[0.0, 0.0], initial_cov=np.zeros((2, 2)), control_noise=-1.0)
+
+
+def test_rhythmic_demos_period_to_period_variability() -> None:
+    exact = rhythmic_demos(4, rng=2)
+    same = rhythmic_demos(4, rng=2, per_period_variability=0.0)
+    assert_array_equal(exact.positions[1], same.positions[1])
+    assert period_to_period_std(np.stack(exact.positions)[:, :, 0], 100) < 1e-12
+    d = rhythmic_demos(4, rng=2, per_period_variability=0.1, dt=0.0005)
+    q = np.stack(d.positions)[:, :, 0]
+    assert period_to_period_std(q[:, ::20], 100) > 0.01
+    # smooth, and the velocities are the derivative of the positions (central differences)
+    v = np.stack(d.velocities)[:, :, 0]
+    fd = np.gradient(q, d.times[0], axis=1)
+    assert np.max(np.abs(fd[:, 2:-2] - v[:, 2:-2])) < 1e-3 * np.max(np.abs(v))
+    with pytest.raises(ValueError, match="per_period_variability"):
+        rhythmic_demos(2, per_period_variability=-0.1)
+
+
+def test_sweeps_and_rhythmic_keys_in_metrics(metrics: dict[str, Any]) -> None:
+    rh = metrics["experiments"]["rhythmic"]
+    assert rh["parameters"]["per_period_variability"] > 0
+    assert rh["metrics"]["demos.period_to_period_std"] > 0
+    for key in ("promp_closed_loop.std_ratio", "rhythmic_dmp.std_ratio"):
+        assert math.isfinite(rh["metrics"][key])
+    tt = metrics["experiments"]["table_tennis"]
+    if tt["status"] == "ok":
+        m = tt["metrics"]
+        assert len(m["estimation_noise_sweep"]) >= 3
+        for k in ("promp.hit_only_error_mean", "dmp.hit_only_error_mean"):
+            assert k in m

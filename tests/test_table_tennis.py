@@ -16,6 +16,7 @@ from promp.sim.table_tennis import (  # noqa: E402
     Table,
     impact,
     load_tt_arm_model,
+    perturbed_model,
     predict_hit,
     quintic,
     racket_for_return,
@@ -380,22 +381,181 @@ def test_validation_errors(arm: RacketArm, player: AnalyticalPlayer):
 
 
 # ------------------------------------------------------------------------------ experiment
-def test_quick_experiment_returns_finite_metrics():
+# ------------------------------------------------------------------------ imperfect plant
+def test_perturbed_model_scales_masses_and_inertias_only():
+    m = load_tt_arm_model()
+    p = perturbed_model(m, 0.15, rng=3)
+    has_mass = m.body_mass > 0
+    ratio = p.body_mass[has_mass] / m.body_mass[has_mass]
+    assert_allclose(np.abs(ratio - 1.0), 0.15, atol=1e-12)
+    assert len(set(np.sign(ratio - 1.0))) == 2  # both signs occur (random per link)
+    assert_allclose(
+        p.body_inertia[has_mass] / m.body_inertia[has_mass], ratio[:, None] * np.ones(3)
+    )
+    assert_allclose(p.body_pos, m.body_pos)  # the kinematics are untouched
+    assert m.body_mass[1] == load_tt_arm_model().body_mass[1]  # the caller's model unchanged
+    # fixed per seed, and the unperturbed copy is exact
+    assert_allclose(perturbed_model(m, 0.15, rng=3).body_mass, p.body_mass)
+    assert_allclose(perturbed_model(m, 0.0, rng=3).body_mass, m.body_mass)
+
+
+def test_perturbed_model_really_changes_the_torques(arm: RacketArm, player: AnalyticalPlayer):
+    from promp.sim import ArmSimulator
+
+    m = arm.model
+    exact = ArmSimulator(m)
+    wrong = ArmSimulator(m, inverse_model=perturbed_model(m, 0.2, rng=0))
+    q, qd, qdd = player.q_rest + 0.1, np.full(7, 0.5), np.linspace(-20.0, 20.0, 7)
+    tau, tau_w = exact.inverse_dynamics(q, qd, qdd), wrong.inverse_dynamics(q, qd, qdd)
+    rel = np.linalg.norm(tau_w - tau) / np.linalg.norm(tau)
+    assert 0.02 < rel < 0.2  # every link off by 20 %, the signs mixed
+    # brute force: the torque of a model whose masses/inertias are scaled by hand
+    by_hand = load_tt_arm_model()
+    by_hand.body_mass[:] = perturbed_model(m, 0.2, rng=0).body_mass
+    by_hand.body_inertia[:] = perturbed_model(m, 0.2, rng=0).body_inertia
+    assert_allclose(tau_w, ArmSimulator(by_hand).inverse_dynamics(q, qd, qdd), rtol=1e-12)
+    # so the plant no longer realises the commanded acceleration: tracking is imperfect
+    policy = lambda k, y: np.full(7, 5.0)  # noqa: E731
+    r_exact = arm.run(policy, q0=player.q_rest, n_steps=20, dt=0.002)
+    r_wrong = arm.run(
+        policy, q0=player.q_rest, n_steps=20, dt=0.002, simulator=arm.plant(id_model_error=0.2)
+    )
+    assert_allclose(r_exact.states[:, :7], player.q_rest + 2.5 * r_exact.t[:, None] ** 2, atol=1e-9)
+    assert np.max(np.abs(r_wrong.states - r_exact.states)) > 1e-4
+
+
+def test_torque_limits_clip(arm: RacketArm, player: AnalyticalPlayer):
+    limit = np.array([5.0, 5.0, 5.0, 5.0, 1.0, 1.0, 1.0])
+    plant = arm.plant(torque_limit=limit)
+    policy = lambda k, y: np.full(7, 200.0)  # noqa: E731  (far more than the limits allow)
+    run = arm.run(policy, q0=player.q_rest, n_steps=10, dt=0.002, simulator=plant)
+    assert run.torques is not None and run.saturated is not None
+    assert np.all(np.abs(run.torques) <= limit + 1e-12)
+    assert np.all(run.saturated)
+    free = arm.run(policy, q0=player.q_rest, n_steps=10, dt=0.002)
+    assert not np.any(free.saturated)
+    assert np.max(np.abs(free.torques)) > 5.0
+    # clipped torques: the arm falls behind the commanded acceleration
+    assert np.all(np.abs(run.states[-1, 7:]) < np.abs(free.states[-1, 7:]))
+
+
+def test_the_lag_delays_the_reading_on_the_imperfect_plant(
+    arm: RacketArm, player: AnalyticalPlayer
+):
+    plant = arm.plant(torque_limit=100.0, id_model_error=0.1, rng=1)
+    seen: list[np.ndarray] = []
+
+    def policy(k, y):
+        seen.append(np.array(y))
+        return np.full(7, 1.0)
+
+    run = arm.run(
+        policy, q0=player.q_rest, n_steps=6, dt=0.002, measurement_delay=1, simulator=plant
+    )
+    for k in range(1, 6):
+        assert_allclose(seen[k], run.states[k - 1])  # the reading of the previous step
+        assert not np.allclose(seen[k], run.states[k])
+    seen.clear()
+    run2 = arm.run(
+        policy, q0=player.q_rest, n_steps=6, dt=0.002, measurement_delay=2, simulator=plant
+    )
+    assert_allclose(seen[4], run2.states[2])
+
+
+def test_plant_and_simulator_validation(arm: RacketArm, player: AnalyticalPlayer):
+    from promp.sim import ArmSimulator
+
+    with pytest.raises(ValueError, match="relative_error"):
+        perturbed_model(arm.model, 1.0)
+    with pytest.raises(ValueError, match="relative_error"):
+        perturbed_model(arm.model, -0.1)
+    with pytest.raises(TypeError, match="model"):
+        perturbed_model("arm", 0.1)
+    with pytest.raises(TypeError, match="simulator"):
+        arm.run(lambda k, y: np.zeros(7), q0=player.q_rest, n_steps=2, dt=0.002, simulator=3)
+    with pytest.raises(TypeError, match="inverse_model"):
+        ArmSimulator(arm.model, inverse_model="x")
+    two = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body></worldbody>"
+        "</mujoco>"
+    )
+    with pytest.raises(ValueError, match="inverse_model"):
+        ArmSimulator(arm.model, inverse_model=two)
+    with pytest.raises(ValueError, match="simulator"):
+        arm.run(
+            lambda k, y: np.zeros(7),
+            q0=player.q_rest,
+            n_steps=2,
+            dt=0.002,
+            simulator=ArmSimulator(two),
+        )
+    with pytest.raises(ValueError, match="torque_limit"):
+        arm.plant(torque_limit=-1.0)
+
+
+def test_dmp_affine_law_is_the_dmp_acceleration(player: AnalyticalPlayer):
+    from promp.dmp import DMP
+    from promp.experiments.common import dmp_controller
+
+    t = 0.002 * np.arange(251)
+    q = player.q_rest + np.outer(np.sin(np.pi * t / t[-1]), np.linspace(0.1, 0.7, 7))
+    dmp = DMP.fit(t, q, n_basis=15).with_goal(q[-1] + 0.05, goal_velocity=np.full(7, 0.3))
+    ctl = dmp_controller(dmp, t)
+    rng = np.random.default_rng(0)
+    for k in (0, 40, 125, 249):
+        y = rng.normal(size=14)
+        assert_allclose(
+            ctl.K[k] @ y + ctl.k[k], dmp.acceleration(t[k], y[:7], y[7:]), rtol=1e-10, atol=1e-9
+        )
+
+
+@pytest.fixture(scope="module")
+def experiment():
     from promp.experiments import table_tennis
+
+    return table_tennis._run(table_tennis.Settings(), quick=True, seed=0, combos=(0, 7), n_trials=2)
+
+
+def test_experiment_metrics_and_sweep(experiment):
+    m = experiment.metrics
+    for meth in ("promp", "dmp"):
+        assert np.isfinite(m[f"{meth}.hit_only_error_mean"])
+        assert m[f"{meth}.hit_only_error_mean"] <= m[f"{meth}.overall_error_mean"] + 1e-12
+        assert len(m[f"{meth}.hit_only_error_mean_per_combination"]) == 2
+        assert 0.0 <= m[f"{meth}.overall_saturation"] <= 1.0
+    sweep = m["estimation_noise_sweep"]
+    assert [r["level"] for r in sweep] == [0.0, 1.0, 2.0]
+    for r in sweep:
+        for meth in ("promp", "dmp"):
+            assert {f"{meth}_error_mean", f"{meth}_success_rate"} <= set(r)
+    # the sweep's levels 0 and 1 are the two conditions reported in full
+    assert sweep[1]["promp_error_mean"] == pytest.approx(m["promp.overall_error_mean"])
+    assert sweep[0]["dmp_success_rate"] == pytest.approx(m["exec_only.dmp.overall_success_rate"])
+    assert len(m["paired_wilcoxon_p_per_combination"]) == 2
+    assert len(m["paired_error_difference_per_combination"]) == 2
+    p = experiment.parameters
+    assert p["sensor_delay_steps"] == 1 and p["id_model_error"] > 0
+    assert len(p["torque_limit"]) == 7
+    assert_allclose(p["torque_limit"], 1.5 * np.array(m["demo_torque_peak"]), rtol=1e-3)
+
+
+def test_quick_experiment_returns_finite_metrics(experiment):
     from promp.experiments.common import Claim, ExperimentResult
 
-    res = table_tennis.run(quick=True, seed=0)
+    res = experiment
     assert isinstance(res, ExperimentResult)
     assert res.name == "table_tennis"
     assert set(res.metric_docs) == set(res.metrics)
     for key, value in res.metrics.items():
         if key == "combinations":
             continue
-        if key.endswith("wilcoxon_p") or "contact_offset" in key:
+        if "wilcoxon_p" in key or "contact_offset" in key or "hit_only" in key:
             continue  # NaN when all paired differences are zero / a combination has no hit
+        if key == "estimation_noise_sweep":
+            value = [v for r in value for k, v in r.items() if "wilcoxon" not in k]
         vals = np.atleast_1d(np.asarray(value, dtype=float))
         assert np.all(np.isfinite(vals)), key
-    assert len(res.metrics["promp.error_mean"]) == 3
+    assert len(res.metrics["promp.error_mean"]) == 2
     # with exact ball states the noisy execution still returns every ball near the target
     assert res.metrics["exec_only.promp.overall_success_rate"] == 1.0
     assert res.metrics["exec_only.dmp.overall_success_rate"] == 1.0
@@ -409,7 +569,7 @@ def test_experiment_survives_estimates_without_a_hitting_plan():
     from promp.experiments import table_tennis
 
     # a wild estimate (1 m/s velocity noise) may predict no legal hit: no stroke, a miss
-    s = replace(table_tennis.Settings(), est_velocity_std=1.0)
+    s = replace(table_tennis.Settings(), est_velocity_std=1.0, estimation_noise_levels=(0.0, 1.0))
     res = table_tennis._run(s, quick=True, seed=1, combos=(0,), n_trials=4)
     m = res.metrics
     assert 0 < m["invalid_plans"] < 4  # valid and invalid plans in one batch
