@@ -39,7 +39,23 @@ def band(
     label: str | None = None,
     alpha: float = 0.25,
 ) -> None:
-    """Mean line and a +/- 2 std band (``alpha``: the band's opacity)."""
+    """Draw a mean line and a +/- 2 std band on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    t : array_like
+        (n_steps,) times.
+    mean, std : array_like
+        (n_steps,) the mean and the standard deviation.
+    color : str
+        Matplotlib colour of the line and the band.
+    label : str, optional
+        Legend label (``"<label> mean"`` and ``"<label> ±2 std"``); none without it.
+    alpha : float
+        Opacity of the band.
+    """
     t, mean, std = (np.asarray(v, dtype=float) for v in (t, mean, std))
     ax.fill_between(
         t,

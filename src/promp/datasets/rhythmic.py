@@ -73,12 +73,15 @@ def rhythmic_demos(
     Parameters
     ----------
     n_demos : int, default 10
+        Number of demonstrations.
     n_periods : int, default 3
+        Periods per demonstration.
     period : float, default 1.0
         Mean period ``T`` in seconds.
     dt : float, default 0.01
         Sampling step, at most ``period``.
     n_dofs : int, default 1
+        Number of degrees of freedom.
     coefficients : array (n_harmonics, 2) or (n_dofs, n_harmonics, 2), optional
         Base ``(a_h, b_h)`` for harmonics ``h = 1..n_harmonics``; a 2-D array is shared by all
         DoFs. Default ``((0, 1), (0.3, 0), (0, 0.2))``: ``sin(2 pi z) + 0.3 cos(4 pi z) +
@@ -94,6 +97,7 @@ def rhythmic_demos(
     per_period_variability : float, default 0.0
         ``v`` >= 0, the period-to-period variability described above.
     rng : numpy.random.Generator, int or None
+        Source of the random draws.
 
     Returns
     -------

@@ -31,13 +31,18 @@ T = TypeVar("T")
 class Claim:
     """One claim of the seed paper beside what we measured.
 
-    Attributes
+    Parameters
     ----------
-    text : the claim, quoted (or closely paraphrased) from the seed paper, with its location.
-    measured : the measured number(s), as text.
-    held : whether the claim held under the stated criterion.
-    note : the criterion, and the reason when it did not hold.
-    reason : one line: why the claim did not hold (empty when it held); the report opens with it.
+    text : str
+        The claim, quoted (or closely paraphrased) from the seed paper, with its location.
+    measured : str
+        The measured number(s), as text.
+    held : bool
+        Whether the claim held under the stated criterion.
+    note : str
+        The criterion, and the reason when it did not hold.
+    reason : str
+        One line: why the claim did not hold (empty when it held); the report opens with it.
 
     Examples
     --------

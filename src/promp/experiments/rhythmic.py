@@ -284,7 +284,7 @@ class RhythmicDMP:
     ``K_p = alpha_z beta_z / T^2`` and damping ``K_d = alpha_z / T`` are those of the discrete
     DMP of the same length.
 
-    Attributes
+    Parameters
     ----------
     weights : ndarray
         (n_basis, D) forcing-term weights.
@@ -379,7 +379,18 @@ class RhythmicDMP:
         return cls(frozen_copy(w), frozen_copy(g), per, basis, az, bz)
 
     def forcing(self, t: ArrayLike) -> FloatArray:
-        """``f(t / T) / T^2``, the forcing term as an acceleration, (n_steps, D)."""
+        """The forcing term as an acceleration, ``f(t / T) / T^2``.
+
+        Parameters
+        ----------
+        t : array_like
+            (n_steps,) times (s).
+
+        Returns
+        -------
+        ndarray
+            (n_steps, D) the forcing accelerations.
+        """
         tt = check_array(t, "t", ndim=1)
         return np.asarray(self.basis(tt / self.period) @ self.weights) / self.period**2
 

@@ -213,7 +213,7 @@ class Push:
 class ArmRun:
     """The record of one :meth:`ArmSimulator.run`.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (n_steps + 1,)
         Control instants ``k dt`` (s).
@@ -494,6 +494,7 @@ class ArmSimulator:
         Returns
         -------
         ArmRun
+            The states, accelerations and torques of the run.
 
         Raises
         ------

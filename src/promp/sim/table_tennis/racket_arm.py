@@ -86,18 +86,30 @@ class RacketStates:
 
 @dataclass(frozen=True, eq=False)
 class ArmRunResult:
-    """One execution on the racket arm: ``t (n + 1,)`` from the stroke's start, joint
-    ``states (n + 1, 14)``, the policy's ``accelerations (n, 7)`` (before the control noise),
-    the racket along the states and the applied ``torques (n, 7)``."""
+    """One execution on the racket arm.
+
+    Parameters
+    ----------
+    t : ndarray
+        (n + 1,) times from the stroke's start (s).
+    states : ndarray
+        (n + 1, 14) joint states.
+    accelerations : ndarray
+        (n, 7) the policy's accelerations (before the control noise).
+    racket : RacketStates
+        The racket along the states.
+    torques : ndarray or None
+        (n, 7) applied joint torques (after the limits), mean over each control period.
+    saturated : ndarray of bool or None
+        (n,) whether a joint's torque was clipped at its limit within each control period.
+    """
 
     t: FloatArray
     states: FloatArray
     accelerations: FloatArray
     racket: RacketStates
     torques: FloatArray | None = None
-    """(n, 7) applied joint torques (after the limits), mean over each control period."""
     saturated: NDArray[np.bool_] | None = None
-    """(n,) whether a joint's torque was clipped at its limit within each control period."""
 
 
 def perturbed_model(
@@ -321,14 +333,25 @@ class RacketArm:
 
         Parameters
         ----------
-        policy : ``policy(k, y) -> u`` (see :meth:`ArmSimulator.run`).
-        q0, qd0 : (7,) initial state (``qd0`` default zero).
-        n_steps, dt : number and length (s) of the control periods.
-        control_noise : (7, 7) ``Sigma_u`` (the acceleration noise ``N(0, Sigma_u / dt)``).
-        measurement_delay : int >= 0.
-        simulator : the plant to run on (e.g. :meth:`plant`: torque limits, a perturbed
+        policy : callable
+            ``policy(k, y) -> u`` (see :meth:`ArmSimulator.run`).
+        q0 : array_like
+            (7,) initial joint positions.
+        n_steps : int
+            Number of control periods.
+        dt : float
+            Length of a control period (s).
+        qd0 : array_like, optional
+            (7,) initial joint velocities (default zero).
+        control_noise : array_like, optional
+            (7, 7) ``Sigma_u`` (the acceleration noise ``N(0, Sigma_u / dt)``).
+        measurement_delay : int
+            Control periods of lag on the state the policy sees, >= 0.
+        simulator : ArmSimulator, optional
+            The plant to run on (e.g. :meth:`plant`: torque limits, a perturbed
             inverse-dynamics model); default the arm's own exact one.
-        rng : seed of the control noise.
+        rng : numpy.random.Generator or int or None
+            Seed of the control noise.
 
         Returns
         -------
