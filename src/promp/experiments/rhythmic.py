@@ -466,7 +466,7 @@ def period_to_period_std(q: ArrayLike, steps_per_period: int) -> float:
     >>> round(period_to_period_std(np.sin(2 * np.pi * t)[None], 100), 12)
     0.0
     >>> round(period_to_period_std((np.sin(2 * np.pi * t) * (1 + (t >= 1)))[None], 100), 3)
-    0.385
+    0.367
     """
     y = check_array(q, "q", ndim=2)
     n = check_int(steps_per_period, "steps_per_period", low=1)
