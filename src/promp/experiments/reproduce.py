@@ -53,7 +53,7 @@ EXPERIMENTS: tuple[tuple[str, str], ...] = (
 """``(module name in promp.experiments, title)`` of every experiment, in report order."""
 
 SCHEMA_VERSION = 1
-MAX_WARNINGS_SHOWN = 5  # per experiment in report.md; metrics.json keeps the count
+MAX_WARNINGS_SHOWN = 3  # per experiment in report.md; metrics.json keeps the count
 
 TOP_LEVEL_DOCS = {
     "schema_version": "layout version of this file",
@@ -311,19 +311,27 @@ def report_markdown(
         "## Summary",
         "",
     ]
-    rows = []
-    for o in outcomes:
-        if o.result is None:
-            rows.append((o.title, o.status, ""))
-            continue
-        for c in o.result.claims:
-            rows.append((o.title, c.text, _held(c)))
-    lines += _md_table(("experiment", "claim of the seed", "result"), rows)
-    lines += ["", f"{n_held} of {n_claims} claims held.", ""]
     lines += _md_table(
-        ("experiment", "status", "runtime [s]", "warnings"),
-        [(o.title, o.status, fmt(o.runtime_s), str(len(o.warnings))) for o in outcomes],
+        ("experiment", "claims held", "status", "runtime [s]", "warnings"),
+        [
+            (
+                o.title,
+                ""
+                if o.result is None
+                else f"{sum(c.held for c in o.result.claims)} of {len(o.result.claims)}",
+                o.status,
+                fmt(o.runtime_s),
+                str(len(o.warnings)),
+            )
+            for o in outcomes
+        ],
     )
+    lines += [
+        "",
+        f"{n_held} of {n_claims} claims held; each claim, with its number and its "
+        "criterion, is in the section of its experiment.",
+        "",
+    ]
     for o in outcomes:
         lines += ["", f"## {o.title}", ""]
         if o.result is None:
@@ -349,7 +357,7 @@ def report_markdown(
         if o.warnings:
             lines += [f"### Warnings raised while it ran ({len(o.warnings)})", ""]
             shown = o.warnings[:MAX_WARNINGS_SHOWN]
-            lines += [f"- {_md_cell(w)[:300]}" for w in shown]
+            lines += [f"- {_md_cell(w)[:200]}" for w in shown]
             if len(o.warnings) > len(shown):
                 lines.append(f"- ... and {len(o.warnings) - len(shown)} more")
             lines.append("")
