@@ -999,10 +999,6 @@ def _figure(
         )
         hit_mean = [_nanmean(np.where(r.hit, r.error, np.nan)) for r in results[m]]
         b.bar(x + off, hit_mean, w, color=colors[m], label=LABELS[m])
-        for k, r in enumerate(results[m]):
-            b.text(
-                x[k] + off, 0.002, f"{np.mean(r.hit):.0%}", ha="center", va="bottom", fontsize=6.5
-            )
         c.bar(
             x + off, [np.mean(r.success) for r in results[m]], w, color=colors[m], label=LABELS[m]
         )
@@ -1029,7 +1025,7 @@ def _figure(
     a.set_ylabel("landing error [m] (log)")
     a.set_title("(a) landing error with estimation noise: median and IQR (a miss ≈ 3 m)")
     b.set_ylabel("mean landing error over hits [m]")
-    b.set_title("(b) hits only: mean error over the trials the method hit (label: hit rate)")
+    b.set_title("(b) hits only: mean error over the trials the method hit")
     c.set_ylabel("success rate")
     c.set_ylim(0, 1.05)
     c.set_title(f"(c) success: lands on the opponent's half within {SUCCESS_RADIUS} m")
