@@ -2,30 +2,43 @@
 
 Control law (eq. 18, multi-DoF): ``u_t = K_t y_t + k_t + eps_u``, ``K_t = [P_t, D_t]`` of shape
 ``(D, 2D)``, ``eps_u ~ N(0, Sigma_u,t / dt)`` (a Wiener-process increment), on the double
-integrator of :mod:`promp.plant`. Two designs, both closed form and vectorised over steps:
+integrator of :mod:`promp.plant`, ``y' = Ad y + Bd u``. Two designs:
 
 ``method="discrete"`` (default)
-    Matches the distribution's one-step conditional ``p(y_{t+1} | y_t) = N(F_t y_t + f_t, Q_t)``
-    with ``F_t = C_t^T Sigma_t^{-1}``, ``Q_t = Sigma_{t+1} - C_t^T Sigma_t^{-1} C_t`` and
-    ``C_t = Cov(y_t, y_{t+1})``, through the exactly (zero-order-hold) discretised plant
-    ``y' = Ad y + Bd u``: ``K_t = Bd^+ (F_t - Ad)``, ``k_t = Bd^+ (mu_{t+1} - Ad mu_t) - K_t mu_t``
-    and ``Sigma_u,t = dt Bd^+ Q_t Bd^{+T}``.
+    Steers the moments the closed loop actually reaches. Going forward in time it keeps the
+    closed loop's mean ``m_t`` and covariance ``S_t`` and chooses ``K_t``, ``k_t`` and the
+    noise so that the next moments match the desired ones given ``m_t, S_t`` (not given the
+    desired ``mu_t, Sigma_t``, which a deviation would never correct). In the coordinates
+    ``x1 = N y`` (``N = [I, -dt/2 I]``, ``N Bd = 0``: ``q - dt/2 qd``, which no control moves
+    within a step) and ``x2 = V y`` (``V = Bd^+``), ``Cov(x1')`` is the plant's; the targets for
+    ``Cov(x1', x2')`` and ``Cov(x2')`` are set so that ``x1`` two steps ahead,
+    ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}``, gets its desired mean and covariance (a two-step
+    target), which corrects any deviation of ``x1`` in the next step. Exact and near-singular
+    covariances (a deterministic start, an exact via-point) need no regulariser: the design
+    works on the support of ``S_t``. The free rotation of the gain and the split of the next
+    variance between feedback and noise follow the distribution's one-step conditional
+    (``regularization`` only shapes this reference). Without sensor delay the design is
+    batched over the steps where its outcome is predictable and runs step by step around the
+    others. ``sensor_delay=L``: the reading of ``y_{t-L}`` arrives at step ``t``; the controller
+    acts on the prediction from it and the commands since (:class:`ControllerRunner`), and the
+    design treats the noise of the last ``L`` steps as unknown.
 ``method="continuous"``
-    The continuous-time design of Paraschos et al. (NIPS 2013), replacing the seed's garbled
-    eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2) Sigma_t^{-1}`` and
-    ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with ``Sigma_s = B Sigma_u B^T``. Exact only as
-    ``dt -> 0``.
+    The continuous-time design of Paraschos et al. (NIPS 2013), the paper's reference, replacing
+    the seed's garbled eq. 24-32: ``K_t = B^+ (Cov(dy/dt, y) - A Sigma_t - Sigma_s / 2)
+    (Sigma_t + R)^{-1}`` and ``k_t = B^+ (dmu_t/dt - (A + B K_t) mu_t)``, with
+    ``Sigma_s = B Sigma_u B^T`` and ``R`` the ``regularization`` (default: the observation
+    noise). Exact only as ``dt -> 0``; a :class:`GainWarning` says where its gains explode.
 
-Near-singular ``Sigma_t`` (all demonstrations start at one state) would make ``Sigma_t^{-1}``
-and the gains explode. Both designs regularise it as ``Sigma_t + R``, ``R`` the covariance of the
-robot's state measurement (default: the primitive's observation noise). This is the one-step
-conditional given a noisy measurement of the state: gains stay bounded by about ``|C| / |R|``,
-and the closed-loop covariance is smaller than the desired one by
-``C^T (Sigma + R)^{-1} R (Sigma + R)^{-1} C``, i.e. only where ``Sigma_t`` is comparable to ``R``.
+Where the plant cannot follow the distribution (a blend switching faster than a double
+integrator can, a given noise larger than the distribution allows), a
+:class:`ReachabilityWarning` (:class:`ControlNoiseWarning`) names the steps and the expected
+shortfall. :func:`closed_loop_moments` propagates in square-root form, so no variance it
+returns is negative.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -36,8 +49,9 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import check_array, check_covariance, check_int, check_rng
 from ._validation import frozen_copy as _ro
 from .gaussian import symmetrize
-from .plant import continuous_matrices, discrete_matrices
-from .trajectory import TrajectoryDistribution
+from .plant import continuous_matrices, discrete_matrices, simulate_policy
+from .trajectory import ReachabilityWarning, TrajectoryDistribution
+from .trajectory import _ranges as _step_ranges
 
 FloatArray = NDArray[np.float64]
 
@@ -144,14 +158,6 @@ _NOT_FINITE = (
 )
 
 
-class ReachabilityWarning(UserWarning):
-    """The plant cannot follow the distribution at some steps; the warning names them.
-
-    Raised, for example, for a blend that switches faster than a double integrator can follow.
-    The message gives the steps and the expected shortfall of the closed-loop variance.
-    """
-
-
 class ControlNoiseWarning(ReachabilityWarning):
     """A given control noise is larger than the distribution allows at some steps."""
 
@@ -160,28 +166,8 @@ class GainWarning(UserWarning):
     """The continuous design's gains are too large for its time step (they explode)."""
 
 
-def _psd_part(a: FloatArray) -> tuple[FloatArray, float]:
-    """The PSD part of one symmetric matrix and the size of its dropped negative part."""
-    w, v = np.linalg.eigh(a)
-    neg = float(-min(w[0], 0.0))
-    if neg == 0.0:
-        return a, 0.0
-    return (v * np.maximum(w, 0.0)) @ v.T, neg
-
-
-def _step_ranges(steps: NDArray[np.intp]) -> str:
-    """``[1, 2, 3, 7]`` -> ``"1-3, 7"`` (at most eight ranges)."""
-    out: list[str] = []
-    lo = prev = int(steps[0])
-    for s in [int(x) for x in steps[1:]] + [-10]:
-        if s != prev + 1:
-            out.append(f"{lo}-{prev}" if prev > lo else f"{lo}")
-            lo = s
-        prev = s
-    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
-
-
 _MISS_TOL = 0.03  # a closed-loop variance off by more than 3 % of its maximum is reported
+_SYNC_TOL = 1e-9  # moments this close (relative) to the predicted ones count as equal
 
 
 @dataclass(frozen=True)
@@ -192,6 +178,186 @@ class _Design:
     mean: FloatArray  # (n, 2D) designed closed-loop mean
     cov: FloatArray  # (n, 2D, 2D) designed closed-loop covariance
     missed: NDArray[np.bool_]  # (n,) steps whose variance misses the desired one
+
+
+class _Plan:
+    """What every step of the discrete design needs: plant, coordinates, desired moments."""
+
+    def __init__(self, dist: TrajectoryDistribution, delay: int) -> None:
+        d = dist.n_dofs
+        self.n, self.d, self.s = dist.n_steps, d, 2 * d
+        self.dt = dt = float(dist.t[1] - dist.t[0])
+        self.ad, self.bd = discrete_matrices(d, dt)
+        self.v = np.linalg.pinv(self.bd)  # x2 = V y, V Bd = I: the part u sets this step
+        self.nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])  # x1 = N y, N Bd = 0
+        self.jm = self.nmat @ self.ad  # x1' = J y: the part of the next state no u reaches
+        self.vad = self.v @ self.ad
+        self.sig, self.mu = dist.cov, dist.mean
+        self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
+        self.nmu = self.mu @ self.nmat.T
+        self.adbd = [np.linalg.matrix_power(self.ad, i) @ self.bd for i in range(delay + 1)]
+        self.scale = np.max(np.diagonal(self.sig, axis1=1, axis2=2), axis=0)  # per component
+        self.scale = np.maximum(self.scale, 1e-300 + 1e-12 * float(np.max(self.scale)))
+        self.std = np.sqrt(self.scale)
+        # scaled variances below this are round-off of an exact zero (a deterministic start)
+        self.floor = 1e-10
+
+    def targets(
+        self, ts: NDArray[np.intp], a11: FloatArray, x1m: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Target moments of ``y_{t+1}`` for steps ``ts``, given ``Cov(x1_{t+1})`` and its mean.
+
+        ``x1 = q - dt/2 qd`` at ``t+1`` is fixed by the plant; the rest is chosen so that
+        ``x1_{t+2} = x1_{t+1} + dt qd_{t+1}`` gets its desired mean and covariance (two-step
+        target), which corrects any deviation of ``x1`` in the next step. The last step has
+        no ``t+2`` and takes the desired velocity moments.
+        """
+        d, dt, n = self.d, self.dt, self.n
+        blk = self.sig[ts + 1]
+        vv, qv = blk[:, d:, d:], blk[:, :d, d:]
+        two = (ts + 2 < n)[:, None, None]
+        nxt = np.minimum(ts + 2, n - 1)
+        c_two = (self.d11[nxt] - a11) / (2 * dt) + 0.5 * (qv - np.swapaxes(qv, 1, 2))
+        c = np.where(two, c_two, qv)
+        ct = np.swapaxes(c, 1, 2)
+        vqq = np.where(
+            two,
+            0.5 * (a11 + self.d11[nxt]) - 0.25 * dt * dt * vv,
+            a11 + 0.5 * dt * (c + ct) - 0.25 * dt * dt * vv,
+        )
+        vm = np.where(two[:, :, 0], (self.nmu[nxt] - x1m) / dt, self.mu[ts + 1, d:])
+        tgt = np.concatenate(
+            [np.concatenate([vqq, c], axis=2), np.concatenate([ct, vv], axis=2)], axis=1
+        )
+        return symmetrize(tgt), np.concatenate([x1m + 0.5 * dt * vm, vm], axis=1)
+
+
+def _predicted_path(
+    plan: _Plan, g_ref: FloatArray, w_ref: FloatArray | None, w_fix: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The design for all steps at once, assuming each step reaches its target.
+
+    Without sensor delay a step that reaches its target leaves ``Cov(x1_{t+2})`` at the desired
+    value, so from step 2 on every target is known in closed form; this batches the design
+    over steps. Returns the predicted covariances and means ``(n, .)``, gains, feed-forward,
+    noise, and the steps where the prediction may not hold (rank-deficient or unreachable),
+    which the caller designs one by one.
+    """
+    n, d, s = plan.n, plan.d, plan.s
+    ts = np.arange(n - 1)
+    a11 = plan.d11[np.minimum(ts + 1, n - 1)].copy()
+    a11[0] = plan.jm @ plan.sig[0] @ plan.jm.T
+    x1m = plan.nmu[ts + 1].copy()
+    x1m[0] = plan.jm @ plan.mu[0]
+    tgt, tmean = plan.targets(ts, a11, x1m)
+    cov = np.concatenate([plan.sig[:1], tgt], axis=0)
+    mean = np.concatenate([plan.mu[:1], tmean], axis=0)
+    st, mt = cov[:-1], mean[:-1]
+    flag = np.zeros(n - 1, dtype=bool)
+    try:
+        lf = np.asarray(np.linalg.cholesky(st), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        bad = np.linalg.eigvalsh(st)[:, 0] <= 0
+        flag |= bad
+        lf = np.asarray(
+            np.linalg.cholesky(np.where(bad[:, None, None], np.eye(s), st)), dtype=np.float64
+        )
+    diag = np.diagonal(lf, axis1=1, axis2=2) / plan.std  # Cholesky of the scaled covariance
+    flag |= np.min(diag**2 / np.maximum(np.max(diag**2, axis=1, keepdims=True), 1e-300), 1) < 1e-10
+    p12 = plan.nmat @ tgt @ plan.v.T
+    p22 = plan.v @ tgt @ plan.v.T
+    j = plan.jm[None] @ lf  # (n-1, D, 2D)
+    q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
+    r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
+    x = _tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
+    gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
+    q2 = q[:, :, d:]
+    total = symmetrize(p22 - np.swapaxes(x, 1, 2) @ x)
+    tol = 1e-9 * np.abs(np.trace(p22, axis1=1, axis2=2))
+    w_use = w_fix if w_fix is not None else w_ref
+    assert w_use is not None
+    eg, ug = np.linalg.eigh(symmetrize(total - w_use))
+    if w_fix is not None:
+        flag |= eg[:, 0] < -tol
+    y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+    us, _, vt = np.linalg.svd(np.swapaxes(y0, 1, 2) @ ((g_ref @ lf) @ q2))
+    y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
+    h = gpar + y @ np.swapaxes(q2, 1, 2)
+    if w_fix is None:
+        # where the feedback Gram matrix needed no clipping, the noise is the reference itself
+        noise = np.array(w_use)
+        cut = np.flatnonzero(eg[:, 0] < 0)
+        if cut.size:
+            ew, vw = np.linalg.eigh(symmetrize(total[cut] - y[cut] @ np.swapaxes(y[cut], 1, 2)))
+            flag[cut] |= ew[:, 0] < -tol[cut]
+            noise[cut] = (vw * np.maximum(ew, 0.0)[:, None, :]) @ np.swapaxes(vw, 1, 2)
+    else:
+        noise = w_fix
+    g = np.swapaxes(_tri_solve(lf, np.swapaxes(h, 1, 2), transpose=True), 1, 2)
+    gain = g - plan.vad[None]
+    ff = tmean @ plan.v.T - np.einsum("tij,tj->ti", g, mt)
+    return cov, mean, gain, ff, noise, flag
+
+
+def _design_step(
+    plan: _Plan,
+    t: int,
+    m: FloatArray,
+    p: FloatArray,
+    e: FloatArray,
+    g_ref: FloatArray,
+    w_ref: FloatArray | None,
+    w_fix: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One step of the design from the actual moments ``m``, ``Cov(y_hat) = p``, error ``e``.
+
+    Coordinates ``x1 = N y`` (not actuated this step) and ``x2 = V y`` (``V Bd = I``). With
+    ``G = V Ad + K`` and ``g = G Z`` (``Z Z^T = p``, on its support) the closed loop gives
+    ``Cov(x1', x2') = J p G^T + J e (V Ad)^T`` and
+    ``Cov(x2') = G p G^T + V Ad e (V Ad)^T + Sigma_u / dt``. The first target is linear and
+    fixes the part of ``g`` in the row space of ``J Z``; the second fixes the Gram matrix of
+    the orthogonal part (less the noise), whose rotation is chosen nearest (orthogonal
+    Procrustes) to the reference map. Returns ``K_t``, ``k_t`` and ``Sigma_u,t / dt``.
+    """
+    d, s = plan.d, plan.s
+    st = p + e
+    tgt, tmean = plan.targets(np.array([t]), (plan.jm @ st @ plan.jm.T)[None], (plan.jm @ m)[None])
+    p12 = plan.nmat @ tgt[0] @ plan.v.T
+    p22 = plan.v @ tgt[0] @ plan.v.T
+    if e.any():
+        p12 = p12 - plan.jm @ e @ plan.vad.T
+        p22 = p22 - plan.vad @ e @ plan.vad.T
+    # rank decisions in units of each component's scale (positions and velocities differ)
+    dsc = plan.std
+    lam, u = np.linalg.eigh(p / np.outer(dsc, dsc))
+    live = lam > plan.floor + 1e-12 * max(float(lam[-1]), 0.0)
+    ul, sq = u[:, live], np.sqrt(lam[live])
+    zl = dsc[:, None] * (ul * sq)  # a factor of p on its support, (2D, r)
+    if zl.shape[1]:
+        uj, sj, vjh = np.linalg.svd(plan.jm @ zl)
+        rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
+        hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
+        nq = vjh[rank:].T  # the free directions, (r, k)
+    else:
+        hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
+    total = symmetrize(p22 - hpar @ hpar.T)
+    gram = symmetrize(total - (w_ref[t] if w_fix is None else w_fix[t]))  # type: ignore[index]
+    h = hpar
+    k = nq.shape[1]
+    if k:
+        eg, ug = np.linalg.eigh(gram)
+        keep = min(k, d)
+        y0 = np.zeros((d, k))
+        y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
+        a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
+        h = hpar + (y0 @ (a @ bh)) @ nq.T
+    if w_fix is None:
+        ew, vw = np.linalg.eigh(symmetrize(p22 - h @ h.T))
+        w = (vw * np.maximum(ew, 0.0)) @ vw.T
+    else:
+        w = w_fix[t]
+    g = ((h / sq) @ ul.T) / dsc if zl.shape[1] else np.zeros((d, s))  # G Z = g
+    return g - plan.vad, plan.v @ tmean[0] - g @ m, w
 
 
 def _design_discrete(
@@ -205,113 +371,57 @@ def _design_discrete(
 
     ``g_ref (n-1, D, 2D)`` is the reference map (the distribution's one-step conditional,
     ``V F``) that fixes the free rotation; ``w_ref`` the reference noise ``Sigma_u / dt`` of
-    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps.
+    the derived design, ``w_fix`` a given one. ``delay`` is the sensor delay in steps. Without
+    delay the batched prediction is used wherever it holds, and the steps around any step it
+    cannot predict are designed one by one.
     """
-    n, d = dist.n_steps, dist.n_dofs
-    s = 2 * d
-    dt = float(dist.t[1] - dist.t[0])
-    ad, bd = discrete_matrices(d, dt)
-    v = np.linalg.pinv(bd)
-    nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])
-    jm = nmat @ ad  # x1' = J y: the part of the next state no control reaches
-    vad = v @ ad
-    sig, mu = dist.cov, dist.mean
-    d11 = nmat @ sig @ nmat.T  # (n, D, D) Cov(x1_t) desired
-    nmu = mu @ nmat.T
-    adbd = [np.linalg.matrix_power(ad, i) @ bd for i in range(delay + 1)]  # Ad^i Bd
-    scale = np.max(np.diagonal(sig, axis1=1, axis2=2), axis=0)  # per component
-    # variances below this are round-off of an exact zero (a deterministic start): no support
-    floor = 1e-14 * max(float(np.max(np.linalg.eigvalsh(sig)[:, -1])), 1e-300)
-    derived = w_fix is None
-
+    plan = _Plan(dist, delay)
+    n, d, s = plan.n, plan.d, plan.s
     gain = np.empty((n - 1, d, s))
     ff = np.empty((n - 1, d))
     noise = np.empty((n - 1, d, d))
     mean = np.empty((n, s))
     cov = np.empty((n, s, s))
-    missed = np.zeros(n, dtype=bool)
-    m = mu[0].copy()
-    p = symmetrize(sig[0].copy())  # Cov(y_hat_t): what the controller knows
+    mean[0], cov[0] = plan.mu[0], plan.sig[0]
+    pre = None if delay else _predicted_path(plan, g_ref, w_ref, w_fix)
+    m = plan.mu[0].copy()
+    p = symmetrize(plan.sig[0].copy())  # Cov(y_hat_t): what the controller knows
     e = np.zeros((s, s))  # Cov(y_t - y_hat_t): the noise of the last `delay` steps
-    mean[0], cov[0] = m, p
-    half = 0.5 * dt
+    synced = pre is not None
+    std = plan.std
+    ad, bd = plan.ad, plan.bd
     for t in range(n - 1):  # sequential: each design uses the moments actually reached
-        st = p + e
-        a11 = jm @ st @ jm.T  # Cov(x1_{t+1}), fixed by the plant
-        x1m = jm @ m
-        blk = sig[t + 1]
-        vv = blk[d:, d:]
-        if t + 2 < n:  # two-step target: x1_{t+2} = x1_{t+1} + dt qd_{t+1}
-            qv = blk[:d, d:]
-            c = (d11[t + 2] - a11) / (2 * dt) + 0.5 * (qv - qv.T)
-            vqq = 0.5 * (a11 + d11[t + 2]) - 0.25 * dt * dt * vv
-            vm = (nmu[t + 2] - x1m) / dt
-        else:
-            c = blk[:d, d:]
-            vqq = a11 + half * (c + c.T) - 0.25 * dt * dt * vv
-            vm = mu[t + 1, d:]
-        tgt = np.block([[vqq, c], [c.T, vv]])
-        tmean = np.concatenate([x1m + half * vm, vm])
-        p12 = nmat @ tgt @ v.T  # target Cov(x1', x2')
-        p22 = v @ tgt @ v.T  # target Cov(x2')
-        if delay:
-            p12 = p12 - jm @ e @ vad.T
-            p22 = p22 - vad @ e @ vad.T
-        lam, u = np.linalg.eigh(p)
-        live = lam > floor + 1e-12 * max(float(lam[-1]), 0.0)
-        ul, sq = u[:, live], np.sqrt(lam[live])
-        zl = ul * sq  # a factor of P restricted to its support, (2D, r)
-        r = zl.shape[1]
-        if r:
-            jr = jm @ zl
-            uj, sj, vjh = np.linalg.svd(jr)
-            rank = int(np.sum(sj > 1e-8 * sj[0] + 1e-300))
-            # g = G Z: the linear target fixes its part in the row space of J Z ...
-            hpar = ((vjh[:rank].T / sj[:rank]) @ (uj[:, :rank].T @ p12)).T
-            nq = vjh[rank:].T  # ... its orthogonal part is free: (r, k)
-        else:
-            hpar, nq = np.zeros((d, 0)), np.zeros((0, 0))
-        total = symmetrize(p22 - hpar @ hpar.T)
-        if derived:
-            assert w_ref is not None
-            gram, _ = _psd_part(symmetrize(total - w_ref[t]))
-        else:
-            gram = symmetrize(total - w_fix[t])  # type: ignore[index]
-        k = nq.shape[1]
-        h = hpar
-        if k:
-            eg, ug = np.linalg.eigh(gram)
-            keep = min(k, d)
-            y0 = np.zeros((d, k))
-            y0[:, :keep] = ug[:, -keep:] * np.sqrt(np.maximum(eg[-keep:], 0.0))
-            # the remaining rotation: nearest to the reference map (orthogonal Procrustes)
-            a, _, bh = np.linalg.svd(y0.T @ ((g_ref[t] @ zl) @ nq))
-            h = hpar + (y0 @ (a @ bh)) @ nq.T
-        if derived:
-            w, _ = _psd_part(symmetrize(p22 - h @ h.T))
-        else:
-            w = w_fix[t]  # type: ignore[index]
-        g = (h / sq) @ ul.T if r else np.zeros((d, s))
-        kt = g - vad
-        ft = v @ tmean - g @ m
+        if pre is not None and synced:
+            if not pre[5][t]:
+                gain[t], ff[t], noise[t] = pre[2][t], pre[3][t], pre[4][t]
+                cov[t + 1], mean[t + 1] = pre[0][t + 1], pre[1][t + 1]
+                continue
+            m, p = pre[1][t].copy(), pre[0][t].copy()
+        kt, ft, w = _design_step(plan, t, m, p, e, g_ref, w_ref, w_fix)
         mcl = ad + bd @ kt
         m = mcl @ m + bd @ ft
+        noise[t] = w
         if delay:
             p = mcl @ p @ mcl.T
             if t >= delay:
-                p += adbd[delay] @ noise[t - delay] @ adbd[delay].T
-            noise[t] = w
+                p += plan.adbd[delay] @ noise[t - delay] @ plan.adbd[delay].T
             e = np.zeros((s, s))
             for i in range(min(delay, t + 1)):
-                e += adbd[i] @ noise[t - i] @ adbd[i].T
+                e += plan.adbd[i] @ noise[t - i] @ plan.adbd[i].T
         else:
-            noise[t] = w
             p = mcl @ p @ mcl.T + bd @ w @ bd.T
         p = symmetrize(p)
         gain[t], ff[t] = kt, ft
         mean[t + 1], cov[t + 1] = m, p + e
-        dev = np.abs(np.diagonal(cov[t + 1]) - np.diagonal(blk)) / np.maximum(scale, 1e-300)
-        missed[t + 1] = bool(np.max(dev) > _MISS_TOL)
+        if pre is not None:  # back on the predicted path?
+            sc = np.sqrt(np.outer(plan.scale, plan.scale))
+            synced = bool(
+                np.max(np.abs(p - pre[0][t + 1]) / sc) < _SYNC_TOL
+                and np.max(np.abs(m - pre[1][t + 1]) / std) < _SYNC_TOL
+            )
+    var = np.diagonal(cov, axis1=1, axis2=2)
+    want = np.diagonal(plan.sig, axis1=1, axis2=2)
+    missed = np.max(np.abs(var - want) / plan.scale, axis=1) > _MISS_TOL
     return _Design(gain, ff, noise, mean, cov, missed)
 
 
@@ -361,17 +471,32 @@ def _warn_exploding(gain: FloatArray, dt: float, t: FloatArray) -> None:
 class FeedbackController:
     """Time-varying stochastic feedback controller ``u_t = K_t y_t + k_t + eps_u``.
 
-    Attributes
-    ----------
-    t : (n_steps,) uniform time grid.
-    K : (n_steps, D, 2D) gains ``[P_t, D_t]``.
-    k : (n_steps, D) feed-forward terms.
-    control_noise : (n_steps, D, D) ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
-    initial_mean, initial_cov : the desired state distribution at ``t[0]`` (for rollouts).
-    method : "discrete" or "continuous".
+    Construct it with :meth:`from_trajectory`. The control at the last step is never applied
+    by :func:`simulate` (there is no next step); it repeats the previous one.
 
-    The control at the last step is never applied by :func:`simulate` (there is no next step);
-    it repeats the previous one.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Uniform time grid in seconds.
+    K : numpy.ndarray, shape (n_steps, D, 2D)
+        Gains ``[P_t, D_t]``.
+    k : numpy.ndarray, shape (n_steps, D)
+        Feed-forward terms.
+    control_noise : numpy.ndarray, shape (n_steps, D, D)
+        ``Sigma_u,t``; the applied noise is ``N(0, Sigma_u,t / dt)``.
+    initial_mean : numpy.ndarray, shape (2D,)
+        The desired state mean at ``t[0]`` (for rollouts).
+    initial_cov : numpy.ndarray, shape (2D, 2D)
+        The desired state covariance at ``t[0]``.
+    method : str
+        "discrete" or "continuous".
+    sensor_delay : int, default 0
+        Steps by which the state reading arrives late; ``K`` and ``k`` then act on the
+        predicted state (see :class:`ControllerRunner`).
+
+    See Also
+    --------
+    ControllerRunner : The controller in a robot loop, with sensor delay.
 
     Examples
     --------
@@ -419,19 +544,54 @@ class FeedbackController:
 
         Parameters
         ----------
-        dist : TrajectoryDistribution on a uniform grid (unbatched). The discrete design needs
-            its ``cross_cov``; the continuous one its ``mean_dot`` and ``cov_dot`` (and uses
-            ``rate_cov`` when present).
-        control_noise : (D, D) PSD, or (n_steps, D, D), or None to derive it from the
-            distribution: ``Sigma_u dt = Bd^+ (Sigma_{t+1} - C^T Sigma_t^{-1} C) Bd^{+T}``,
-            projected onto the PSD cone.
-        method : "discrete" (default) or "continuous".
-        regularization : variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance added to
-            ``Sigma_t`` before inverting (default: the distribution's observation noise).
+        dist : TrajectoryDistribution
+            On a uniform grid, unbatched: a primitive's trajectory, conditioned (exactly or
+            softly), a product or a blend. The discrete design needs its ``cross_cov``; the
+            continuous one its ``mean_dot`` and ``cov_dot`` (and uses ``rate_cov`` if present).
+        control_noise : array_like, shape (D, D) or (n_steps, D, D), optional
+            The plant's noise ``Sigma_u`` (PSD); the gains compensate it. Default: derived from
+            the distribution (the residual of its one-step conditional, lowered where the
+            closed loop needs less).
+        method : {"discrete", "continuous"}, default "discrete"
+            The design (see the module documentation).
+        regularization : array_like, optional
+            Variances ``(2D,)``, a scalar or a ``(2D, 2D)`` covariance ``R`` added to
+            ``Sigma_t`` before inverting it: in the continuous design, where it bounds the
+            gains; in the discrete one only for the reference conditional, which shapes the
+            split between feedback and noise (its accuracy does not depend on it). Default:
+            the distribution's observation noise.
+        sensor_delay : int, default 0
+            Steps by which the state reading arrives late (>= 0, < ``n_steps``; discrete
+            design only). The controller predicts the current state from the late reading and
+            the commands since (:class:`ControllerRunner`); the design accounts for the noise
+            of the last ``sensor_delay`` steps, which the prediction cannot know.
 
         Returns
         -------
         FeedbackController
+            Gains, feed-forward and control noise for every step.
+
+        Raises
+        ------
+        TypeError
+            If ``dist`` is not a TrajectoryDistribution, or ``sensor_delay`` not an integer.
+        ValueError
+            A batched ``dist``, a non-uniform or too short grid, a missing ``cross_cov`` (or
+            derivatives, for the continuous design), a bad ``control_noise``,
+            ``regularization`` or ``sensor_delay``, or gains that are not finite.
+
+        Warns
+        -----
+        ReachabilityWarning
+            Where the closed loop is expected to miss the desired variance by more than 3 % of
+            its maximum (the message names the steps and the shortfall);
+            :class:`ControlNoiseWarning` when a given ``control_noise`` is the cause.
+        GainWarning
+            Where the continuous design's gains explode for the time step.
+
+        References
+        ----------
+        Paraschos et al., Humanoids 2013, Section III, eq. 16-23.
 
         Examples
         --------
@@ -441,6 +601,16 @@ class FeedbackController:
         >>> ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 101)))
         >>> ctl.K.shape, ctl.k.shape, ctl.control_noise.shape
         ((101, 1, 2), (101, 1), (101, 1, 1))
+
+        Conditioned exactly on the robot's state (zero start variance), read one step late:
+
+        >>> start = p.condition(0.0, position=[0.2], velocity=[0.0])
+        >>> dist = start.trajectory(np.linspace(0, 1, 101))
+        >>> ctl = promp.FeedbackController.from_trajectory(dist, sensor_delay=1)
+        >>> cl = promp.closed_loop_moments(ctl)
+        >>> var, want = (np.diagonal(c, axis1=1, axis2=2) for c in (cl.cov, dist.cov))
+        >>> bool(np.abs(var - want).max() < 0.01 * want.max())
+        True
         """
         if not isinstance(dist, TrajectoryDistribution):
             raise TypeError(f"`dist` must be a TrajectoryDistribution, got {type(dist).__name__}")
@@ -549,7 +719,27 @@ class FeedbackController:
     ) -> FloatArray:
         """The control ``u = K y + k`` (plus ``eps_u`` if ``noise``) for one state at ``step``.
 
-        For use inside a robot loop: ``state`` is ``(2D,)`` or a batch ``(n, 2D)``.
+        Parameters
+        ----------
+        step : int
+            Time index, ``0 <= step < n_steps``.
+        state : array_like, shape (2D,) or (n, 2D)
+            The state ``[q, qd]`` (with a sensor delay: the predicted state, see
+            :class:`ControllerRunner`).
+        rng : numpy.random.Generator, int or None
+            Source of the noise.
+        noise : bool, default False
+            Add ``eps_u ~ N(0, Sigma_u,t / dt)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,) or (n, D)
+            The desired accelerations.
+
+        Raises
+        ------
+        ValueError
+            A ``step`` out of range or a ``state`` of the wrong shape or not finite.
 
         Examples
         --------
@@ -563,18 +753,31 @@ class FeedbackController:
         >>> ctl.control(5, y, noise=True, rng=0).shape
         (1,)
         """
-        i = check_int(step, "step", low=0)
-        if i >= self.n_steps:
-            raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
-        y = check_array(state, "state", ndim=(1, 2))
-        if y.shape[-1] != 2 * self.n_dofs:
-            raise ValueError(
-                f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
-            )
-        u = y @ self.K[i].T + self.k[i]
+        kmat = self.K
+        if (
+            type(step) is int
+            and 0 <= step < kmat.shape[0]
+            and type(state) is np.ndarray
+            and state.dtype == np.float64
+            and state.shape == (kmat.shape[2],)
+        ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
+            i, y = step, state
+            u = kmat[i] @ y + self.k[i]
+            if not math.isfinite(u.sum()):
+                check_array(state, "state")  # names the non-finite state
+        else:
+            i = check_int(step, "step", low=0)
+            if i >= self.n_steps:
+                raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
+            y = check_array(state, "state", ndim=(1, 2))
+            if y.shape[-1] != 2 * self.n_dofs:
+                raise ValueError(
+                    f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
+                )
+            u = y @ kmat[i].T + self.k[i]
         if noise:
             gen = check_rng(rng)
-            fac = np.linalg.cholesky(self.control_noise[i] / self.dt + 1e-300 * np.eye(self.n_dofs))
+            fac = _noise_factors(self.control_noise[i][None], self.dt)[0]
             u = u + gen.standard_normal(u.shape) @ fac.T
         return u
 
@@ -730,8 +933,14 @@ class ControllerRunner:
 class Rollouts:
     """Closed-loop simulation result.
 
-    ``states (n_rollouts, n_steps, 2D)``, ``controls (n_rollouts, n_steps - 1, D)`` (the
-    applied accelerations, noise included), ``t (n_steps,)``.
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    states : numpy.ndarray, shape (n_rollouts, n_steps, 2D)
+        The plant's states ``[q, qd]``.
+    controls : numpy.ndarray, shape (n_rollouts, n_steps - 1, D)
+        The applied accelerations, noise included.
     """
 
     t: FloatArray
@@ -761,17 +970,31 @@ def simulate(
 ) -> Rollouts:
     """Run the controller on the noisy double integrator, vectorised over rollouts.
 
+    With ``controller.sensor_delay = L`` the controller acts on its prediction of the state
+    from the reading of step ``t - L`` and its commands since (as :class:`ControllerRunner`).
+
     Parameters
     ----------
     controller : FeedbackController
-    n_rollouts : int >= 1
-    initial_state : (2D,) or (n_rollouts, 2D); default: samples of the desired distribution at
-        ``t[0]``.
-    rng : Generator, int seed or None.
+        The controller to run.
+    n_rollouts : int
+        Number of rollouts, >= 1.
+    initial_state : array_like, shape (2D,) or (n_rollouts, 2D), optional
+        Default: samples of the desired distribution at ``t[0]``.
+    rng : numpy.random.Generator, int or None
+        Source of the initial states and the noise.
 
     Returns
     -------
     Rollouts
+        States ``(n_rollouts, n_steps, 2D)`` and applied controls.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        A bad ``n_rollouts`` or ``initial_state``, or a loop that diverges.
 
     Examples
     --------
@@ -801,48 +1024,43 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    ad, bd = discrete_matrices(d, dt)
-    fac_t = np.swapaxes(_noise_factors(controller.control_noise[:-1], dt), -1, -2)  # (n-1, D, D)
-    delay = controller.sensor_delay
-    # Time-major storage, so each step writes contiguous rows; the noise is drawn step by step
-    # into one buffer (the same stream as one (n-1, n_rollouts, D) draw, without two more
-    # arrays of that size, whose page faults cost more than the arithmetic).
-    states = np.empty((n, nr, s))
-    controls = np.empty((n - 1, nr, d))
-    states[0] = y0
+    fac = _noise_factors(controller.control_noise[:-1], dt)  # (n-1, D, D), L L^T = Sigma_u/dt
     k_mat, k_ff = controller.K, controller.k
-    z = np.empty((nr, d))
-    if delay:
-        # The controller acts on its prediction y_hat_t from the reading of y_{t-delay} and
-        # the commands since: y_hat' = Ad y_hat + Bd u_cmd + Ad^delay Bd eps_{t-delay}.
-        late = np.linalg.matrix_power(ad, delay) @ bd
-        eps = np.empty((n - 1, nr, d))
-        yhat = np.array(y0)
-        cmd = np.empty((nr, d))
-    for i in range(n - 1):  # the recursion is sequential in time; rollouts are vectorised
-        u = controls[i]  # written in place: no temporaries per step
-        gen.standard_normal(out=z)
-        if delay:
-            np.matmul(yhat, k_mat[i].T, out=cmd)
-            cmd += k_ff[i]
-            np.matmul(z, fac_t[i], out=eps[i])
-            np.add(cmd, eps[i], out=u)
-            yhat = yhat @ ad.T + cmd @ bd.T
-            if i >= delay:
-                yhat += eps[i - delay] @ late.T
-        else:
-            np.matmul(states[i], k_mat[i].T, out=u)
+    delay = controller.sensor_delay
+    if not delay:
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            u: FloatArray = y @ k_mat[i].T
             u += k_ff[i]
-            u += z @ fac_t[i]
-        y = states[i + 1]
-        np.matmul(states[i], ad.T, out=y)
-        y += u @ bd.T
-    if not np.all(np.isfinite(states[-1])):  # non-finite values propagate to the last step
+            return u
+
+    else:
+        # The controller acts on its prediction from the reading of y_{t-delay} and its
+        # commands since (ControllerRunner's rule, batched over rollouts).
+        ad, bd = discrete_matrices(d, dt)
+        late: list[FloatArray] = []  # the last delay + 1 states, oldest first
+        cmds: list[FloatArray] = []  # the last `delay` commands, oldest first
+        pred = [np.array(y0)]  # before the first reading: from the initial state
+
+        def policy(i: int, y: FloatArray) -> FloatArray:
+            late.append(np.array(y))
+            del late[: -(delay + 1)]
+            if i >= delay:
+                yhat = late[0]
+                for u_old in cmds:
+                    yhat = yhat @ ad.T + u_old @ bd.T
+            else:
+                yhat = pred[0]
+            u: FloatArray = yhat @ k_mat[i].T + k_ff[i]
+            cmds.append(u)
+            del cmds[:-delay]
+            pred[0] = yhat @ ad.T + u @ bd.T
+            return u
+
+    run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen)
+    if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end
         raise ValueError(_DIVERGES.format(what="the states"))
-    states.setflags(write=False)
-    controls.setflags(write=False)
-    # (n_rollouts, n_steps, .) views of the time-major arrays: values as documented, no copy
-    return Rollouts(_ro(controller.t), np.swapaxes(states, 0, 1), np.swapaxes(controls, 0, 1))
+    return Rollouts(_ro(controller.t), run.states, run.applied)
 
 
 def _gram_factor(cols: FloatArray) -> FloatArray:
@@ -853,7 +1071,17 @@ def _gram_factor(cols: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class ClosedLoopMoments:
-    """Exact mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)`` of the closed loop."""
+    """Exact moments of the closed loop.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (n_steps,)
+        Times in seconds.
+    mean : numpy.ndarray, shape (n_steps, 2D)
+        State mean.
+    cov : numpy.ndarray, shape (n_steps, 2D, 2D)
+        State covariance (PSD, no negative variance).
+    """
 
     t: FloatArray
     mean: FloatArray
@@ -869,9 +1097,32 @@ def closed_loop_moments(
 ) -> ClosedLoopMoments:
     """Propagate the state distribution through the closed loop exactly (no Monte Carlo).
 
-    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``.
-    Comparing this with the desired distribution measures a design's bias free of sampling
-    noise.
+    ``mu' = (Ad + Bd K) mu + Bd k``, ``S' = (Ad + Bd K) S (Ad + Bd K)^T + Bd (Sigma_u / dt) Bd^T``,
+    in square-root form (every covariance is a Gram matrix, so no variance is negative). With a
+    sensor delay the controller's prediction and its error (the noise of the last steps) are
+    propagated separately. Comparing this with the desired distribution measures a design's
+    bias free of sampling noise.
+
+    Parameters
+    ----------
+    controller : FeedbackController
+        The controller.
+    initial_mean : array_like, shape (2D,), optional
+        Default: the controller's ``initial_mean``.
+    initial_cov : array_like, shape (2D, 2D), optional
+        Default: the controller's ``initial_cov``.
+
+    Returns
+    -------
+    ClosedLoopMoments
+        Mean ``(n_steps, 2D)`` and covariance ``(n_steps, 2D, 2D)``.
+
+    Raises
+    ------
+    TypeError
+        If ``controller`` is not a FeedbackController.
+    ValueError
+        Bad initial moments, or a loop that diverges.
 
     Examples
     --------

@@ -16,14 +16,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from promp._validation import check_int, check_rng, check_scalar
-from promp.datasets._optimal_control import (
+from promp.datasets._arguments import (
     check_grid,
     check_noise,
     check_position,
     check_stds,
     check_via_points,
-    optimal_control_demos,
 )
+from promp.datasets._optimal_control import optimal_control_demos
 from promp.demonstrations import Demonstrations
 
 __all__ = ["via_point_demos"]
@@ -68,6 +68,7 @@ def via_point_demos(
     duration, dt : float
         Horizon and time step in seconds; ``duration`` must be a whole number of steps.
     n_dofs : int, default 1
+        Number of degrees of freedom.
     start : float or array (n_dofs,), default 0.0
         Mean initial position; the initial velocity has mean 0.
     start_std, start_velocity_std : float or array (n_dofs,), default 0.0

@@ -136,8 +136,9 @@ def double_integrator_step_equivalent(
     Returns
     -------
     Ad : ndarray, shape (2 D, 2 D)
+        The state transition of one control period.
     Bd : ndarray, shape (2 D, D)
-        ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
+        The input matrix: ``y' = Ad y + Bd u`` for states ``y = [q, qd]``.
 
     Raises
     ------
@@ -494,7 +495,8 @@ class ArmSimulator:
         Returns
         -------
         ArmRun
-            The states, accelerations and torques of the run.
+            The states at the control instants, the policy's and the commanded accelerations
+            and the torques.
 
         Raises
         ------
