@@ -33,8 +33,10 @@ from promp.experiments.common import (
 )
 from promp.experiments.rhythmic import (
     NOMINAL_COEFFICIENTS,
+    RhythmicDMP,
     estimate_phase,
     fourier_template,
+    period_to_period_std,
     sample_with_timing,
 )
 
@@ -66,7 +68,9 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
         "estimated.std_ratio",
         "linear.std_ratio",
         "true_phase.std_ratio",
-        "dmp.std_ratio",
+        "promp_closed_loop.std_ratio",
+        "rhythmic_dmp.std_ratio",
+        "demos.period_to_period_std",
         "phase.speed_error",
         "phase.offset_rmse",
     ),
@@ -121,21 +125,39 @@ def test_metrics_json_layout_is_documented(
 ) -> None:
     assert set(metrics) == set(reproduce.TOP_LEVEL_DOCS)
     assert metrics["quick"] is True and metrics["seed"] == 0
-    report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
+    keys_md = (quick_run[1] / "metrics.md").read_text(encoding="utf-8")
     for key in reproduce.TOP_LEVEL_DOCS:
-        assert f"`{key}`" in report
+        assert f"`{key}`" in keys_md
     for name, exp in metrics["experiments"].items():
         assert exp["status"] in ("ok", "not available", "failed")
         if exp["status"] != "ok":
             continue
-        # every metric key is documented, in metric_docs and in the report
+        # every metric key is documented, in metric_docs and in metrics.md
         assert set(exp["metrics"]) <= set(exp["metric_docs"]), name
-        section = report.split(f"`experiments.{name}.metrics`")[1]
+        section = keys_md.split(f"`experiments.{name}.metrics`")[1]
         for key in exp["metrics"]:
             assert f"`{key}`" in section, (name, key)
         for claim in exp["claims"]:
-            assert set(claim) == {"text", "measured", "held", "note"}
+            assert set(claim) == {"text", "measured", "held", "note", "reason"}
             assert isinstance(claim["held"], bool)
+            # a claim that did not hold says why in one line; one that held has no reason
+            assert not (claim["held"] and claim["reason"]), claim["text"]
+
+
+def test_report_is_small_and_opens_with_the_verdicts(
+    quick_run: tuple[int, Path], metrics: dict[str, Any]
+) -> None:
+    report = (quick_run[1] / "report.md").read_text(encoding="utf-8")
+    assert len(report.encode("utf-8")) <= 40_000
+    claims = [c for e in metrics["experiments"].values() for c in e.get("claims", [])]
+    held = sum(c["held"] for c in claims)
+    head = report.split("## Summary")[0]
+    assert f"**{held} of {len(claims)} claims held.**" in head.splitlines()[2]
+    for c in claims:
+        if not c["held"]:
+            assert c["text"] in head
+            if c["reason"]:
+                assert c["reason"] in head
 
 
 @pytest.mark.parametrize("name", MINE)
@@ -197,10 +219,53 @@ def test_claims_agree_with_their_numbers(metrics: dict[str, Any]) -> None:
     tg = metrics["experiments"]["targets"]
     lost = next(c for c in tg["claims"] if "similarity" in c["text"])
     mt = tg["metrics"]
-    assert lost["held"] == (
-        mt["dmp.shape_rmse_rel_in_range"] >= 0.05
-        and mt["dmp.shape_rmse_rel_in_range"] > 2 * mt["promp.shape_rmse_rel_in_range"]
+    sweep = mt["via_gain_sweep"]
+    assert [r["gain"] for r in sweep] == [0.0, 0.5, 1.0]
+    assert lost["held"] == all(
+        r["dmp_shape_rmse_rel"] >= 0.05 and r["dmp_shape_rmse_rel"] > 2 * r["promp_shape_rmse_rel"]
+        for r in sweep
     )
+    # the via-point effort claim is judged at matched accuracy
+    effort = next(
+        c
+        for c in vp["claims"]
+        if "non-relevant areas, at matched accuracy" in c["text"]
+        and "discrete design, demos'" in c["text"]
+    )
+    assert effort["held"] == (
+        m["matched_accuracy.dmp_effort_away"] > m["matched_accuracy.promp_effort_away"]
+    )
+    # and the blending claim in the fixed windows at the default width
+    cb = metrics["experiments"]["combination"]
+    blend = next(c for c in cb["claims"] if c["text"].startswith("Fig 3c"))
+    row = next(r for r in cb["metrics"]["blend_width_sweep"] if r["width"] == 0.025)
+    assert blend["held"] == row["held"]
+    assert cb["parameters"]["blend_windows"] == [[0.0, 0.4], [0.6, 1.0]]
+
+
+def test_matched_accuracy_equalises_the_errors(metrics: dict[str, Any]) -> None:
+    m = metrics["experiments"]["viapoint"]["metrics"]
+    for p in ("matched_accuracy.", "matched_accuracy.promp_continuous."):
+        assert m[p + "dmp_via_rms_error"] == pytest.approx(m[p + "promp_via_rms_error"], rel=1e-4)
+        assert 25.0 < m[p + "dmp_alpha_z"] < 200.0  # stiffer than the default gain
+    # the DMP's exact effort at that gain lies between the sweep's neighbours (monotone in alpha_z)
+    az = m["matched_accuracy.dmp_alpha_z"]
+    lo = max(a for a in (12.5, 25.0, 50.0, 100.0) if a <= az)
+    hi = min(a for a in (12.5, 25.0, 50.0, 100.0) if a >= az)
+    e = m["matched_accuracy.dmp_effort_away"]
+    assert m[f"dmp_sweep.alpha_z{lo:g}.effort_away_exact"] <= e
+    assert e <= m[f"dmp_sweep.alpha_z{hi:g}.effort_away_exact"]
+
+
+def test_blend_width_sweep_has_the_verdict_per_width(metrics: dict[str, Any]) -> None:
+    sweep = metrics["experiments"]["combination"]["metrics"]["blend_width_sweep"]
+    assert len(sweep) >= 3
+    for r in sweep:
+        assert set(r) == {"width", "before_to_first", "after_to_second", "held"}
+        assert r["held"] == (r["before_to_first"] <= 0.1 and r["after_to_second"] <= 0.1)
+    # wider sigmoids leave more of the inactive primitive in the fixed windows
+    before = [r["before_to_first"] for r in sorted(sweep, key=lambda r: r["width"])]
+    assert before == sorted(before)
 
 
 def test_missing_and_failing_experiments_are_reported(
@@ -448,3 +513,99 @@ def test_sample_with_timing_shifts_time() -> None:
     assert q[:, :, 0].std(axis=0).max() > 0.01  # the timing spread makes the samples differ
     with pytest.raises(ValueError, match="`n_samples` must be >= 1"):
         sample_with_timing(p, t, np.zeros(2), 0, rng=np.random.default_rng(0))
+
+
+# ----------------------------------------------------------------------------- rhythmic
+
+
+def test_period_to_period_std_matches_explicit_loops() -> None:
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(3, 350))
+    n = 100
+    total = []
+    for r in range(3):  # brute force: every trajectory, every time within the period
+        for j in range(n):
+            vals = [q[r, p * n + j] for p in range(3)]
+            total.append(np.std(vals, ddof=1))
+    assert period_to_period_std(q, n) == pytest.approx(np.mean(total), rel=1e-12)
+    with pytest.raises(ValueError, match="at least two periods"):
+        period_to_period_std(q, 200)
+    with pytest.raises(ValueError, match="steps_per_period"):
+        period_to_period_std(q, 0)
+
+
+def test_rhythmic_dmp_reproduces_its_demonstration_without_noise() -> None:
+    t = np.arange(301) * 0.01
+    y = (np.sin(2 * np.pi * t) + 0.3 * np.cos(4 * np.pi * t))[:, None]
+    yd = (2 * np.pi * np.cos(2 * np.pi * t) - 1.2 * np.pi * np.sin(4 * np.pi * t))[:, None]
+    dmp = RhythmicDMP.fit(t, y, yd, period=1.0, n_basis=25)
+    assert dmp.stiffness == pytest.approx(25.0 * 6.25) and dmp.damping == pytest.approx(25.0)
+    # the forcing term is the least-squares fit of tau^2 ydd - alpha (beta (g - y) - tau yd)
+    ydd = np.gradient(yd, t, axis=0)
+    target = ydd - 156.25 * (y.mean() - y) + 25.0 * yd
+    phi = promp.VonMisesBasis(25)(t)
+    w_ref = np.linalg.lstsq(phi, target, rcond=None)[0]
+    assert_allclose(dmp.forcing(t), phi @ w_ref, atol=1e-4 * np.abs(target).max())
+    ctl = dmp.controller(t, initial_mean=[y[0, 0], yd[0, 0]], initial_cov=np.zeros((2, 2)))
+    mom = promp.closed_loop_moments(ctl)
+    assert np.max(np.abs(mom.mean[:, 0] - y[:, 0])) < 0.02
+    assert np.max(mom.cov) < 1e-20  # no noise, exact start: a deterministic policy
+    # with noise, the exact std is that of Monte-Carlo rollouts
+    noisy = dmp.controller(
+        t, initial_mean=[y[0, 0], yd[0, 0]], initial_cov=np.zeros((2, 2)), control_noise=2.0
+    )
+    std = np.sqrt(promp.closed_loop_moments(noisy).cov[:, 0, 0])
+    mc = promp.simulate(noisy, 4000, rng=1).states[:, :, 0].std(axis=0, ddof=1)
+    assert_allclose(mc[50:], std[50:], rtol=0.08)
+    # periodic: after the transient every period repeats the last
+    assert np.max(np.abs(mom.mean[200:, 0] - mom.mean[100:201, 0])) < 1e-2
+
+
+def test_rhythmic_dmp_validation() -> None:
+    t = np.arange(101) * 0.01
+    y = np.sin(2 * np.pi * t)[:, None]
+    with pytest.raises(ValueError, match="period"):
+        RhythmicDMP.fit(t, y, y, period=0.0)
+    with pytest.raises(ValueError, match="positions"):
+        RhythmicDMP.fit(t, y[:-1], y[:-1], period=1.0)
+    with pytest.raises(ValueError, match="velocities"):
+        RhythmicDMP.fit(t, y, y[:-1], period=1.0)
+    with pytest.raises(ValueError, match="ridge"):
+        RhythmicDMP.fit(t, y, y, period=1.0, ridge=-1.0)
+    with pytest.raises(ValueError, match="alpha_z"):
+        RhythmicDMP.fit(t, y, y, period=1.0, alpha_z=0.0)
+    dmp = RhythmicDMP.fit(t, y, y, period=1.0)
+    with pytest.raises(ValueError, match="initial_mean"):
+        dmp.controller(t, initial_mean=[0.0], initial_cov=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="control_noise"):
+        dmp.controller(t, initial_mean=[0.0, 0.0], initial_cov=np.zeros((2, 2)), control_noise=-1.0)
+
+
+def test_rhythmic_demos_period_to_period_variability() -> None:
+    exact = rhythmic_demos(4, rng=2)
+    same = rhythmic_demos(4, rng=2, per_period_variability=0.0)
+    assert_array_equal(exact.positions[1], same.positions[1])
+    assert period_to_period_std(np.stack(exact.positions)[:, :, 0], 100) < 1e-12
+    d = rhythmic_demos(4, rng=2, per_period_variability=0.1, dt=0.0005)
+    q = np.stack(d.positions)[:, :, 0]
+    assert period_to_period_std(q[:, ::20], 100) > 0.01
+    # smooth, and the velocities are the derivative of the positions (central differences)
+    v = np.stack(d.velocities)[:, :, 0]
+    fd = np.gradient(q, d.times[0], axis=1)
+    assert np.max(np.abs(fd[:, 2:-2] - v[:, 2:-2])) < 1e-3 * np.max(np.abs(v))
+    with pytest.raises(ValueError, match="per_period_variability"):
+        rhythmic_demos(2, per_period_variability=-0.1)
+
+
+def test_sweeps_and_rhythmic_keys_in_metrics(metrics: dict[str, Any]) -> None:
+    rh = metrics["experiments"]["rhythmic"]
+    assert rh["parameters"]["per_period_variability"] > 0
+    assert rh["metrics"]["demos.period_to_period_std"] > 0
+    for key in ("promp_closed_loop.std_ratio", "rhythmic_dmp.std_ratio"):
+        assert math.isfinite(rh["metrics"][key])
+    tt = metrics["experiments"]["table_tennis"]
+    if tt["status"] == "ok":
+        m = tt["metrics"]
+        assert len(m["estimation_noise_sweep"]) >= 3
+        for k in ("promp.hit_only_error_mean", "dmp.hit_only_error_mean"):
+            assert k in m

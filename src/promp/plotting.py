@@ -47,11 +47,12 @@ def _names(dof_names: Sequence[str] | None, n_dofs: int) -> tuple[str, ...]:
 
 def band(
     ax: Any,
-    t: np.ndarray,
-    mean: np.ndarray,
-    std: np.ndarray,
+    t: ArrayLike,
+    mean: ArrayLike,
+    std: ArrayLike,
     color: str,
     label: str | None = None,
+    alpha: float = 0.25,
 ) -> None:
     """Draw a mean line and its +/- 2 std band on ``ax``.
 
@@ -59,24 +60,27 @@ def band(
     ----------
     ax : matplotlib.axes.Axes
         The axes to draw on.
-    t : numpy.ndarray, shape (n_steps,)
+    t : array_like, shape (n_steps,)
         Times in seconds.
-    mean : numpy.ndarray, shape (n_steps,)
+    mean : array_like, shape (n_steps,)
         The mean at each time.
-    std : numpy.ndarray, shape (n_steps,)
+    std : array_like, shape (n_steps,)
         The standard deviation at each time.
     color : str
         A matplotlib color.
     label : str, optional
         Legend label; the band is labelled ``"<label> ±2 std"`` and the line
         ``"<label> mean"``. None: no legend entries.
+    alpha : float, default 0.25
+        Opacity of the band.
     """
+    t, mean, std = (np.asarray(v, dtype=float) for v in (t, mean, std))
     ax.fill_between(
         t,
         mean - 2 * std,
         mean + 2 * std,
         color=color,
-        alpha=0.25,
+        alpha=alpha,
         lw=0,
         label=None if label is None else f"{label} ±2 std",
     )

@@ -31,12 +31,18 @@ T = TypeVar("T")
 class Claim:
     """One claim of the seed paper beside what we measured.
 
-    Attributes
+    Parameters
     ----------
-    text : the claim, quoted (or closely paraphrased) from the seed paper, with its location.
-    measured : the measured number(s), as text.
-    held : whether the claim held under the stated criterion.
-    note : the criterion, and the reason when it did not hold.
+    text : str
+        The claim, quoted (or closely paraphrased) from the seed paper, with its location.
+    measured : str
+        The measured number(s), as text.
+    held : bool
+        Whether the claim held under the stated criterion.
+    note : str
+        The criterion, and the reason when it did not hold.
+    reason : str
+        One line: why the claim did not hold (empty when it held); the report opens with it.
 
     Examples
     --------
@@ -48,6 +54,7 @@ class Claim:
     measured: str
     held: bool
     note: str = ""
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -365,26 +372,3 @@ def new_figure(nrows: int, ncols: int, *, figsize: tuple[float, float]) -> tuple
     fig = Figure(figsize=figsize, layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
     return fig, axes
-
-
-def band(
-    ax: Any,
-    t: ArrayLike,
-    mean: ArrayLike,
-    std: ArrayLike,
-    color: str,
-    label: str | None = None,
-    alpha: float = 0.25,
-) -> None:
-    """Mean line and a +/- 2 std band on ``ax``."""
-    tt, m, s = (np.asarray(v, dtype=float) for v in (t, mean, std))
-    ax.fill_between(
-        tt,
-        m - 2 * s,
-        m + 2 * s,
-        color=color,
-        alpha=alpha,
-        lw=0,
-        label=None if label is None else f"{label} ±2 std",
-    )
-    ax.plot(tt, m, color=color, lw=1.8, label=None if label is None else f"{label} mean")

@@ -231,6 +231,9 @@ class ArmRun:
         The applied joint torques averaged over each control period (N m), pushes excluded.
     dt : float
         The control period (s).
+    saturated : ndarray of bool, shape (n_steps,), optional
+        Whether a joint's torque was clipped at ``torque_limit`` in some physics step of each
+        control period (all False without limits).
     """
 
     t: FloatArray
@@ -239,6 +242,7 @@ class ArmRun:
     accelerations_commanded: FloatArray
     torques: FloatArray
     dt: float
+    saturated: NDArray[np.bool_] | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -275,6 +279,10 @@ class ArmSimulator:
     torque_limit : float or array_like, shape (n_dofs,), optional
         Symmetric torque limits (N m), > 0; torques are clipped to ``[-limit, limit]``. Clipping
         makes the realised acceleration differ from the commanded one.
+    inverse_model : mujoco.MjModel, optional
+        The model the inverse dynamics computes the torques with (same joints as ``model``);
+        default ``model`` itself. A perturbed copy (other masses and inertias) gives the
+        imperfect tracking of a real robot. It is copied.
     discrete_inverse : bool, default True
         Set ``mjENBL_INVDISCRETE`` for the inverse dynamics, so that the commanded acceleration
         is realised exactly by the discrete-time integrator. ``False`` gives MuJoCo's
@@ -306,6 +314,7 @@ class ArmSimulator:
         model: mujoco.MjModel | None = None,
         *,
         torque_limit: float | ArrayLike | None = None,
+        inverse_model: mujoco.MjModel | None = None,
         discrete_inverse: bool = True,
     ) -> None:
         mj = import_mujoco()
@@ -333,7 +342,19 @@ class ArmSimulator:
         self._model = copy.copy(model)
         # The inverse runs on its own copy: invdiscrete on or off as asked, and no constraints,
         # so that joint limits act only on the simulated arm (the controller does not know them).
-        self._inverse_model = copy.copy(model)
+        if inverse_model is not None and not isinstance(inverse_model, mj.MjModel):
+            raise TypeError(
+                f"`inverse_model` must be a mujoco.MjModel, got {type(inverse_model).__name__}"
+            )
+        if inverse_model is not None and (inverse_model.nv, inverse_model.nq) != (
+            model.nv,
+            model.nq,
+        ):
+            raise ValueError(
+                f"`inverse_model` must have the joints of `model` (nv={model.nv}), "
+                f"got nv={inverse_model.nv}"
+            )
+        self._inverse_model = copy.copy(model if inverse_model is None else inverse_model)
         inv_bit = int(mj.mjtEnableBit.mjENBL_INVDISCRETE)
         if discrete_inverse:
             self._inverse_model.opt.enableflags |= inv_bit
@@ -574,6 +595,7 @@ class ArmSimulator:
         states = np.empty((n_steps + 1, 2 * d))
         u_des = np.empty((n_steps, d))
         torques = np.empty((n_steps, d))
+        clipped = np.zeros(n_steps, dtype=bool)
         for k in range(n_steps):
             y = np.concatenate([data.qpos, data.qvel])
             states[k] = y
@@ -589,6 +611,7 @@ class ArmSimulator:
                 if i > 0 and not torque_hold:
                     tau = self._inverse(data.qpos, data.qvel, u_cmd * profile[i])
                 if lim is not None:
+                    clipped[k] |= bool(np.any(np.abs(tau) > lim))
                     tau = np.clip(tau, -lim, lim)
                 tau_sum += tau
                 data.qfrc_applied[:] = tau + push_frc[k * n_sub + i]
@@ -596,6 +619,7 @@ class ArmSimulator:
             torques[k] = tau_sum / n_sub
         states[n_steps] = np.concatenate([data.qpos, data.qvel])
         data.qfrc_applied[:] = 0.0
+        clipped.setflags(write=False)
 
         return ArmRun(
             t=_readonly(dt * np.arange(n_steps + 1)),
@@ -604,6 +628,7 @@ class ArmSimulator:
             accelerations_commanded=_readonly(u_des + noise),
             torques=_readonly(torques),
             dt=dt,
+            saturated=clipped,
         )
 
     def _check_pushes(self, push: Any) -> list[Push]:
