@@ -96,6 +96,11 @@ def clip_psd(a: FloatArray) -> FloatArray:
         return a
     except np.linalg.LinAlgError:
         pass
+    return project_psd(a)
+
+
+def project_psd(a: FloatArray) -> FloatArray:
+    """Nearest symmetric PSD matrices to symmetric ``a (..., m, m)``, always by ``eigh``."""
     w, v = np.linalg.eigh(a)
     return symmetrize((v * np.maximum(w, 0.0)[..., None, :]) @ np.swapaxes(v, -1, -2))
 

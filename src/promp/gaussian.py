@@ -22,6 +22,7 @@ from ._linalg import (
     cholesky_lower,
     clip_psd,
     eigvalsh_small,
+    project_psd,
     psd_factor,
     symmetrize,
     tri_solve_lower,
@@ -241,8 +242,7 @@ def condition_with_innovation(
     new_cov = 0.5 * (new_cov + new_cov.T)
     if ill:  # observations of what earlier exact ones (all but) pinned down: few digits survive,
         # so project onto the PSD cone (O(n^3), only then)
-        w, v = np.linalg.eigh(new_cov)
-        new_cov = symmetrize((v * np.maximum(w, 0.0)) @ v.T)
+        new_cov = project_psd(new_cov)
     return Gaussian(new_mean, new_cov), innov, s.diagonal().copy()
 
 

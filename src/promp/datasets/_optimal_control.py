@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from promp import plant
+from promp._linalg import psd_factor
 from promp.demonstrations import Demonstrations
 
 FloatArray = NDArray[np.float64]
@@ -97,12 +98,6 @@ def tracking_lqr(
     return gains, feedforward
 
 
-def _psd_sqrt(cov: FloatArray) -> FloatArray:
-    """``L`` with ``L L' = cov`` for a PSD (possibly singular) ``cov``."""
-    vals, vecs = np.linalg.eigh(cov)
-    return vecs * np.sqrt(np.clip(vals, 0.0, None))
-
-
 def optimal_control_demos(
     *,
     n_dofs: int,
@@ -154,7 +149,7 @@ def optimal_control_demos(
         return -x @ gains[k].T - ff[:, k]
 
     run = plant.simulate_policy(
-        policy, x0, n_steps, dt, noise_factor=_psd_sqrt(noise / dt), rng=rng
+        policy, x0, n_steps, dt, noise_factor=psd_factor(noise / dt, rank_tol=0.0), rng=rng
     )
     states, controls = run.states, run.controls
 

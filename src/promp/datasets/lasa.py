@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from promp._linalg import frozen_copy
 from promp._validation import check_array, check_scalar, check_times
 
 __all__ = ["LasaShape", "lasa_names", "load_lasa"]
@@ -244,9 +245,7 @@ def _require_dataset_dir() -> Path:
 
 def _frozen(arr: FloatArray) -> FloatArray:
     """A read-only view of a read-only copy: ``setflags(write=True)`` on it raises."""
-    base = np.array(arr, dtype=np.float64, order="C", copy=True)
-    base.flags.writeable = False
-    return base.view()
+    return frozen_copy(np.ascontiguousarray(arr)).view()
 
 
 def _field(demo: Any, field: str, where: str) -> Any:

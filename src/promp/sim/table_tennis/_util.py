@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import frozen_copy
 from promp._validation import check_array
 
 FloatArray = NDArray[np.float64]
@@ -14,9 +15,8 @@ IntArray = NDArray[np.int64]
 
 
 def _ro_any(a: NDArray[Any]) -> NDArray[Any]:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
+    """A read-only copy keeping the dtype (booleans and step indices)."""
+    return frozen_copy(a, None)
 
 
 def _vectors(x: ArrayLike, name: str, size: int = 3) -> FloatArray:
