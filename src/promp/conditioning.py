@@ -492,6 +492,11 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
 
 def _warn_implausible(innov: FloatArray, var: FloatArray, labels: Sequence[str]) -> None:
     m = var.shape[0]
+    sq = innov * innov
+    dev2 = sq if sq.ndim == 1 else np.maximum.reduce(sq.reshape(-1, m), 0)
+    # the cheap screen (squares, no division): nothing beyond PLAUSIBLE_STD, the usual case
+    if not np.logical_or.reduce(dev2 > (PLAUSIBLE_STD * PLAUSIBLE_STD * 0.9999999) * var):
+        return
     dev = np.abs(innov).reshape(-1, m).max(axis=0)
     z = np.zeros(m)  # zero variance: the solve decides (an exact contradiction or none)
     np.divide(dev, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)

@@ -30,6 +30,11 @@ from ._linalg import (
 
 FloatArray = NDArray[np.float64]
 
+# ufunc reductions, called directly on the small arrays of a via-point solve
+_sum, _max, _min = np.add.reduce, np.maximum.reduce, np.minimum.reduce
+_any, _all = np.logical_or.reduce, np.logical_and.reduce
+_NO_NULL = [np.zeros((m, 0)) for m in range(16)]  # shared, never written (empty)
+
 
 class Gaussian(NamedTuple):
     """A (possibly batched) Gaussian: ``mean (..., n)``, ``cov (n, n)``."""
@@ -67,9 +72,9 @@ def _robust_pinv_solve(
     m = s.shape[0]
     diag = s.diagonal()
     if ref is None:
-        ref = np.full(m, float(np.max(np.abs(diag))) if m else 0.0)
+        ref = np.full(m, float(_max(np.abs(diag))) if m else 0.0)
     live = diag > rcond * np.maximum(ref, 1e-300)
-    if m and live.all():  # the usual case: all rows observe something, S positive definite
+    if m and _all(live):  # the usual case: all rows observe something, S positive definite
         fast = _cholesky_solve(s, rhs, diag, ref, rcond)
         if fast is not None:
             return fast
@@ -129,18 +134,24 @@ def _cholesky_solve(
     path). The same LAPACK calls as that path (``potrf``, ``trtrs``, ``syevd``), made directly:
     for the few rows of a via-point the wrappers' overhead is most of the cost."""
     d = np.sqrt(diag)
-    ss = s / (d[:, None] * d)
+    dc = d[:, None]
+    ss = s / (dc * d)
     lf = cholesky_lower(ss)
-    if lf is None or np.abs(lf.diagonal()).min() ** 2 <= rcond:
+    if lf is None or float(_min(np.abs(lf.diagonal()))) ** 2 <= rcond:
         return None
-    rs = rhs / d[:, None]
-    root = tri_solve_lower(lf, rs)
-    x = tri_solve_lower(lf, root, transpose=True) / d[:, None]
-    with np.errstate(over="ignore", divide="ignore"):  # a loose row's huge ratio is fine
+    root = tri_solve_lower(lf, rhs / dc)
+    x = tri_solve_lower(lf, root, transpose=True)
+    x /= dc
+    # a loose row's huge ratio diag/ref is fine (inf); only then is the errstate needed
+    r_min, d_max = float(_min(ref)), float(_max(diag))
+    if r_min > 0.0 and d_max < 1e300 * r_min:
         rel = diag / ref
+    else:
+        with np.errstate(over="ignore", divide="ignore"):
+            rel = diag / ref
     # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i rel_i (m x m: cheap)
-    ill = bool(eigvalsh_small(ss)[0] * rel.min() < 1e-6)
-    return x, np.zeros((s.shape[0], 0)), root, ill
+    ill = bool(eigvalsh_small(ss)[0] * float(_min(rel)) < 1e-6)
+    return x, _NO_NULL[s.shape[0]] if s.shape[0] < 16 else np.zeros((s.shape[0], 0)), root, ill
 
 
 def condition(
@@ -210,24 +221,26 @@ def condition_with_innovation(
     ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
     hp = h @ ph
     s = hp + noise_cov
-    s = 0.5 * (s + s.T)
+    s += s.T  # (ufuncs buffer overlapping operands: the same as s + s.T)
+    s *= 0.5
     # An observation's variance is round-off when it is tiny against |h_i|^2 max(diag Sigma),
     # the prior's scale, not against other observations' noise (a loose via-point must not
     # make an exact one look singular); or when it breaks Cauchy-Schwarz, |Sigma h|^2 <=
     # lambda_max h Sigma h^T, as only the round-off left by earlier exact via-points does.
     # (Array methods and ufuncs only: this runs on every via-point, often with a few rows.)
-    top = float(np.abs(cov.diagonal()).max()) if cov.shape[0] else 0.0
-    ref = (h * h).sum(axis=1) * top
-    broken = (ph * ph).sum(axis=0) > 4.0 * cov.shape[0] * top * np.maximum(hp.diagonal(), 0.0)
-    if broken.any():
+    # (ufunc reductions called directly: the array methods add a Python layer per call)
+    top = float(_max(np.abs(cov.diagonal()))) if cov.shape[0] else 0.0
+    ref = _sum(h * h, 1) * top
+    broken = _sum(ph * ph, 0) > 4.0 * cov.shape[0] * top * np.maximum(hp.diagonal(), 0.0)
+    if _any(broken):
         ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma
     gain = gain_t.T  # (n, m)
     innov = y - mean @ h.T  # (..., m)
     if null.shape[1]:
         off = innov @ null  # components nothing can explain
-        tol = 1e-7 * (1.0 + np.max(np.abs(y)) + np.max(np.abs(mean @ h.T)))
-        if np.max(np.abs(off)) > tol:
+        tol = 1e-7 * (1.0 + _max(np.abs(y), None) + _max(np.abs(mean @ h.T), None))
+        if _max(np.abs(off), None) > tol:
             raise ConditioningError(
                 "exact observations are inconsistent: they contradict each other or ask for a "
                 "value where the distribution has zero variance; give them a std > 0"
@@ -239,11 +252,12 @@ def condition_with_innovation(
     # is PSD to round-off of Sigma even when the gain is huge (an expanded Joseph form is not).
     new_cov = root.T @ root
     np.subtract(cov, new_cov, out=new_cov)
-    new_cov = 0.5 * (new_cov + new_cov.T)
+    new_cov += new_cov.T  # (ufuncs buffer overlapping operands: the same as C + C^T)
+    new_cov *= 0.5
     if ill:  # observations of what earlier exact ones (all but) pinned down: few digits survive,
         # so project onto the PSD cone (O(n^3), only then)
         new_cov = project_psd(new_cov)
-    return Gaussian(new_mean, new_cov), innov, s.diagonal().copy()
+    return Gaussian(new_mean, new_cov), innov, s.diagonal()
 
 
 def precision_and_shift(
