@@ -74,7 +74,7 @@ def check_array(
             raise ValueError(f"`{name}` must have shape {want}, got {arr.shape}")
     if not allow_empty and arr.size == 0:
         raise ValueError(f"`{name}` must not be empty, got shape {arr.shape}")
-    if finite and not np.isfinite(arr).all():
+    if finite and not np.logical_and.reduce(np.isfinite(arr), None):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
         raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
     return arr
@@ -113,7 +113,9 @@ def check_scalar(
 
 def check_increasing(t: FloatArray, name: str) -> FloatArray:
     """Check a 1-D time array is strictly increasing."""
-    if t.size > 1 and not np.all(np.diff(t) > 0):
+    # t[1:] > t[:-1] is diff(t) > 0 for finite times (a difference of doubles is 0 only when
+    # they are equal), without diff's temporary and np.all's Python layer
+    if t.size > 1 and not np.logical_and.reduce(t[1:] > t[:-1], None):
         i = int(np.argmin(np.diff(t)))
         raise ValueError(
             f"`{name}` must be strictly increasing, got {name}[{i}]={float(t[i])!r} "

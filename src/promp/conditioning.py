@@ -132,11 +132,19 @@ def check_t(t: ArrayLike, basis: Basis, phase: Phase, name: str = "t") -> FloatA
     return within_movement(np.atleast_1d(check_array(t, name, ndim=(0, 1))), basis, phase, name)
 
 
-def within_movement(tt: FloatArray, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
-    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there)."""
+def within_movement(
+    tt: FloatArray, basis: Basis, phase: Phase, name: str = "t", *, increasing: bool = False
+) -> FloatArray:
+    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there).
+
+    ``increasing``: ``tt`` is known to be increasing (checked), so its ends are its range.
+    """
     if not basis.periodic:
         dur = phase.duration
-        lo, hi = float(tt.min()), float(tt.max())
+        if increasing:
+            lo, hi = float(tt[0]), float(tt[-1])
+        else:
+            lo, hi = float(tt.min()), float(tt.max())
         tol = 1e-9 * dur
         if lo < -tol or hi > dur + tol:
             raise ValueError(
@@ -209,6 +217,26 @@ def state_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArr
 
     b, db = _cached(("state", basis, phase, tt.shape[0], tt.tobytes()), make)
     return b, db
+
+
+def moment_features(basis: Basis, phase: Phase, tt: FloatArray) -> FloatArray:
+    """``[psi_t, dpsi_t, ddpsi_t, psi_{t+1}, dpsi_{t+1}]`` per step, ``(n_steps, 5, n_basis)``.
+
+    Time derivatives; the last step's ``t+1`` rows are zero. Rows 0-1 are ``B_t``, rows 1-2
+    ``dB_t/dt`` and rows 3-4 ``B_{t+1}``: the right-hand sides of all three per-step
+    contractions of the trajectory moments, for one batched product. Cached like
+    :func:`state_features`.
+    """
+
+    def make() -> tuple[FloatArray]:
+        p0, p1, p2 = features(basis, phase, tt, 2)
+        out = np.zeros((tt.shape[0], 5, p0.shape[1]))
+        out[:, 0], out[:, 1], out[:, 2] = p0, p1, p2
+        out[:-1, 3], out[:-1, 4] = p0[1:], p1[1:]
+        return (out,)
+
+    (r,) = _cached(("moments", basis, phase, tt.shape[0], tt.tobytes()), make)
+    return r
 
 
 # ------------------------------------------------------------------------- observation rows

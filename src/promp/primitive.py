@@ -385,7 +385,9 @@ class ProMP:
         >>> d.mean.shape, d.cov.shape, d.position_mean[0]
         ((4, 4), (4, 4, 4), array([1., 1.]))
         """
-        tt = freeze(conditioning.within_movement(check_times(t), self.basis, self._phase()))
+        tt = freeze(
+            conditioning.within_movement(check_times(t), self.basis, self._phase(), increasing=True)
+        )
         b, db = conditioning.state_features(self.basis, self._phase(), tt)  # (n, 2, K)
         n, d, k = tt.shape[0], self.n_dofs, self.n_basis
         s4 = self._cov4()
@@ -394,18 +396,26 @@ class ProMP:
             n, 2 * d * d, k
         )
 
-        def contract(left: FloatArray, right: FloatArray) -> FloatArray:
-            # (m, 2*D*D, K) x (m, 2, K) -> (m, 2D, 2D) in state order [a*D + d, b*D + e]
-            out = (left @ np.swapaxes(right, 1, 2)).reshape(-1, 2, d, d, 2)
-            return out.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
+        # all three per-step contractions in one batched product: (n, 2*D*D, K) x (n, K, 5)
+        # against [B_t; dB_t/dt; B_{t+1}] (rows 0-1, 1-2, 3-4 of the moment features)
+        r = conditioning.moment_features(self.basis, self._phase(), tt)
+        out = (t1 @ np.swapaxes(r, 1, 2)).reshape(n, 2, d, d, 5)
 
-        cov = contract(t1, b)
-        x = freeze(contract(t1, db))  # B S dB^T
+        def fold(o: FloatArray) -> FloatArray:
+            # (m, 2, D, D, 2) [a, d, e, b] -> (m, 2D, 2D) in state order [a*D + d, b*D + e]
+            return o.transpose(0, 1, 2, 4, 3).reshape(-1, 2 * d, 2 * d)
+
+        cov = fold(out[..., 0:2])
+        x = freeze(fold(out[..., 1:3]))  # B S dB^T
         cov_dot = x + x.transpose(0, 2, 1)
-        cross = contract(t1[:-1], b[1:]) if n > 1 else np.zeros((0, 2 * d, 2 * d))
+        cross = fold(out[:-1, ..., 3:5])
         m3 = self._mean3()
-        mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
-        mean_dot = np.einsum("tak,...dk->...tad", db, m3).reshape(mean.shape)
+        if self.batch_shape:
+            mean = np.einsum("tak,...dk->...tad", b, m3).reshape(self.batch_shape + (n, 2 * d))
+            mean_dot = np.einsum("tak,...dk->...tad", db, m3).reshape(mean.shape)
+        else:  # one product for both: rows 0-1 of the moment features are B, rows 1-2 dB/dt
+            mm = (r.reshape(5 * n, k) @ m3.T).reshape(n, 5, d)
+            mean, mean_dot = mm[:, 0:2].reshape(n, 2 * d), mm[:, 1:3].reshape(n, 2 * d)
         noise = None
         if self.observation_noise is not None:
             var = self.observation_noise**2
