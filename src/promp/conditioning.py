@@ -17,6 +17,7 @@ observations (:func:`linear_observations`) share one row builder, :func:`state_r
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import warnings
@@ -308,7 +309,8 @@ def via_point_observations(
     vps = tuple(check_sequence(via_points, "via_points"))
     ts: list[float] = []
     mats: list[NDArray[np.intp]] = []
-    ys, var, labels = [], [], []
+    ys, labels = [], []
+    var: list[FloatArray | None] = []
     batch: tuple[int, ...] = ()
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
@@ -333,6 +335,13 @@ def via_point_observations(
                 if batch and batch != tgt.shape[:1]:
                     raise ValueError("batched targets must share one batch size")
                 batch = tgt.shape[:1]
+            if std is _ZERO:  # exact (the shared zero of ViaPoint): no variances to build
+                mats.append(offset + idx)
+                ts.append(t)
+                ys.append(tgt)
+                var.append(None)
+                labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
+                continue
             sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
             if sd.ndim == 0:
                 sd = sd.reshape(1).repeat(idx.size)
@@ -357,10 +366,22 @@ def via_point_observations(
         value = ys[0]
     else:
         value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-    v = var[0] if one else np.concatenate(var)
-    noise = np.zeros((v.shape[0], v.shape[0]))
-    noise.flat[:: v.shape[0] + 1] = v
+    m = rows.shape[0]
+    if m <= 64 and all(v is None for v in var):  # all exact: a shared read-only zero matrix
+        noise = _zero_noise(m)
+    else:
+        v = np.concatenate(
+            [np.zeros(c.size) if s is None else s for s, c in zip(var, mats, strict=True)]
+        )
+        noise = np.zeros((m, m))
+        noise.flat[:: m + 1] = v
     return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
+
+
+@functools.lru_cache(maxsize=64)
+def _zero_noise(m: int) -> FloatArray:
+    """A read-only ``(m, m)`` zero matrix (the noise of exact via-points), shared."""
+    return freeze(np.zeros((m, m)))
 
 
 class _LazyLabels(Sequence[str]):
