@@ -657,7 +657,7 @@ class ProMP:
         ...                 weight_cov=np.eye(6), duration=1.0)
         >>> q = p.condition(0.5, position=[1.0], velocity=[0.0])
         >>> d = q.trajectory([0.5])
-        >>> np.round(d.mean, 9), np.round(d.position_std, 6)
+        >>> np.round(d.mean, 9) + 0.0, np.round(d.position_std, 6)  # + 0.0: no -0.
         (array([[1., 0.]]), array([[0.]]))
         >>> many = p.condition(0.5, position=np.array([[0.0], [1.0], [2.0]]), position_std=0.1)
         >>> many.weight_mean.shape, many.weight_cov.shape
