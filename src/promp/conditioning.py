@@ -17,6 +17,7 @@ observations (:func:`linear_observations`) share one row builder, :func:`state_r
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import warnings
@@ -132,11 +133,19 @@ def check_t(t: ArrayLike, basis: Basis, phase: Phase, name: str = "t") -> FloatA
     return within_movement(np.atleast_1d(check_array(t, name, ndim=(0, 1))), basis, phase, name)
 
 
-def within_movement(tt: FloatArray, basis: Basis, phase: Phase, name: str = "t") -> FloatArray:
-    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there)."""
+def within_movement(
+    tt: FloatArray, basis: Basis, phase: Phase, name: str = "t", *, increasing: bool = False
+) -> FloatArray:
+    """Checked times ``tt`` within ``[0, duration]`` for a stroke basis (clipped there).
+
+    ``increasing``: ``tt`` is known to be increasing (checked), so its ends are its range.
+    """
     if not basis.periodic:
         dur = phase.duration
-        lo, hi = float(tt.min()), float(tt.max())
+        if increasing:
+            lo, hi = float(tt[0]), float(tt[-1])
+        else:
+            lo, hi = float(tt.min()), float(tt.max())
         tol = 1e-9 * dur
         if lo < -tol or hi > dur + tol:
             raise ValueError(
@@ -211,6 +220,26 @@ def state_features(basis: Basis, phase: Phase, tt: FloatArray) -> tuple[FloatArr
     return b, db
 
 
+def moment_features(basis: Basis, phase: Phase, tt: FloatArray) -> FloatArray:
+    """``[psi_t, dpsi_t, ddpsi_t, psi_{t+1}, dpsi_{t+1}]`` per step, ``(n_steps, 5, n_basis)``.
+
+    Time derivatives; the last step's ``t+1`` rows are zero. Rows 0-1 are ``B_t``, rows 1-2
+    ``dB_t/dt`` and rows 3-4 ``B_{t+1}``: the right-hand sides of all three per-step
+    contractions of the trajectory moments, for one batched product. Cached like
+    :func:`state_features`.
+    """
+
+    def make() -> tuple[FloatArray]:
+        p0, p1, p2 = features(basis, phase, tt, 2)
+        out = np.zeros((tt.shape[0], 5, p0.shape[1]))
+        out[:, 0], out[:, 1], out[:, 2] = p0, p1, p2
+        out[:-1, 3], out[:-1, 4] = p0[1:], p1[1:]
+        return (out,)
+
+    (r,) = _cached(("moments", basis, phase, tt.shape[0], tt.tobytes()), make)
+    return r
+
+
 # ------------------------------------------------------------------------- observation rows
 class Observations(NamedTuple):
     """A linear-Gaussian observation ``value = rows @ w + e``, ``e ~ N(0, noise)``.
@@ -280,7 +309,8 @@ def via_point_observations(
     vps = tuple(check_sequence(via_points, "via_points"))
     ts: list[float] = []
     mats: list[NDArray[np.intp]] = []
-    ys, var, labels = [], [], []
+    ys, labels = [], []
+    var: list[FloatArray | None] = []
     batch: tuple[int, ...] = ()
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
@@ -305,6 +335,13 @@ def via_point_observations(
                 if batch and batch != tgt.shape[:1]:
                     raise ValueError("batched targets must share one batch size")
                 batch = tgt.shape[:1]
+            if std is _ZERO:  # exact (the shared zero of ViaPoint): no variances to build
+                mats.append(offset + idx)
+                ts.append(t)
+                ys.append(tgt)
+                var.append(None)
+                labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
+                continue
             sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
             if sd.ndim == 0:
                 sd = sd.reshape(1).repeat(idx.size)
@@ -329,10 +366,22 @@ def via_point_observations(
         value = ys[0]
     else:
         value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
-    v = var[0] if one else np.concatenate(var)
-    noise = np.zeros((v.shape[0], v.shape[0]))
-    noise.flat[:: v.shape[0] + 1] = v
+    m = rows.shape[0]
+    if m <= 64 and all(v is None for v in var):  # all exact: a shared read-only zero matrix
+        noise = _zero_noise(m)
+    else:
+        v = np.concatenate(
+            [np.zeros(c.size) if s is None else s for s, c in zip(var, mats, strict=True)]
+        )
+        noise = np.zeros((m, m))
+        noise.flat[:: m + 1] = v
     return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
+
+
+@functools.lru_cache(maxsize=64)
+def _zero_noise(m: int) -> FloatArray:
+    """A read-only ``(m, m)`` zero matrix (the noise of exact via-points), shared."""
+    return freeze(np.zeros((m, m)))
 
 
 class _LazyLabels(Sequence[str]):
@@ -492,6 +541,11 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
 
 def _warn_implausible(innov: FloatArray, var: FloatArray, labels: Sequence[str]) -> None:
     m = var.shape[0]
+    sq = innov * innov
+    dev2 = sq if sq.ndim == 1 else np.maximum.reduce(sq.reshape(-1, m), 0)
+    # the cheap screen (squares, no division): nothing beyond PLAUSIBLE_STD, the usual case
+    if not np.logical_or.reduce(dev2 > (PLAUSIBLE_STD * PLAUSIBLE_STD * 0.9999999) * var):
+        return
     dev = np.abs(innov).reshape(-1, m).max(axis=0)
     z = np.zeros(m)  # zero variance: the solve decides (an exact contradiction or none)
     np.divide(dev, np.sqrt(np.maximum(var, 0.0)), out=z, where=var > 0)
