@@ -719,9 +719,14 @@ class FeedbackController:
             and state.shape == (kmat.shape[2],)
         ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
             i, y = step, state
-            u = kmat[i] @ y + self.k[i]
+            with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
+                u = kmat[i] @ y + self.k[i]
             if not math.isfinite(u.sum()):
                 check_array(state, "state")  # names the non-finite state
+                raise ValueError(
+                    "the control for this `state` overflows: the state is far outside the "
+                    "distribution the controller was derived for"
+                )
         else:
             i = check_int(step, "step", low=0)
             if i >= self.n_steps:
@@ -731,7 +736,13 @@ class FeedbackController:
                 raise ValueError(
                     f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
                 )
-            u = y @ kmat[i].T + self.k[i]
+            with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
+                u = y @ kmat[i].T + self.k[i]
+            if not np.isfinite(u).all():
+                raise ValueError(
+                    "the control for this `state` overflows: the state is far outside the "
+                    "distribution the controller was derived for"
+                )
         if noise:
             gen = check_rng(rng)
             fac = psd_factor(self.control_noise[i][None] / self.dt, rank_tol=0.0)[0]
