@@ -31,9 +31,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
 from ._lazy import lazy_module
-from ._validation import check_array, check_scalar, check_sequence, check_times
 from .basis import Basis, check_basis
 from .conditioning import flush_tiny
+from .fitting import prepare_demos
 from .learning.statistics import DemoStatistics, demo_statistics
 from .learning.statistics import data_scale as _scale
 from .learning.statistics import flat as _flat
@@ -63,44 +63,17 @@ class Prepared:
 def prepare(
     demos: Sequence[ArrayLike], basis: Basis, times: Sequence[ArrayLike] | None, dt: float | None
 ) -> Prepared:
-    """Validate demonstrations and their times; sufficient statistics on shared phase grids."""
+    """Validate demonstrations and their times; sufficient statistics on shared phase grids.
+
+    The same preparation as :meth:`ProMP.fit` (:func:`promp.fitting.prepare_demos`).
+    """
     basis = check_basis(basis)
-    ys = [
-        check_array(y, f"demos[{i}]", ndim=2) for i, y in enumerate(check_sequence(demos, "demos"))
-    ]
-    d = ys[0].shape[1]
-    for i, y in enumerate(ys):
-        if y.shape[1] != d:
-            raise ValueError(f"`demos[{i}]` has {y.shape[1]} DoFs, expected {d} like demos[0]")
-    if (times is None) == (dt is None):
-        raise ValueError("give exactly one of `times` (one array per demo) or `dt`")
-    if dt is not None:
-        step = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
-        ts = [np.arange(y.shape[0]) * step for y in ys]
-    else:
-        tl = check_sequence(times, "times")
-        if len(tl) != len(ys):
-            raise ValueError(f"`times` must have {len(ys)} arrays (one per demo), got {len(tl)}")
-        ts = [check_times(t, f"times[{i}]") for i, t in enumerate(tl)]
-    for i, (t, y) in enumerate(zip(ts, ys, strict=True)):
-        if t.shape[0] != y.shape[0]:
-            raise ValueError(
-                f"`times[{i}]` has {t.shape[0]} entries but `demos[{i}]` has {y.shape[0]} steps"
-            )
-        if t.shape[0] < 2:
-            raise ValueError(f"`demos[{i}]` needs at least 2 steps, got {t.shape[0]}")
-    spans = np.array([t[-1] - t[0] for t in ts])
-    zs = [(t - t[0]) / (t[-1] - t[0]) for t in ts]
-    keys: dict[bytes, int] = {}
-    group = np.empty(len(ys), dtype=np.intp)
-    grids: list[FloatArray] = []
-    for i, z in enumerate(zs):  # one basis matrix per distinct grid, as ProMP.fit
-        key = np.round(z, 12).tobytes()
-        if key not in keys:
-            keys[key] = len(grids)
-            grids.append(flush_tiny(basis(z)))
-        group[i] = keys[key]
-    return Prepared(demo_statistics(grids, group, ys), spans, ys, zs)
+    prep = prepare_demos(demos, basis, times=times, dt=dt)
+    grids = [flush_tiny(basis(z)) for z in prep.grid_phases]
+    ys = list(prep.positions)
+    zs = [prep.grid_phases[g] for g in prep.group]
+    assert prep.durations is not None  # times or dt: every demo has a duration
+    return Prepared(demo_statistics(grids, prep.group, ys), prep.durations, ys, zs)
 
 
 # --------------------------------------------------------------------------- EM
