@@ -1054,7 +1054,8 @@ def _fit_mixture(args: argparse.Namespace, data: Demonstrations, basis: Any) -> 
         raise CLIError("--components needs --method em (a mixture is learned by EM)")
     if args.components > data.n_demos:
         raise CLIError(f"--components {args.components} exceeds the {data.n_demos} demonstrations")
-    assert data.times is not None
+    if data.times is None:  # _cmd_fit refuses files without times before it gets here
+        raise CLIError("--components needs sample times (a 't' column, --time-column or --dt)")
     mix = ProMPMixture.fit(
         list(data.demos),
         basis,
