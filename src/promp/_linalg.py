@@ -145,27 +145,18 @@ def solve_psd(a: FloatArray, b: FloatArray, what: str, remedy: str) -> FloatArra
     return tri_solve(c, tri_solve(c, b), transpose=True)
 
 
-def cholesky_lower(a: FloatArray) -> FloatArray | None:
-    """Lower Cholesky factor of one symmetric matrix by LAPACK ``potrf``, or None if not PD.
+def inverse_cholesky_lower(a: FloatArray) -> FloatArray | None:
+    """``L^-1`` for the lower Cholesky factor ``L`` of one small SPD matrix, or None if not PD.
 
-    The call scipy's ``cho_factor`` makes, without its wrapper (which costs more than the
-    factorisation for the few rows of a via-point). Only the lower triangle is meaningful.
+    LAPACK ``potrf`` then ``trtri``, called directly (scipy's ``cho_factor`` wrapper costs more
+    than the factorisation for the few rows of a via-point). Solves then are matrix products
+    with ``L^-1``, not ``trtrs``: OpenBLAS runs a triangular solve with a thin right-hand side
+    (a few rows, tens of columns) on all its threads, which costs milliseconds instead of
+    microseconds whenever another process holds a core (OpenBLAS issue #536). The upper
+    triangle of the result is zero.
     """
-    c, info = lapack.dpotrf(a, lower=1, clean=0)
-    return None if info != 0 else np.asarray(c)
-
-
-def tri_solve_lower(lf: FloatArray, b: FloatArray, *, transpose: bool = False) -> FloatArray:
-    """``L^-1 B`` (or ``L^-T B``) for one lower-triangular ``L`` by LAPACK ``trtrs``."""
-    x, info = lapack.dtrtrs(lf, b, lower=1, trans=1 if transpose else 0)
+    c, info = lapack.dpotrf(a, lower=1, clean=1)
     if info != 0:
-        raise np.linalg.LinAlgError(f"triangular solve failed (LAPACK info={info})")
-    return np.asarray(x)
-
-
-def eigvalsh_small(a: FloatArray) -> FloatArray:
-    """Ascending eigenvalues of one symmetric matrix (lower triangle) by LAPACK ``syevd``."""
-    w, _, info = lapack.dsyevd(a, compute_v=0, lower=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"eigenvalues did not converge (LAPACK info={info})")
-    return np.asarray(w)
+        return None
+    li, info = lapack.dtrtri(c, lower=1)
+    return None if info != 0 else np.asarray(li)

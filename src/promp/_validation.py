@@ -7,6 +7,7 @@ names the parameter, what was expected and what came.
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Sequence
 from typing import Any
@@ -47,6 +48,9 @@ def check_array(
 
     ``shape`` entries that are ``None`` are free.
     """
+    if type(x) is np.ndarray and x.dtype == np.float64:  # the usual case: one copy
+        arr = np.array(x, copy=True, order="C")
+        return _check_shape_finite(arr, name, ndim, shape, finite, allow_empty)
     if isinstance(x, (str, bytes, dict)) or x is None:
         raise TypeError(f"`{name}` must be an array of numbers, got {_describe(x)}")
     try:
@@ -61,6 +65,18 @@ def check_array(
         ) from None
     if is_complex:
         raise TypeError(f"`{name}` must be real, got complex values")
+    return _check_shape_finite(arr, name, ndim, shape, finite, allow_empty)
+
+
+def _check_shape_finite(
+    arr: FloatArray,
+    name: str,
+    ndim: int | tuple[int, ...] | None,
+    shape: tuple[int | None, ...] | None,
+    finite: bool,
+    allow_empty: bool,
+) -> FloatArray:
+    """The checks of :func:`check_array` after the conversion to a float64 copy ``arr``."""
     if ndim is not None:
         allowed = (ndim,) if isinstance(ndim, int) else ndim
         if arr.ndim not in allowed:
@@ -74,9 +90,12 @@ def check_array(
             raise ValueError(f"`{name}` must have shape {want}, got {arr.shape}")
     if not allow_empty and arr.size == 0:
         raise ValueError(f"`{name}` must not be empty, got shape {arr.shape}")
-    if finite and not np.logical_and.reduce(np.isfinite(arr), None):
+    # a finite sum means every entry is finite (an inf or NaN entry makes it inf or NaN); only
+    # an overflowing sum of finite entries needs the entry-wise test
+    if finite and not math.isfinite(np.add.reduce(arr, None)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
-        raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
+        if bad:
+            raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
     return arr
 
 
@@ -91,6 +110,10 @@ def check_scalar(
     integer: bool = False,
 ) -> Any:
     """Check a real (or integer) scalar lies in the given range; return it as float or int."""
+    if type(x) is float and not integer and low is None and high is None:  # the usual case
+        if not math.isfinite(x):
+            raise ValueError(f"`{name}` must be finite, got {x}")
+        return x
     if isinstance(x, bool) or not isinstance(x, (numbers.Real, np.generic)):
         kind = "an integer" if integer else "a real number"
         raise TypeError(f"`{name}` must be {kind}, got {type(x).__name__}")

@@ -305,18 +305,24 @@ def via_point_observations(
     state at its time; all go through :func:`state_rows` in one call.
     """
     if isinstance(via_points, ViaPoint):
-        via_points = [via_points]
-    vps = tuple(check_sequence(via_points, "via_points"))
+        vps: tuple[ViaPoint, ...] = (via_points,)
+    else:
+        vps = tuple(check_sequence(via_points, "via_points"))
     ts: list[float] = []
     mats: list[NDArray[np.intp]] = []
-    ys, labels = [], []
+    ys, labels, signature = [], [], []
     var: list[FloatArray | None] = []
+    exact = True
     batch: tuple[int, ...] = ()
     for i, vp in enumerate(vps):
         if not isinstance(vp, ViaPoint):
             raise TypeError(f"`via_points[{i}]` must be a ViaPoint, got {type(vp).__name__}")
-        t = _check_time(vp.t, basis, phase, f"via_points[{i}].t")
-        idx = dof_index(vp.dofs, n_dofs, dof_names, f"via_points[{i}].dofs")
+        t = _check_time(vp.t, basis, phase, i)
+        idx = (
+            _all_dofs(n_dofs)
+            if vp.dofs is None
+            else dof_index(vp.dofs, n_dofs, dof_names, f"via_points[{i}].dofs")
+        )
         for kind, offset, target, std in (
             ("position", 0, vp.position, vp.position_std),
             ("velocity", n_dofs, vp.velocity, vp.velocity_std),
@@ -335,12 +341,13 @@ def via_point_observations(
                 if batch and batch != tgt.shape[:1]:
                     raise ValueError("batched targets must share one batch size")
                 batch = tgt.shape[:1]
+            signature.append((t, offset, vp.dofs))
+            labels.append((i, vp.t, idx, kind))
             if std is _ZERO:  # exact (the shared zero of ViaPoint): no variances to build
                 mats.append(offset + idx)
                 ts.append(t)
                 ys.append(tgt)
                 var.append(None)
-                labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
                 continue
             sd = np.asarray(std)  # validated by ViaPoint: >= 0, finite, 0-d or 1-d
             if sd.ndim == 0:
@@ -354,12 +361,14 @@ def via_point_observations(
             ts.append(t)
             ys.append(tgt)
             var.append(sd * sd)
-            labels.append((f"via_points[{i}] at t={vp.t:g}, DoF ", idx, f" {kind}"))
+            exact = False
     if batch and batch_shape and batch != batch_shape:
         raise ValueError(
             f"batched targets ({batch[0]}) must match the primitive's batch ({batch_shape[0]})"
         )
-    key = ("via rows", basis, phase, n_dofs, tuple(ts), tuple(c.tobytes() for c in mats))
+    # rows depend on the times and the selected state components only (names resolved by
+    # dof_names, part of the key)
+    key = ("via rows", basis, phase, n_dofs, dof_names, tuple(signature))
     (rows,) = _cached(key, lambda: (_unit_rows(basis, phase, n_dofs, ts, mats),))
     one = len(ts) == 1
     if one and ys[0].ndim == len(batch) + 1:
@@ -367,7 +376,7 @@ def via_point_observations(
     else:
         value = np.concatenate([np.broadcast_to(y, batch + y.shape[-1:]) for y in ys], axis=-1)
     m = rows.shape[0]
-    if m <= 64 and all(v is None for v in var):  # all exact: a shared read-only zero matrix
+    if m <= 64 and exact:  # all exact: a shared read-only zero matrix
         noise = _zero_noise(m)
     else:
         v = np.concatenate(
@@ -379,6 +388,14 @@ def via_point_observations(
 
 
 @functools.lru_cache(maxsize=64)
+def _all_dofs(n_dofs: int) -> NDArray[np.intp]:
+    """A read-only ``arange(n_dofs)`` (the DoFs of a via-point without ``dofs``), shared."""
+    idx = np.arange(n_dofs, dtype=np.intp)
+    idx.setflags(write=False)
+    return idx
+
+
+@functools.lru_cache(maxsize=64)
 def _zero_noise(m: int) -> FloatArray:
     """A read-only ``(m, m)`` zero matrix (the noise of exact via-points), shared."""
     return freeze(np.zeros((m, m)))
@@ -387,15 +404,19 @@ def _zero_noise(m: int) -> FloatArray:
 class _LazyLabels(Sequence[str]):
     """Row names for messages, built only when a message needs one (not per call)."""
 
-    def __init__(self, parts: list[tuple[str, NDArray[np.intp], str]], names: Any) -> None:
+    def __init__(self, parts: list[tuple[int, float, NDArray[np.intp], str]], names: Any) -> None:
         self._parts, self._names = parts, names
 
     def __getitem__(self, i: Any) -> Any:
-        out = [f"{a}{_dof_label(j, self._names)}{b}" for a, idx, b in self._parts for j in idx]
+        out = [
+            f"via_points[{k}] at t={t:g}, DoF {_dof_label(j, self._names)} {kind}"
+            for k, t, idx, kind in self._parts
+            for j in idx
+        ]
         return out[i]
 
     def __len__(self) -> int:
-        return sum(idx.size for _, idx, _ in self._parts)
+        return sum(idx.size for _, _, idx, _ in self._parts)
 
 
 class _RowLabels(Sequence[str]):
@@ -413,14 +434,15 @@ class _RowLabels(Sequence[str]):
         return self._tt.shape[0] * self._n
 
 
-def _check_time(t: float, basis: Basis, phase: Phase, name: str) -> float:
-    """:func:`check_t` for one checked float, without arrays."""
+def _check_time(t: float, basis: Basis, phase: Phase, i: int) -> float:
+    """:func:`check_t` for the checked float time of ``via_points[i]``, without arrays."""
     if basis.periodic:
         return t
     dur = phase.duration
     if t < -1e-9 * dur or t > dur + 1e-9 * dur:
         raise ValueError(
-            f"`{name}` must lie within [0, duration={dur:g}] for a stroke basis, got range "
+            f"`via_points[{i}].t` must lie within [0, duration={dur:g}] for a stroke basis, got "
+            "range "
             f"[{t:g}, {t:g}]"
         )
     return min(max(t, 0.0), dur)

@@ -19,13 +19,11 @@ from numpy.typing import NDArray
 
 from ._lazy import lazy_module
 from ._linalg import (
-    cholesky_lower,
     clip_psd,
-    eigvalsh_small,
+    inverse_cholesky_lower,
     project_psd,
     psd_factor,
     symmetrize,
-    tri_solve_lower,
 )
 
 sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
@@ -131,28 +129,28 @@ def _robust_pinv_solve(
 def _cholesky_solve(
     s: FloatArray, rhs: FloatArray, diag: FloatArray, ref: FloatArray, rcond: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, bool] | None:
-    """:func:`_robust_pinv_solve` where every row is live and the Jacobi-scaled ``S`` has a
-    Cholesky factor with pivots above ``rcond``; None otherwise (the caller takes the robust
-    path). The same LAPACK calls as that path (``potrf``, ``trtrs``, ``syevd``), made directly:
-    for the few rows of a via-point the wrappers' overhead is most of the cost."""
+    """:func:`_robust_pinv_solve` where every row is live and the Jacobi-scaled ``S`` is
+    positive definite with ``lambda_min > rcond``; None otherwise (the caller takes the robust
+    path).
+
+    With ``L^-1`` of the scaled ``S`` (:func:`~promp._linalg.inverse_cholesky_lower`) both
+    solves are matrix products, and ``1 / |L^-1|_F^2`` is a lower bound on its smallest
+    eigenvalue (within a factor ``m``), which decides both the fall-back and ``ill`` without an
+    eigendecomposition. For the few rows of a via-point this is most of the solve's cost.
+    """
     d = np.sqrt(diag)
-    dc = d[:, None]
-    ss = s / (dc * d)
-    lf = cholesky_lower(ss)
-    if lf is None or float(_min(np.abs(lf.diagonal()))) ** 2 <= rcond:
+    li = inverse_cholesky_lower(s / (d[:, None] * d))
+    if li is None:
         return None
-    root = tri_solve_lower(lf, rhs / dc)
-    x = tri_solve_lower(lf, root, transpose=True)
-    x /= dc
-    # a loose row's huge ratio diag/ref is fine (inf); only then is the errstate needed
-    r_min, d_max = float(_min(ref)), float(_max(diag))
-    if r_min > 0.0 and d_max < 1e300 * r_min:
-        rel = diag / ref
-    else:
-        with np.errstate(over="ignore", divide="ignore"):
-            rel = diag / ref
-    # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i rel_i (m x m: cheap)
-    ill = bool(eigvalsh_small(ss)[0] * float(_min(rel)) < 1e-6)
+    fro2 = float(_sum(li * li, None))  # |L^-1|_F^2 >= 1 / lambda_min
+    if not fro2 * rcond < 1.0:  # (also catches inf and NaN)
+        return None
+    li /= d  # L^-1 D^-1: U = L^-1 D^-1 rhs, X = D^-1 L^-T U
+    root = li @ rhs
+    x = li.T @ root
+    # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i diag_i / ref_i; ref_i / diag_i
+    # cannot overflow (a live row has diag_i > rcond ref_i) and is inf for a broken row
+    ill = fro2 * float(_max(ref / diag)) > 1e6
     return x, _NO_NULL[s.shape[0]] if s.shape[0] < 16 else np.zeros((s.shape[0], 0)), root, ill
 
 
@@ -231,9 +229,11 @@ def condition_with_innovation(
     # lambda_max h Sigma h^T, as only the round-off left by earlier exact via-points does.
     # (Array methods and ufuncs only: this runs on every via-point, often with a few rows.)
     # (ufunc reductions called directly: the array methods add a Python layer per call)
+    # (A negative round-off h Sigma h^T counts as broken too: then |Sigma h|^2 > 0 unless
+    # Sigma h = 0, and then h Sigma h^T is exactly 0.)
     top = float(_max(np.abs(cov.diagonal()))) if cov.shape[0] else 0.0
     ref = _sum(h * h, 1) * top
-    broken = _sum(ph * ph, 0) > 4.0 * cov.shape[0] * top * np.maximum(hp.diagonal(), 0.0)
+    broken = _sum(ph * ph, 0) > (4.0 * cov.shape[0] * top) * hp.diagonal()
     if _any(broken):
         ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma

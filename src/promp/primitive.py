@@ -663,11 +663,9 @@ class ProMP:
         >>> many.weight_mean.shape, many.weight_cov.shape
         ((3, 6), (6, 6))
         """
-        return self.condition_on(
-            [ViaPoint(t, position, velocity, position_std, velocity_std, dofs)]
-        )
+        return self.condition_on(ViaPoint(t, position, velocity, position_std, velocity_std, dofs))
 
-    def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
+    def condition_on(self, via_points: ViaPoint | Sequence[ViaPoint]) -> ProMP:
         """Condition on several via-points in one joint solve.
 
         Parameters
