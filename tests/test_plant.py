@@ -44,6 +44,15 @@ def test_matches_the_explicit_loop_with_time_varying_gains_and_noise() -> None:
     assert_allclose(run.controls, controls, rtol=1e-12, atol=1e-12)
     noise = np.einsum("kde,kre->rkd", factors, z)
     assert_allclose(run.applied - run.controls, noise, rtol=1e-12, atol=1e-12)
+    # without the policy's own outputs: one buffer, the applied accelerations, same states
+    lean = plant.simulate_policy(
+        policy, y0, n, dt, noise_factor=factors, rng=5, keep_controls=False
+    )
+    assert lean.controls is lean.applied
+    assert_array_equal(lean.states, run.states)
+    assert_array_equal(lean.applied, run.applied)
+    with pytest.raises(TypeError, match="keep_controls"):
+        plant.simulate_policy(policy, y0, n, dt, keep_controls="no")
 
 
 def test_constant_noise_factor_equals_the_per_step_one() -> None:

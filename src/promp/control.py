@@ -1021,7 +1021,7 @@ def simulate(
             pred[0] = yhat @ ad.T + u @ bd.T
             return u
 
-    run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen)
+    run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen, keep_controls=False)
     if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end
         raise ValueError(_DIVERGES.format(what="the states"))
     return Rollouts(_ro(controller.t), run.states, run.applied)

@@ -157,6 +157,7 @@ def simulate_policy(
     *,
     noise_factor: ArrayLike | None = None,
     rng: np.random.Generator | int | None = None,
+    keep_controls: bool = True,
 ) -> PolicyRollouts:
     """Run a policy in closed loop on the noisy plant, vectorised over rollouts.
 
@@ -191,6 +192,11 @@ def simulate_policy(
     rng : numpy.random.Generator, int or None
         Seed or generator of the noise draws (one ``(n_rollouts, n_dofs)`` draw per step, so a
         generator shared with the caller continues its stream in order).
+    keep_controls : bool, default True
+        Keep the policy's outputs apart from the applied accelerations. False: the noise is
+        added to them in place, and ``controls`` is the same array as ``applied`` (one buffer
+        of ``(n_rollouts, n_steps, n_dofs)`` instead of two, which for many rollouts costs
+        more in page faults than the loop's arithmetic).
 
     Returns
     -------
@@ -249,12 +255,14 @@ def simulate_policy(
             )
         fac_t = np.swapaxes(np.broadcast_to(fac, (n, d, d)), -1, -2)  # L_k'
     gen = check_rng(rng) if fac_t is not None else None
+    if not isinstance(keep_controls, (bool, np.bool_)):
+        raise TypeError(f"`keep_controls` must be a bool, got {type(keep_controls).__name__}")
 
-    ad, bd = discrete_matrices(d, h)
-    ad_t, bd_t = ad.T, bd.T
+    half_h2 = 0.5 * h * h
     states = np.empty((n + 1, nr, s))
     controls = np.empty((n, nr, d))
-    applied = np.empty((n, nr, d)) if fac_t is not None else controls
+    applied = np.empty((n, nr, d)) if fac_t is not None and keep_controls else controls
+    noise = np.empty((nr, d)) if applied is controls else None
     states[0] = y0
     seen = states.view()
     seen.flags.writeable = False  # the policy sees read-only views of the record
@@ -271,14 +279,23 @@ def simulate_policy(
             ) from None
         if gen is not None and fac_t is not None:
             gen.standard_normal(out=z)
-            np.matmul(z, fac_t[k], out=applied[k])
-            applied[k] += u
-            u = applied[k]
-        # y' = Ad y + Bd u: two products on contiguous rows, no per-step temporaries of the
-        # state's size (the arithmetic of promp.simulate's original loop)
-        y_next = states[k + 1]
-        np.matmul(states[k], ad_t, out=y_next)
-        y_next += u @ bd_t
+            if noise is not None:  # in place: controls is applied
+                np.matmul(z, fac_t[k], out=noise)
+                u += noise
+            else:
+                np.matmul(z, fac_t[k], out=applied[k])
+                applied[k] += u
+                u = applied[k]
+        # y' = Ad y + Bd u by the structure of Ad, Bd (element-wise, into the record, no
+        # temporaries of the batch size): q' = q + (dt qd + dt^2/2 u), qd' = qd + dt u
+        y, y_next = states[k], states[k + 1]
+        q_next, qd_next = y_next[:, :d], y_next[:, d:]
+        np.multiply(u, half_h2, out=q_next)
+        q_next += y[:, :d]
+        np.multiply(y[:, d:], h, out=qd_next)  # (dt qd, then q' = q + dt^2/2 u + dt qd)
+        q_next += qd_next
+        np.multiply(u, h, out=qd_next)
+        qd_next += y[:, d:]
     for a in (states, controls, applied):
         a.flags.writeable = False
     shown = np.swapaxes(controls, 0, 1)
