@@ -20,7 +20,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.stats import multivariate_normal
 
 from promp import FeedbackController, GaussianBasis, ProMP, ViaPoint, simulate
-from promp._linalg import psd_factor, symmetrize_inplace
+from promp._linalg import inverse_cholesky_lower, psd_factor, symmetrize_inplace
 from promp.gaussian import symmetrize
 from promp.plant import discrete_matrices
 
@@ -347,3 +347,17 @@ def test_lean_results_share_frozen_arrays_and_match_a_validated_rebuild():
     r = q.retimed(3.0)  # the covariance is kept: so is the cached factor, and sampling agrees
     assert r.weight_cov is q.weight_cov
     assert_array_equal(r.sample([0.0, 3.0], 3, rng=1), q.sample([0.0, 2.0], 3, rng=1))
+
+
+@pytest.mark.parametrize("m", [1, 2, 7, 30])
+def test_inverse_cholesky_equals_the_inverse_of_numpys_factor(m):
+    rng = np.random.default_rng(m)
+    a = rng.standard_normal((m, m + 2))
+    spd = a @ a.T + 0.1 * np.eye(m)
+    li = inverse_cholesky_lower(spd)
+    assert li is not None
+    assert_allclose(li, np.linalg.inv(np.linalg.cholesky(spd)), rtol=1e-10, atol=1e-12)
+    assert_allclose(li @ spd @ li.T, np.eye(m), atol=1e-10)
+    assert np.all(np.triu(li, 1) == 0.0)
+    if m > 1:  # not positive definite: None, never a factor of garbage
+        assert inverse_cholesky_lower(spd - 2.0 * np.linalg.eigvalsh(spd)[-1] * np.eye(m)) is None

@@ -160,3 +160,11 @@ def inverse_cholesky_lower(a: FloatArray) -> FloatArray | None:
         return None
     li, info = lapack.dtrtri(c, lower=1)
     return None if info != 0 else np.asarray(li)
+
+
+def eigvalsh_small(a: FloatArray) -> FloatArray:
+    """Ascending eigenvalues of one symmetric matrix (lower triangle) by LAPACK ``syevd``."""
+    w, _, info = lapack.dsyevd(a, compute_v=0, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"eigenvalues did not converge (LAPACK info={info})")
+    return np.asarray(w)

@@ -12,6 +12,7 @@ across the batch.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -20,6 +21,7 @@ from numpy.typing import NDArray
 from ._lazy import lazy_module
 from ._linalg import (
     clip_psd,
+    eigvalsh_small,
     inverse_cholesky_lower,
     project_psd,
     psd_factor,
@@ -135,11 +137,13 @@ def _cholesky_solve(
 
     With ``L^-1`` of the scaled ``S`` (:func:`~promp._linalg.inverse_cholesky_lower`) both
     solves are matrix products, and ``1 / |L^-1|_F^2`` is a lower bound on its smallest
-    eigenvalue (within a factor ``m``), which decides both the fall-back and ``ill`` without an
-    eigendecomposition. For the few rows of a via-point this is most of the solve's cost.
+    eigenvalue (within a factor ``m``): it decides the fall-back, and screens ``ill`` (the
+    eigenvalue itself is computed only when the screen fires). For the few rows of a via-point
+    these calls are most of the solve's cost.
     """
     d = np.sqrt(diag)
-    li = inverse_cholesky_lower(s / (d[:, None] * d))
+    ss = s / (d[:, None] * d)
+    li = inverse_cholesky_lower(ss)
     if li is None:
         return None
     fro2 = float(_sum(li * li, None))  # |L^-1|_F^2 >= 1 / lambda_min
@@ -150,7 +154,10 @@ def _cholesky_solve(
     x = li.T @ root
     # lambda_min(S / sqrt(ref_i ref_j)) >= lambda_min(ss) min_i diag_i / ref_i; ref_i / diag_i
     # cannot overflow (a live row has diag_i > rcond ref_i) and is inf for a broken row
-    ill = fro2 * float(_max(ref / diag)) > 1e6
+    ratio = float(_max(ref / diag))
+    ill = fro2 * ratio > 1e6  # a screen (|L^-1|_F^2 <= m / lambda_min); exact only if it fires
+    if ill and math.isfinite(ratio):
+        ill = bool(eigvalsh_small(ss)[0] < 1e-6 * ratio)
     return x, _NO_NULL[s.shape[0]] if s.shape[0] < 16 else np.zeros((s.shape[0], 0)), root, ill
 
 
