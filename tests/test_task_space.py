@@ -327,6 +327,120 @@ def test_slightly_out_of_reach_with_std_converges_to_a_stretched_arm():
     assert np.linalg.norm(pos) > 0.97 * ARM.reach  # as far toward the target as it goes
 
 
+# ------------------------------------------- near the workspace boundary (low-variance direction)
+REACH_ARM = PlanarArm([0.5, 0.4, 0.3])
+
+
+@pytest.fixture(scope="module")
+def reach_model():
+    """The shipped reach demonstrations: a nearly stretched 3-link arm, so the end-effector's
+    radial direction has millimetres of variance and the tangential one centimetres."""
+    from pathlib import Path
+
+    files = sorted((Path(__file__).resolve().parents[1] / "examples/data/reach").glob("*.csv"))
+    d = promp.read_demos(files)
+    return ProMP.fit(d.positions, promp.GaussianBasis(10), times=d.times)
+
+
+def _radial_targets(model, t, gaps, tangential):
+    """Targets ``gap`` inside the arm's full reach, shifted tangentially by ``tangential``."""
+    p = model.task_trajectory([t], REACH_ARM).position[0]
+    u = p[:2] / np.linalg.norm(p[:2])
+    out = []
+    for gap in gaps:
+        for s in tangential:
+            xy = u + s * np.array([-u[1], u[0]])
+            out.append([*((REACH_ARM.reach - gap) * xy / np.linalg.norm(xy)), 0.0])
+    return p, np.array(out)
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+@pytest.mark.parametrize("frac", [0.15, 0.5, 0.73])
+def test_exact_targets_along_the_low_variance_direction_are_hit(reach_model, frac):
+    """1-2 cm off the mean radially (4-9 prior std), down to 0.1 mm from full stretch: Gauss-
+    Newton with the old quadratic penalty stalled or ran off here (ConditioningError, 11-15
+    iterations, misses of 1e-5 m)."""
+    t = frac * reach_model.duration
+    mean, targets = _radial_targets(reach_model, t, [3e-3, 1e-3, 3e-4, 1e-4], [-0.01, 0, 0.01])
+    lo = np.linalg.eigvalsh(reach_model.task_trajectory([t], REACH_ARM).position_cov[0][:2, :2])
+    assert np.sqrt(lo[0]) < 3e-3  # the radial direction is narrow
+    for y in targets:
+        c = reach_model.condition_task(t, REACH_ARM, position=y)
+        rep = c.task_conditioning
+        pos, _ = REACH_ARM.forward(c.mean_positions([t])[0])
+        assert np.linalg.norm(pos - y) < 1e-6
+        assert rep.converged and rep.n_iter <= 10
+        assert int(np.argmax(rep.error_history < 1e-6)) <= 10
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+def test_inward_low_variance_targets_are_hit(reach_model):
+    t = 0.3 * reach_model.duration
+    tr = reach_model.task_trajectory([t], REACH_ARM)
+    w, v = np.linalg.eigh(tr.position_cov[0][:2, :2])
+    inward = -np.sign(v[:, 0] @ tr.position[0][:2]) * v[:, 0]
+    for off in (0.01, 0.015, 0.02):
+        y = tr.position[0] + off * np.array([*inward, 0.0])
+        c = reach_model.condition_task(t, REACH_ARM, position=y)
+        assert np.linalg.norm(REACH_ARM.forward(c.mean_positions([t])[0])[0] - y) < 1e-6
+        assert c.task_conditioning.n_iter <= 10
+
+
+def _map_posture(model, t, y, s):
+    """Brute-force MAP posture of ``q ~ N(m, C)``, ``f(q) ~ N(y, s^2 I)`` (BFGS)."""
+    tr = model.trajectory([t])
+    m, c = tr.position_mean[0], tr.position_cov[0]
+    ci = np.linalg.inv(c)
+
+    def obj(q):
+        r = REACH_ARM.forward(q)[0] - y
+        return (q - m) @ ci @ (q - m) + r @ r / s**2
+
+    res = minimize(obj, m, method="BFGS", options={"gtol": 1e-10})
+    return res.x
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+@pytest.mark.parametrize("off", [-0.02, -0.01, 0.01, 0.02])
+def test_low_variance_target_with_std_is_the_map_compromise(reach_model, off):
+    """With position_std = 5 mm against a prior std of ~2.5 mm, the mean moves only part of
+    the way: the Bayesian compromise, equal to the brute-force MAP posture."""
+    t = 0.6 * reach_model.duration
+    _, targets = _radial_targets(reach_model, t, [0.0], [0.0])
+    p = reach_model.task_trajectory([t], REACH_ARM).position[0]
+    u = (targets[0] - p) / np.linalg.norm(targets[0] - p)
+    y = p + off * u
+    if np.linalg.norm(y[:2]) > REACH_ARM.reach:
+        y = p - off * u  # keep it reachable: inward
+    c = reach_model.condition_task(t, REACH_ARM, position=y, position_std=0.005)
+    assert c.task_conditioning.converged and c.task_conditioning.n_iter <= 10
+    assert_allclose(c.mean_positions([t])[0], _map_posture(reach_model, t, y, 0.005), atol=1e-5)
+
+
+def test_position_std_spread_on_the_reach_arm(reach_model):
+    """Samples' end-effector std: s in the wide (tangential) direction, the posterior's
+    s / sqrt(1 + s^2 / lam) in the narrow (radial) one (1000 samples, 10 %)."""
+    t, s = 0.5 * reach_model.duration, 0.005
+    tr = reach_model.task_trajectory([t], REACH_ARM)
+    lam, vec = np.linalg.eigh(tr.position_cov[0][:2, :2])
+    y = tr.position[0] - 0.01 * np.array([*vec[:, 1], 0.0])
+    c = reach_model.condition_task(t, REACH_ARM, position=y, position_std=s)
+    pos, _ = REACH_ARM.forward(c.sample([t], 1000, rng=11)[:, 0])
+    spread = (pos[:, :2] @ vec).std(axis=0)
+    assert lam[1] > (5 * s) ** 2 and lam[0] < s**2
+    assert_allclose(spread[1], s, rtol=0.1)
+    assert_allclose(spread[0], s / np.sqrt(1.0 + s**2 / lam[0]), rtol=0.1)
+
+
+def test_exact_target_just_out_of_reach_warns_not_raises(reach_model):
+    t = 0.5 * reach_model.duration
+    _, targets = _radial_targets(reach_model, t, [-0.01], [0.0])  # 1 cm beyond full reach
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reach_model.condition_task(t, REACH_ARM, position=targets[0])
+    assert any("out of reach" in str(w.message) for w in caught)
+
+
 # --------------------------------------------------------------------------- CLI
 @pytest.fixture(scope="module")
 def arm_files(arm7, tmp_path_factory):

@@ -19,11 +19,14 @@ SO(3) left Jacobian (``de = J_l(e)^-1 J_omega dq``).
 Implementation: the iterates (posterior mean postures at the via times) are computed on the
 joint marginal ``N(m, C)`` of those postures, which gives the same means as conditioning the
 weights (marginalisation) at a fraction of the cost; the weights are conditioned once, on the
-final linearisation, by :meth:`promp.ProMP.condition_linear`. Where Gauss-Newton slows down
-(linear convergence along a constraint curved against the prior: a target far from the
-primitive), the iteration switches to Newton-KKT steps whose curvature term comes from finite
-differences of the Jacobian; a step that increases the MAP objective is halved. Neither changes
-the fixed point.
+final linearisation, by :meth:`promp.ProMP.condition_linear`. Each step is a Newton-KKT step
+(the Gauss-Newton update plus the kinematics' curvature, from finite differences of the
+Jacobian; Gauss-Newton where that is no descent), with a backtracking line search on the MAP
+objective in which exact targets are an l1 penalty (exact, no weight to tune), and a
+second-order correction that keeps full steps near the solution. Plain Gauss-Newton from the
+prior mean overshoots, or crawls, where a target lies along a direction the primitive hardly
+varies in and the kinematics is curved, e.g. near full stretch. None of this changes the fixed
+point.
 
 Nothing here imports the ProMP class: the functions take the primitive (anything with its
 moments and linear conditioning) and return arrays; :meth:`promp.ProMP.condition_task` and
@@ -69,8 +72,6 @@ __all__ = ["TaskConditioning", "TaskTrajectory", "condition_task", "task_traject
 
 PLAUSIBLE_STD = 5.0
 """A target farther than this many standard deviations from the primitive warns."""
-EXACT_WEIGHT = 1e12
-"""Penalty weight (1/m^2, 1/rad^2) of an exact target's residual in the step control."""
 EXACT_TOL = 1e-6
 """An exact target (std 0) missed by more than this (m, rad) is reported as out of reach."""
 
@@ -264,10 +265,10 @@ def condition_task(
 
     Iterated linearisation around the posterior mean (Gauss-Newton / iterated EKF): each
     iteration linearises the kinematics at the current posterior mean posture and conditions
-    the *prior* on that linear-Gaussian observation, jointly over all via-points. A step that
-    would increase the MAP objective (prior term plus weighted residuals) is halved until it
-    does not (never near a solution, where full Gauss-Newton steps converge fast); this keeps
-    targets slightly out of reach with a std > 0 convergent. See the module docstring.
+    the *prior* on that linear-Gaussian observation, jointly over all via-points; with the
+    kinematics' curvature added (Newton-KKT) and a line search on the MAP objective (exact
+    targets as an l1 penalty), so targets along directions of little variance near singular
+    postures converge too. See the module docstring.
 
     Parameters
     ----------
@@ -399,78 +400,29 @@ def condition_task(
             stacklevel=3,
         )
 
-    # Merit of a posture for the step control: the prior's Mahalanobis term plus the weighted
-    # residuals (exact rows with a large penalty weight beyond EXACT_TOL). Full Gauss-Newton
-    # steps are taken whenever they do not increase it, which is the case near a solution.
-    w_c, u_c = np.linalg.eigh(c_all)
-    live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
-    whiten = u_c[:, live] / np.sqrt(w_c[live])
-    weight = np.where(var0 > 0, 1.0 / np.where(var0 > 0, var0, 1.0), EXACT_WEIGHT)
-
-    exact = var0 == 0
-
-    def merit(q: FloatArray, r: FloatArray) -> float:
-        z = (q - m0).reshape(-1) @ whiten
-        # exact residuals below EXACT_TOL cost nothing: the second-order error of a full step
-        # near the solution must not block the (linearly converging) null-space motion
-        r = np.where(exact, np.maximum(np.abs(r) - EXACT_TOL, 0.0), r)
-        return float(z @ z + np.sum(weight * r * r))
-
-    converged = False
-    step = np.inf
-    it = 0
-    lin = lin0
-    history = [float(np.max(np.linalg.norm(lin[3], axis=1)))]
-    cur = merit(q_lin, lin[3])
-    chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
-    newton = False
-    prev_step = np.inf
-    for it in range(1, n_iter_max + 1):
-        matrix, value, var, res, _ = lin
-        h = _block_rows(matrix[:, :, :d])
-        yv, vv = value.reshape(-1), var.reshape(-1)
-        try:
-            x_gn, lam = _posterior_mean(m0.reshape(-1), c_all, h, yv, vv)
-            q_gn = x_gn.reshape(n, d)
-            if newton:  # Newton-KKT: add the kinematics' curvature, sum_i kappa_i Hess rho_i
-                q_gn = _newton_step(prob, kin, q_lin, m0, chol_l, whiten, h, yv, vv, -lam)
-        except gaussian.ConditioningError:
-            raise gaussian.ConditioningError(
-                "task-space conditioning: an exact target asks the end-effector to move where "
-                f"its Jacobian cannot (at iteration {it}, times {np.round(tt, 6).tolist()}): the "
-                "target is out of reach, off the arm's workspace (e.g. off a planar arm's plane) "
-                "or at a singular posture; give `position_std`/`orientation_std` > 0"
-            ) from None
-        alpha = 1.0
-        small = tol_ * (1.0 + float(np.max(np.abs(q_lin))))
-        for _ in range(20):  # backtracking: halve the step while the merit increases
-            q_try = q_lin + alpha * (q_gn - q_lin)
-            lin_try = _linearise(prob, kin, q_try, fast=True)
-            new = merit(q_try, lin_try[3])
-            # a step below the tolerance is round-off for the merit: take it as it is
-            if new <= cur * (1.0 + 1e-12) + 1e-12 or alpha * np.max(np.abs(q_gn - q_lin)) <= small:
-                break
-            alpha *= 0.5
-        step = float(np.max(np.abs(q_try - q_lin)))
-        # Gauss-Newton converges linearly along the constraint when the kinematics is curved
-        # against the prior (a far target); switch to Newton's method when it slows down
-        newton = newton or (it >= 2 and step > 0.3 * prev_step)
-        prev_step = step
-        q_lin, lin, cur = q_try, lin_try, new
-        history.append(float(np.max(np.linalg.norm(lin[3], axis=1))))
-        if step <= tol_ * (1.0 + float(np.max(np.abs(q_lin)))):
-            converged = True
-            break
-    if not converged:
+    it_ = _map_iterations(prob, kin, m0, c_all, lin0, var0.reshape(-1) == 0, n_iter_max, tol_)
+    if not (it_.consistent or it_.reachable_start):
+        raise _unreachable(it_.n_iter, tt)  # never reachable, e.g. off a planar arm's plane
+    if not it_.converged:
         warnings.warn(
             f"task-space conditioning did not converge in {n_iter_max} iterations (last step "
-            f"{step:.3g}); the target may be out of reach; raise `max_iter` or give a std > 0",
+            f"{it_.step:.3g}); the target may be out of reach; raise `max_iter` or give a std > 0",
             ConvergenceWarning,
             stacklevel=3,
         )
     # the Laplace posterior: the prior conditioned on the linearisation at the final posture
-    matrix, value, var, _, _ = lin
-    post = _condition_linear(base, tt, matrix, value, var[:, :, None] * np.eye(var.shape[1]))
+    matrix, value, var, res, _ = it_.lin
+    # An exact target out of reach leaves the arm stretched towards it, at a nearly singular
+    # linearisation: conditioning on the target there would throw the mean far off. Rows
+    # still missed by more than EXACT_TOL are conditioned on the pose reached instead (the
+    # miss is reported below as out of reach).
+    missed = (var == 0) & (np.abs(res) > EXACT_TOL)
+    if np.any(missed):
+        value = np.where(missed, value - res, value)
+    try:
+        post = _condition_linear(base, tt, matrix, value, var[..., None] * np.eye(var.shape[1]))
+    except gaussian.ConditioningError:
+        raise _unreachable(it_.n_iter, tt) from None
 
     q_lin = np.asarray(post.mean_positions(tt), dtype=np.float64)
     ev = evaluate(kin, q_lin, jacobian=False)
@@ -487,13 +439,169 @@ def condition_task(
     return TaskConditioning(
         weight_mean=_ro(post.weight_mean),
         weight_cov=_ro(post.weight_cov),
-        n_iter=it,
-        converged=converged,
+        n_iter=it_.n_iter,
+        converged=it_.converged,
         position_error=_ro(pos_err),
         orientation_error=_ro(ori_err),
         prior_distance=_ro(dist),
-        error_history=_ro(history),
+        error_history=_ro(it_.history),
     )
+
+
+def _unreachable(it: int, tt: FloatArray) -> gaussian.ConditioningError:
+    return gaussian.ConditioningError(
+        "task-space conditioning: an exact target asks the end-effector to move where its "
+        f"Jacobian cannot (at iteration {it}, times {np.round(tt, 6).tolist()}): the target is "
+        "out of reach, off the arm's workspace (e.g. off a planar arm's plane) or at a singular "
+        "posture; give `position_std`/`orientation_std` > 0"
+    )
+
+
+class _Iterate(NamedTuple):
+    q: FloatArray  # (n, D) the last linearisation posture
+    lin: tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]  # its linearisation
+    n_iter: int
+    converged: bool
+    consistent: bool  # whether its linearised exact targets can be met
+    reachable_start: bool  # whether the prior mean's linearised exact targets can be met
+    history: list[float]
+    step: float
+
+
+def _map_iterations(
+    prob: _Problem,
+    kin: Any,
+    m0: FloatArray,
+    c_all: FloatArray,
+    lin0: tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any],
+    exact: NDArray[np.bool_],
+    n_iter_max: int,
+    tol: float,
+) -> _Iterate:
+    """The MAP iteration of :func:`condition_task` on the postures' joint marginal ``N(m0, C)``.
+
+    Each iteration computes the Gauss-Newton point (the prior conditioned on the linearisation
+    at the current posture ``q``; or a Newton-KKT step once Gauss-Newton slows down) and steps
+    towards it with a backtracking (Armijo) line search on the exact-penalty merit
+
+        phi(q) = |q - m0|_C^2 / 2 + sum_soft r_i^2 / (2 s_i^2) + mu sum_exact |r_i|,
+
+    the MAP objective with the exact targets as an l1 penalty: exact for ``mu`` above the
+    largest multiplier, so no penalty weight has to be guessed and no residual is too small to
+    matter (``mu`` only grows, from the solves' multipliers). A rejected full step is retried
+    with a second-order correction (the minimum-norm move back onto the exact targets), which
+    keeps full steps, and with them fast convergence, near a solution. A linearisation whose
+    exact targets cannot be met (a singular Jacobian on the way) gives the least-squares step
+    instead of an error; only a final one is an error. Converged: the full step is below
+    ``tol * (1 + max |q|)``.
+    """
+    n, d = m0.shape
+    x0 = m0.reshape(-1)
+    w_c, u_c = np.linalg.eigh(c_all)
+    live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
+    whiten = u_c[:, live] / np.sqrt(w_c[live])
+    chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
+    var0 = lin0[2].reshape(-1)
+    soft = np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, var0))
+
+    def parts(q: FloatArray, r: FloatArray) -> tuple[float, float]:
+        z = (q.reshape(-1) - x0) @ whiten
+        r = r.reshape(-1)
+        return 0.5 * float(z @ z + np.sum(soft * r * r)), float(np.sum(np.abs(r[exact])))
+
+    def err(lin: tuple[FloatArray, ...]) -> float:
+        return float(np.max(np.linalg.norm(lin[3], axis=1)))
+
+    q, lin = m0, lin0
+    obj, viol = parts(q, lin[3])
+    history = [err(lin)]
+    mu = 0.0
+    converged = False
+    consistent = True
+    reachable_start = True
+    step = np.inf
+    it = 0
+    for it in range(1, n_iter_max + 1):
+        matrix, value, var, res, _ = lin
+        h = _block_rows(matrix[:, :, :d])
+        yv, vv, r = value.reshape(-1), var.reshape(-1), res.reshape(-1)
+        x_gn, lam, consistent = _posterior_mean(x0, c_all, h, yv, vv)
+        if it == 1:
+            reachable_start = consistent
+        steps = [x_gn.reshape(n, d) - q]
+        if consistent:  # Newton-KKT: add the kinematics' curvature
+            try:
+                q_nt = _newton_step(prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam)
+                steps.insert(0, q_nt - q)
+            except gaussian.ConditioningError:
+                pass
+        small = tol * (1.0 + float(np.max(np.abs(q))))
+        if float(np.max(np.abs(steps[-1]))) <= small:
+            converged = True  # the Gauss-Newton point is q itself: the MAP point, to tol
+            break
+        if np.any(exact):
+            mu = max(mu, 2.0 * float(np.max(np.abs(lam[exact]), initial=0.0)))
+        z = (q.reshape(-1) - x0) @ whiten
+        phi = obj + mu * viol
+        accepted = None
+        for dq in steps:  # the Newton step if it is a descent direction, else Gauss-Newton
+            gp = h @ dq.reshape(-1)  # linearised change of the prediction
+            slope = float(
+                z @ (whiten.T @ dq.reshape(-1))
+                - np.sum(soft * r * gp)
+                + mu * (np.sum(np.abs((r - gp)[exact])) - viol)
+            )
+            if slope < 0.0:
+                accepted = _line_search(
+                    prob, kin, q, dq, phi, slope, mu, parts, x0, c_all, h, exact
+                )
+                if accepted is not None:
+                    break
+        if accepted is None:
+            break  # no descent: a stationary point of the merit that misses a target
+        q_new, lin, obj, viol = accepted
+        step = float(np.max(np.abs(q_new - q)))
+        q = q_new
+        history.append(err(lin))
+    return _Iterate(q, lin, it, converged, consistent, reachable_start, history, step)
+
+
+def _line_search(
+    prob: _Problem,
+    kin: Any,
+    q: FloatArray,
+    dq: FloatArray,
+    phi: float,
+    slope: float,
+    mu: float,
+    parts: Any,
+    x0: FloatArray,
+    c_all: FloatArray,
+    h: FloatArray,
+    exact: NDArray[np.bool_],
+) -> tuple[FloatArray, Any, float, float] | None:
+    """Backtracking (Armijo) along ``dq`` on the merit of :func:`_map_iterations`; the full
+    step is retried with a second-order correction before it is shortened."""
+    alpha = 1.0
+    n, d = q.shape
+    for k in range(40):
+        q_try = q + alpha * dq
+        lin = _linearise(prob, kin, q_try, fast=True)
+        obj, viol = parts(q_try, lin[3])
+        # merits equal to round-off pass: near the solution the changes are that small
+        if obj + mu * viol <= phi + 1e-4 * alpha * slope + 1e-13 * abs(phi):
+            return q_try, lin, obj, viol
+        if k == 0 and np.any(exact):
+            r = lin[3].reshape(-1)[exact]
+            corr, _, ok = _posterior_mean(np.zeros_like(x0), c_all, h[exact], r, np.zeros(r.size))
+            if ok:
+                q_soc = q_try + corr.reshape(n, d)
+                lin_soc = _linearise(prob, kin, q_soc, fast=True)
+                obj, viol = parts(q_soc, lin_soc[3])
+                if obj + mu * viol <= phi + 1e-4 * slope + 1e-13 * abs(phi):
+                    return q_soc, lin_soc, obj, viol
+        alpha *= 0.5
+    return None
 
 
 def _block_rows(rows: FloatArray) -> FloatArray:
@@ -563,25 +671,28 @@ def _newton_step(
             grad = z + c * ge.T @ (ge @ z - be)
             break
     else:
-        x_gn, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
+        x_gn, _, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
         return x_gn.reshape(n, d)
     a_inv = (u / w) @ u.T
     mu = z - a_inv @ grad
-    z_new, _ = _posterior_mean(mu, a_inv, gz, b, var)
+    z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var)
+    if not ok:
+        raise gaussian.ConditioningError("inconsistent Newton step")
     return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d)
 
 
 def _posterior_mean(
     m: FloatArray, c: FloatArray, h: FloatArray, y: FloatArray, var: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, and the multipliers
-    ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), for the small joint-space problems of
-    the iteration (at most a few dozen dimensions).
+) -> tuple[FloatArray, FloatArray, bool]:
+    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, the multipliers
+    ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), and whether the observations are
+    consistent, for the small joint-space problems of the iteration (at most a few dozen
+    dimensions).
 
     The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
     conditioning checks cost more than this whole iteration): an eigendecomposition of the
-    small innovation covariance; an innovation along a direction without variance is an
-    inconsistent exact observation (:class:`promp.ConditioningError`).
+    small innovation covariance. An innovation along a direction without variance is an
+    inconsistent exact observation: it is left out (the least-squares answer) and reported.
     """
     ph = c @ h.T
     s = gaussian.symmetrize(h @ ph) + np.diag(var)
@@ -591,10 +702,9 @@ def _posterior_mean(
     keep = w > 1e-12 * max(top, float(np.max(ref, initial=0.0)), 1e-300)
     z = u.T @ (y - h @ m)
     scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
-    if np.any(np.abs(z[~keep]) > scale):
-        raise gaussian.ConditioningError("exact observations are inconsistent")
+    consistent = not np.any(np.abs(z[~keep]) > scale)
     lam = u[:, keep] @ (z[keep] / w[keep])
-    return m + ph @ lam, lam
+    return m + ph @ lam, lam, consistent
 
 
 def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
