@@ -529,16 +529,16 @@ def _map_iterations(
         if it == 1:
             reachable_start = consistent
         steps = [x_gn.reshape(n, d) - q]
+        small = tol * (1.0 + float(np.max(np.abs(q))))
+        if float(np.max(np.abs(steps[0]))) <= small:
+            converged = True  # the Gauss-Newton point is q itself: the MAP point, to tol
+            break
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
                 q_nt = _newton_step(prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam)
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
-        small = tol * (1.0 + float(np.max(np.abs(q))))
-        if float(np.max(np.abs(steps[-1]))) <= small:
-            converged = True  # the Gauss-Newton point is q itself: the MAP point, to tol
-            break
         if np.any(exact):
             mu = max(mu, 2.0 * float(np.max(np.abs(lam[exact]), initial=0.0)))
         z = (q.reshape(-1) - x0) @ whiten
@@ -643,14 +643,21 @@ def _newton_step(
     grad0 = gz.T @ kappa
     # all r perturbed postures in one batched kinematics call
     xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
-    tiled = _Problem(
-        np.tile(prob.t, r),
-        None if prob.position is None else np.tile(prob.position, (r, 1)),
-        None if prob.orientation is None else np.tile(prob.orientation, (r, 1)),
-        np.tile(prob.position_var, r),
-        np.tile(prob.orientation_var, r),
-    )
-    rows = _linearise(tiled, kin, xs, fast=True)[0][:, :, :d]  # (r * n, k, D)
+    if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
+        jac = np.asarray(kin.jacobian(xs), dtype=np.float64)
+        if jac.shape == (r * n, 6, d) and np.isfinite(jac).all():
+            rows = jac[:, :3]
+        else:
+            rows = evaluate(kin, xs).jacobian[:, :3]  # the full checks say what is wrong
+    else:
+        tiled = _Problem(
+            np.tile(prob.t, r),
+            None if prob.position is None else np.tile(prob.position, (r, 1)),
+            np.tile(prob.orientation, (r, 1)),
+            np.tile(prob.position_var, r),
+            np.tile(prob.orientation_var, r),
+        )
+        rows = _linearise(tiled, kin, xs, fast=True)[0][:, :, :d]  # (r * n, k, D)
     k = rows.shape[1]
     g = np.einsum(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
