@@ -147,6 +147,26 @@ def test_planar_arm_forward_and_jacobian():
     assert isinstance(arm, Kinematics)
 
 
+def _numeric_position_hessian(kin, q, eps=1e-6):
+    d = q.shape[-1]
+    hess = np.zeros((3, d, d))
+    for j in range(d):
+        dq = np.zeros(d)
+        dq[j] = eps
+        hess[:, :, j] = (kin.jacobian(q + dq)[:3] - kin.jacobian(q - dq)[:3]) / (2 * eps)
+    return hess
+
+
+def test_planar_arm_position_hessian_against_finite_differences():
+    arm = PlanarArm([1.0, 0.7, 0.4])
+    qs = np.random.default_rng(6).uniform(-2, 2, (5, 3))
+    hess = arm.position_hessian(qs)
+    assert hess.shape == (5, 3, 3, 3)
+    for q, h in zip(qs, hess, strict=True):
+        assert_allclose(h, _numeric_position_hessian(arm, q), atol=1e-8)
+    assert arm.position_hessian(qs.reshape(5, 1, 3)).shape == (5, 1, 3, 3, 3)
+
+
 def test_planar_arm_bad_input():
     with pytest.raises(ValueError, match="`lengths` must be > 0"):
         PlanarArm([1.0, 0.0])
@@ -210,6 +230,11 @@ def test_mujoco_kinematics_matches_mujoco_and_finite_differences():
     for q, j in zip(qs[:3], jac[:3], strict=True):
         assert_allclose(j, _numeric_jacobian(kin, q), atol=3e-6)
     assert kin.forward(qs.reshape(2, 3, 7))[0].shape == (2, 3, 3)
+    hess = kin.position_hessian(qs)
+    assert hess.shape == (6, 3, 7, 7)
+    for q, h in zip(qs, hess, strict=True):
+        assert_allclose(h, _numeric_position_hessian(kin, q), atol=1e-8)
+    assert kin.position_hessian(qs[0]).shape == (3, 7, 7)
 
 
 def test_mujoco_kinematics_bad_input():

@@ -97,6 +97,31 @@ def test_exact_position_hits_reachable_targets_7dof(arm7):
         assert rep.error_history[0] > 1e-3  # the prior mean was not already there
 
 
+class _JacobianOnly:
+    """The kinematics without its optional position Hessian: finite-difference curvature."""
+
+    def __init__(self, kin):
+        self.forward, self.jacobian = kin.forward, kin.jacobian
+
+
+@pytest.mark.filterwarnings("ignore::promp.PlausibilityWarning")
+@pytest.mark.parametrize("arm", ["planar", "mujoco"])
+def test_position_hessian_and_finite_differences_give_the_same_posterior(arm, arm7):
+    if arm == "planar":
+        model, kin = _planar_model(3), ARM
+        targets = [[1.2, 1.4, 0.0], [0.3, 2.2, 0.0], [2.3, 0.2, 0.0]]
+        t = 0.5
+    else:
+        model, kin = arm7
+        targets = kin.forward(model.sample([0.6], 3, rng=8)[:, 0])[0]
+        t = 0.6
+    for y in targets:
+        a = model.condition_task(t, kin, position=y)
+        b = model.condition_task(t, _JacobianOnly(kin), position=y)
+        assert_allclose(a.weight_mean, b.weight_mean, rtol=0, atol=1e-9)
+        assert_allclose(a.weight_cov, b.weight_cov, rtol=0, atol=1e-9)
+
+
 def test_redundancy_resolved_by_the_prior_metric():
     """The conditioned mean posture is the closest posture to the prior (Mahalanobis in the
     prior's joint marginal) that reaches the target: brute force with SLSQP."""

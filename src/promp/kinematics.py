@@ -325,6 +325,12 @@ class Kinematics(Protocol):
     (quaternions ``[w, x, y, z]``); ``jacobian(q)`` returns ``(..., 6, n_dofs)``: the linear
     rows (d position / d q) over the world-frame angular rows.
 
+    Optionally, ``position_hessian(q)`` returns the second derivatives of the position,
+    ``(..., 3, n_dofs, n_dofs)`` (entry ``[..., k, i, j]`` is ``d^2 p_k / dq_i dq_j``);
+    task-space conditioning uses it for the kinematics' curvature, and finite differences of
+    the Jacobian where it is missing (:class:`PlanarArm` and
+    :class:`promp.sim.MujocoKinematics` have it).
+
     Parameters
     ----------
     *args, **kwargs
@@ -545,6 +551,13 @@ class PlanarArm:
         zero = np.zeros_like(half)
         return pos, np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
 
+    def _beyond(self, a: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``sum_{i >= j} l_i cos(phi_i)`` and ``... sin(phi_i)``: the links beyond each joint."""
+        phi = np.cumsum(a, axis=-1)
+        sx = np.flip(np.cumsum(np.flip(self._lengths * np.cos(phi), -1), -1), -1)
+        sy = np.flip(np.cumsum(np.flip(self._lengths * np.sin(phi), -1), -1), -1)
+        return sx, sy
+
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """Geometric Jacobian: linear rows over world-frame angular rows.
 
@@ -560,17 +573,35 @@ class PlanarArm:
             rows are ``[0, 0, 1]`` for every joint.
         """
         a = self._q(q)
-        phi = np.cumsum(a, axis=-1)
-        lx = self._lengths * np.cos(phi)
-        ly = self._lengths * np.sin(phi)
-        # suffix sums over the links beyond each joint
-        sx = np.flip(np.cumsum(np.flip(lx, -1), -1), -1)
-        sy = np.flip(np.cumsum(np.flip(ly, -1), -1), -1)
+        sx, sy = self._beyond(a)
         jac = np.zeros(a.shape[:-1] + (6, self.n_dofs))
         jac[..., 0, :] = -sy
         jac[..., 1, :] = sx
         jac[..., 5, :] = 1.0
         return jac
+
+    def position_hessian(self, q: ArrayLike) -> FloatArray:
+        """Second derivatives of the end-effector position.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (..., 3, n_dofs, n_dofs)
+            ``d^2 position / dq_i dq_j = -sum_{l >= max(i, j)} l_l [cos(phi_l), sin(phi_l),
+            0]``.
+        """
+        a = self._q(q)
+        sx, sy = self._beyond(a)
+        d = self.n_dofs
+        late = np.maximum.outer(np.arange(d), np.arange(d))  # the later joint of each pair
+        hess = np.zeros(a.shape[:-1] + (3, d, d))
+        hess[..., 0, :, :] = -sx[..., late]
+        hess[..., 1, :, :] = -sy[..., late]
+        return hess
 
     def __repr__(self) -> str:
         return f"PlanarArm(lengths={self._lengths.tolist()})"

@@ -418,7 +418,7 @@ def condition_task(
     # miss is reported below as out of reach).
     missed = (var == 0) & (np.abs(res) > EXACT_TOL)
     if np.any(missed):
-        value = np.where(missed, value - res, value)
+        matrix, value = _reached_rows(matrix, np.where(missed, value - res, value), missed)
     try:
         post = _condition_linear(base, tt, matrix, value, var[..., None] * np.eye(var.shape[1]))
     except gaussian.ConditioningError:
@@ -446,6 +446,26 @@ def condition_task(
         prior_distance=_ro(dist),
         error_history=_ro(it_.history),
     )
+
+
+def _reached_rows(
+    matrix: FloatArray, value: FloatArray, missed: NDArray[np.bool_]
+) -> tuple[FloatArray, FloatArray]:
+    """The missed exact rows ``(n, m, 2D)`` of a final linearisation (values: the pose
+    reached) without the directions the Jacobian has all but lost: out of reach, the arm ends
+    stretched, nearly singular, where the linearised pose reached is round-off along those
+    directions and would contradict the prior. Those rows become zero (``0 = 0``)."""
+    matrix, value = matrix.copy(), value.copy()
+    for i in np.flatnonzero(missed.any(axis=1)):  # per via-point, and only when missed
+        rows = np.flatnonzero(missed[i])
+        u, sv, _ = np.linalg.svd(matrix[i, rows], full_matrices=False)
+        keep = sv > 1e-4 * max(float(np.max(np.abs(matrix[i]), initial=0.0)), 1e-300)
+        reduced, target = u[:, keep].T @ matrix[i, rows], u[:, keep].T @ value[i, rows]
+        matrix[i, rows] = 0.0
+        value[i, rows] = 0.0
+        matrix[i, rows[: reduced.shape[0]]] = reduced
+        value[i, rows[: reduced.shape[0]]] = target
+    return matrix, value
 
 
 def _unreachable(it: int, tt: FloatArray) -> gaussian.ConditioningError:
@@ -641,6 +661,12 @@ def _newton_step(
     r = chol_l.shape[1]
     eps = 1e-6
     grad0 = gz.T @ kappa
+    hess = _position_hessian(kin, q) if prob.orientation is None else None
+    if hess is not None:  # the kinematics' own second derivatives: no finite differences
+        lz = chol_l.reshape(n, d, r)
+        bx = np.einsum("nk,nkij->nij", kappa.reshape(n, 3), hess)
+        bz = np.einsum("nir,nij,njs->rs", lz, bx, lz)
+        return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz)
     # all r perturbed postures in one batched kinematics call
     xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
     if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
@@ -663,6 +689,36 @@ def _newton_step(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
     )
     bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
+    return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz)
+
+
+def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
+    """The kinematics' optional ``position_hessian`` at ``q (n, D)``, ``(n, 3, D, D)``; None
+    where it has none (or it gives no usable answer): finite differences then."""
+    fn = getattr(kin, "position_hessian", None)
+    if not callable(fn):
+        return None
+    n, d = q.shape
+    hess = np.asarray(fn(q), dtype=np.float64)
+    if hess.shape != (n, 3, d, d) or not np.isfinite(hess).all():
+        return None
+    return hess
+
+
+def _newton_solve(
+    q: FloatArray,
+    m0: FloatArray,
+    chol_l: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    var: FloatArray,
+    z: FloatArray,
+    gz: FloatArray,
+    bz: FloatArray,
+) -> FloatArray:
+    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``."""
+    n, d = q.shape
+    r = chol_l.shape[1]
     a = np.eye(r) + gaussian.symmetrize(bz)
     # Only the Hessian on the exact constraints' tangent space must be positive definite: add
     # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,

@@ -81,6 +81,16 @@ class MujocoKinematics:
         self._site = site
         self._sid = int(sid)
         self._n_dofs = int(model.nv)
+        # For the position Hessian: the joints on the site's chain (their bodies are the site
+        # body's ancestors; MuJoCo numbers parents first and a body's joints in the order it
+        # applies them, so of two such joints the lower id moves the other), hinge or slide.
+        chain, body = set(), int(model.site_bodyid[sid])
+        while body > 0:
+            chain.add(body)
+            body = int(model.body_parentid[body])
+        self._chain = np.array([int(model.jnt_bodyid[j]) in chain for j in range(model.njnt)])
+        self._hinge = np.asarray(model.jnt_type) == mj.mjtJoint.mjJNT_HINGE
+        self._dof = np.asarray(model.jnt_dofadr, dtype=np.intp)
 
     @property
     def n_dofs(self) -> int:
@@ -119,15 +129,7 @@ class MujocoKinematics:
             The site's orientation ``[w, x, y, z]``, sign chosen with ``w >= 0``.
         """
         a = self._q(q)
-        flat = a.reshape(-1, self._n_dofs)
-        pos = np.empty((flat.shape[0], 3))
-        quat = np.empty((flat.shape[0], 4))
-        mj, m, d = self._mj, self._model, self._data
-        for i, qi in enumerate(flat):  # MuJoCo is sequential
-            d.qpos[:] = qi
-            mj.mj_kinematics(m, d)
-            pos[i] = d.site_xpos[self._sid]
-            mj.mju_mat2Quat(quat[i], d.site_xmat[self._sid])
+        pos, quat = self._sweep(a, "pose")
         quat = np.where(quat[:, :1] < 0, -quat, quat)
         return pos.reshape(a.shape[:-1] + (3,)), quat.reshape(a.shape[:-1] + (4,))
 
@@ -146,15 +148,69 @@ class MujocoKinematics:
             (``jacr``).
         """
         a = self._q(q)
+        (jac,) = self._sweep(a, "jacobian")
+        return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+
+    def position_hessian(self, q: ArrayLike) -> FloatArray:
+        """Second derivatives of the site position at joint positions ``q``.
+
+        Closed form from the joint axes ``z`` and anchors ``o`` (``mj_kinematics``): the
+        position Jacobian's column of a hinge is ``z_j x (p - o_j)``, of a slide ``z_j``;
+        of two joints on the site's chain, the lower-numbered ``a`` moves the other ``b``, so
+        ``d^2 p / dq_a dq_b = z_a x J_b`` for a hinge ``a`` and 0 for a slide.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        ndarray, shape (..., 3, n_dofs, n_dofs)
+            Entry ``[..., k, i, j]`` is ``d^2 p_k / dq_i dq_j``.
+        """
+        a = self._q(q)
+        site, axis, anchor = self._sweep(a, "axes")
+        nj = self._chain.shape[0]
+        site = site[:, None]
+        cols = np.where(self._hinge[:, None], np.cross(axis, site - anchor), axis)
+        cols = cols * self._chain[:, None]  # (n, joint, 3); zero off the chain
+        # pair[n, a, b] = z_a x J_b for hinges a (the order of the pair decides below)
+        pair = np.cross(axis[:, :, None, :], cols[:, None, :, :]) * self._hinge[:, None, None]
+        ids = np.arange(nj)
+        upper = pair * (ids[:, None] <= ids[None, :])[..., None]  # a <= b: a moves b
+        sym = upper + np.swapaxes(upper, 1, 2) * (ids[:, None] != ids[None, :])[..., None]
+        hess = np.zeros((site.shape[0], 3, self._n_dofs, self._n_dofs))
+        hess[:, :, self._dof[:, None], self._dof[None, :]] = np.moveaxis(sym, 3, 1)
+        return hess.reshape(a.shape[:-1] + (3, self._n_dofs, self._n_dofs))
+
+    def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
+        """One ``mj_kinematics`` per posture of ``a (..., n_dofs)`` (MuJoCo is sequential),
+        reading ``what``: ``"pose"`` (positions, quaternions), ``"jacobian"`` or ``"axes"``
+        (site positions, joint axes, joint anchors), flat over the batch."""
         flat = a.reshape(-1, self._n_dofs)
-        jac = np.empty((flat.shape[0], 6, self._n_dofs))
-        mj, m, d = self._mj, self._model, self._data
+        n, nj = flat.shape[0], self._chain.shape[0]
+        mj, m, d, sid = self._mj, self._model, self._data, self._sid
+        if what == "jacobian":
+            out: tuple[FloatArray, ...] = (np.empty((n, 6, self._n_dofs)),)
+        elif what == "pose":
+            out = (np.empty((n, 3)), np.empty((n, 4)))
+        else:
+            out = (np.empty((n, 3)), np.empty((n, nj, 3)), np.empty((n, nj, 3)))
         for i, qi in enumerate(flat):
             d.qpos[:] = qi
             mj.mj_kinematics(m, d)
-            mj.mj_comPos(m, d)
-            mj.mj_jacSite(m, d, jac[i, :3], jac[i, 3:], self._sid)
-        return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+            if what == "jacobian":
+                mj.mj_comPos(m, d)
+                mj.mj_jacSite(m, d, out[0][i, :3], out[0][i, 3:], sid)
+            elif what == "pose":
+                out[0][i] = d.site_xpos[sid]
+                mj.mju_mat2Quat(out[1][i], d.site_xmat[sid])
+            else:
+                out[0][i] = d.site_xpos[sid]
+                out[1][i] = d.xaxis
+                out[2][i] = d.xanchor
+        return out
 
     def __repr__(self) -> str:
         return f"MujocoKinematics(site={self._site!r}, n_dofs={self._n_dofs})"
