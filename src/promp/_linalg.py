@@ -168,3 +168,13 @@ def eigvalsh_small(a: FloatArray) -> FloatArray:
     if info != 0:
         raise np.linalg.LinAlgError(f"eigenvalues did not converge (LAPACK info={info})")
     return np.asarray(w)
+
+
+def eigh_small(a: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Ascending eigenvalues and eigenvectors (columns) of one small symmetric matrix (lower
+    triangle) by LAPACK ``syevd``, called directly: ``numpy.linalg.eigh``'s wrapper costs
+    several times the decomposition of a matrix of a few rows."""
+    w, v, info = lapack.dsyevd(a, compute_v=1, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"eigenvalues did not converge (LAPACK info={info})")
+    return np.asarray(w), np.asarray(v)

@@ -329,7 +329,9 @@ class Kinematics(Protocol):
     ``(..., 3, n_dofs, n_dofs)`` (entry ``[..., k, i, j]`` is ``d^2 p_k / dq_i dq_j``);
     task-space conditioning uses it for the kinematics' curvature, and finite differences of
     the Jacobian where it is missing (:class:`PlanarArm` and
-    :class:`promp.sim.MujocoKinematics` have it).
+    :class:`promp.sim.MujocoKinematics` have it). An optional
+    ``forward_and_jacobian(q) -> (position, quaternion, jacobian)`` saves a second pass where
+    both are wanted at the same postures (:class:`promp.sim.MujocoKinematics` has it).
 
     Parameters
     ----------

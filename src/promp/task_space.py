@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._linalg import eigh_small
 from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
@@ -207,8 +208,17 @@ def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> Kin
     """:func:`promp.kinematics.evaluate` with only the cheap checks (shapes, finiteness), for
     the iterations after a first, fully validated call."""
     n, d = q.shape
-    pos, quat = kinematics.forward(q)
-    jac = np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
+    both = getattr(kinematics, "forward_and_jacobian", None) if jacobian else None
+    if callable(both):
+        pos, quat, jac = both(q)
+        jac = np.asarray(jac, dtype=np.float64)
+    else:
+        pos, quat = kinematics.forward(q)
+        jac = (
+            np.asarray(kinematics.jacobian(q), dtype=np.float64)
+            if jacobian
+            else np.zeros((n, 6, d))
+        )
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
@@ -517,7 +527,7 @@ def _map_iterations(
     """
     n, d = m0.shape
     x0 = m0.reshape(-1)
-    w_c, u_c = np.linalg.eigh(c_all)
+    w_c, u_c = eigh_small(c_all)
     live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
     whiten = u_c[:, live] / np.sqrt(w_c[live])
     chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
@@ -727,9 +737,9 @@ def _newton_solve(
     ge = gz[var == 0]
     be = b[var == 0]
     grad = z.copy()
+    gtg = ge.T @ ge
     for c in (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
-        a_c = a + c * ge.T @ ge
-        w, u = np.linalg.eigh(a_c)
+        w, u = eigh_small(a + c * gtg)
         if w[0] > 1e-6:
             grad = z + c * ge.T @ (ge @ z - be)
             break
@@ -758,14 +768,21 @@ def _posterior_mean(
     inconsistent exact observation: it is left out (the least-squares answer) and reported.
     """
     ph = c @ h.T
-    s = gaussian.symmetrize(h @ ph) + np.diag(var)
-    w, u = np.linalg.eigh(s)
-    top = max(float(w[-1]), 0.0)
-    ref = np.einsum("ij,ij->i", h, h) * float(np.max(np.diag(c), initial=0.0))
-    keep = w > 1e-12 * max(top, float(np.max(ref, initial=0.0)), 1e-300)
-    z = u.T @ (y - h @ m)
-    scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
-    consistent = not np.any(np.abs(z[~keep]) > scale)
+    s = h @ ph
+    s += s.T  # symmetric to round-off (ufuncs buffer overlapping operands)
+    s *= 0.5
+    s.flat[:: s.shape[0] + 1] += var
+    w, u = eigh_small(s)
+    # (ndarray methods and Python floats: these problems are so small that the calls dominate)
+    ref = float((h * h).sum(axis=1).max(initial=0.0)) * float(c.diagonal().max(initial=0.0))
+    keep = w > 1e-12 * max(float(w[-1]), ref, 1e-300)
+    hm = h @ m
+    z = (y - hm) @ u
+    if keep.all():
+        lam = u @ (z / w)
+        return m + ph @ lam, lam, True
+    scale = 1e-7 * (1.0 + float(np.abs(y).max()) + float(np.abs(hm).max()))
+    consistent = not bool((np.abs(z[~keep]) > scale).any())
     lam = u[:, keep] @ (z[keep] / w[keep])
     return m + ph @ lam, lam, consistent
 

@@ -23,6 +23,10 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["MujocoKinematics"]
 
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[[0, 1, 2], [1, 2, 0], [2, 0, 1]] = 1.0
+_LEVI_CIVITA[[0, 1, 2], [2, 0, 1], [1, 2, 0]] = -1.0
+
 
 class MujocoKinematics:
     """The :class:`promp.Kinematics` protocol for a site of any MuJoCo model.
@@ -90,7 +94,8 @@ class MujocoKinematics:
             body = int(model.body_parentid[body])
         self._chain = np.array([int(model.jnt_bodyid[j]) in chain for j in range(model.njnt)])
         self._hinge = np.asarray(model.jnt_type) == mj.mjtJoint.mjJNT_HINGE
-        self._dof = np.asarray(model.jnt_dofadr, dtype=np.intp)
+        ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
+        self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
 
     @property
     def n_dofs(self) -> int:
@@ -129,7 +134,7 @@ class MujocoKinematics:
             The site's orientation ``[w, x, y, z]``, sign chosen with ``w >= 0``.
         """
         a = self._q(q)
-        pos, quat = self._sweep(a, "pose")
+        pos, quat, _ = self._sweep(a, "pose")
         quat = np.where(quat[:, :1] < 0, -quat, quat)
         return pos.reshape(a.shape[:-1] + (3,)), quat.reshape(a.shape[:-1] + (4,))
 
@@ -148,8 +153,28 @@ class MujocoKinematics:
             (``jacr``).
         """
         a = self._q(q)
-        (jac,) = self._sweep(a, "jacobian")
+        jac = self._sweep(a, "jacobian")[2]
         return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+
+    def forward_and_jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`forward` and :meth:`jacobian` in one pass (one ``mj_kinematics`` per posture).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(position (..., 3), quaternion (..., 4))`` as :meth:`forward` returns them, and
+            the Jacobian ``(..., 6, n_dofs)`` of :meth:`jacobian`.
+        """
+        a = self._q(q)
+        pos, quat, jac = self._sweep(a, "both")
+        quat = np.where(quat[:, :1] < 0, -quat, quat)
+        lead = a.shape[:-1]
+        return pos.reshape(lead + (3,)), quat.reshape(lead + (4,)), jac.reshape(lead + (6, -1))
 
     def position_hessian(self, q: ArrayLike) -> FloatArray:
         """Second derivatives of the site position at joint positions ``q``.
@@ -171,42 +196,42 @@ class MujocoKinematics:
         """
         a = self._q(q)
         site, axis, anchor = self._sweep(a, "axes")
-        nj = self._chain.shape[0]
-        site = site[:, None]
-        cols = np.where(self._hinge[:, None], np.cross(axis, site - anchor), axis)
-        cols = cols * self._chain[:, None]  # (n, joint, 3); zero off the chain
-        # pair[n, a, b] = z_a x J_b for hinges a (the order of the pair decides below)
-        pair = np.cross(axis[:, :, None, :], cols[:, None, :, :]) * self._hinge[:, None, None]
-        ids = np.arange(nj)
-        upper = pair * (ids[:, None] <= ids[None, :])[..., None]  # a <= b: a moves b
-        sym = upper + np.swapaxes(upper, 1, 2) * (ids[:, None] != ids[None, :])[..., None]
-        hess = np.zeros((site.shape[0], 3, self._n_dofs, self._n_dofs))
-        hess[:, :, self._dof[:, None], self._dof[None, :]] = np.moveaxis(sym, 3, 1)
+        lever = np.einsum("ijk,naj,nak->nai", _LEVI_CIVITA, axis, site[:, None] - anchor)
+        cols = np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]  # (n, D, 3)
+        # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
+        pair = np.einsum("ijk,naj,nbk->niab", _LEVI_CIVITA, axis, cols) * self._moves
+        hess = pair + np.swapaxes(pair, 2, 3)
+        ii = np.arange(self._n_dofs)
+        hess[:, :, ii, ii] *= 0.5
         return hess.reshape(a.shape[:-1] + (3, self._n_dofs, self._n_dofs))
 
     def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
         """One ``mj_kinematics`` per posture of ``a (..., n_dofs)`` (MuJoCo is sequential),
-        reading ``what``: ``"pose"`` (positions, quaternions), ``"jacobian"`` or ``"axes"``
-        (site positions, joint axes, joint anchors), flat over the batch."""
+        reading ``what``: ``"pose"``, ``"jacobian"`` or ``"both"`` (positions, quaternions,
+        Jacobians; the unread ones left empty) or ``"axes"`` (site positions, joint axes, joint
+        anchors), flat over the batch."""
         flat = a.reshape(-1, self._n_dofs)
         n, nj = flat.shape[0], self._chain.shape[0]
         mj, m, d, sid = self._mj, self._model, self._data, self._sid
-        if what == "jacobian":
-            out: tuple[FloatArray, ...] = (np.empty((n, 6, self._n_dofs)),)
-        elif what == "pose":
-            out = (np.empty((n, 3)), np.empty((n, 4)))
+        pose, jacobian = what in ("pose", "both"), what in ("jacobian", "both")
+        if what == "axes":
+            out: tuple[FloatArray, ...] = (
+                np.empty((n, 3)),
+                np.empty((n, nj, 3)),
+                np.empty((n, nj, 3)),
+            )
         else:
-            out = (np.empty((n, 3)), np.empty((n, nj, 3)), np.empty((n, nj, 3)))
+            out = (np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, self._n_dofs)))
         for i, qi in enumerate(flat):
             d.qpos[:] = qi
             mj.mj_kinematics(m, d)
-            if what == "jacobian":
-                mj.mj_comPos(m, d)
-                mj.mj_jacSite(m, d, out[0][i, :3], out[0][i, 3:], sid)
-            elif what == "pose":
+            if pose:
                 out[0][i] = d.site_xpos[sid]
                 mj.mju_mat2Quat(out[1][i], d.site_xmat[sid])
-            else:
+            if jacobian:
+                mj.mj_comPos(m, d)
+                mj.mj_jacSite(m, d, out[2][i, :3], out[2][i, 3:], sid)
+            if what == "axes":
                 out[0][i] = d.site_xpos[sid]
                 out[1][i] = d.xaxis
                 out[2][i] = d.xanchor
