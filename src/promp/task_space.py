@@ -241,7 +241,7 @@ def _linearise(
         jp = ev.jacobian[:, :3]
         r = prob.position - ev.position
         mats.append(jp)
-        vals.append(r + np.einsum("nij,nj->ni", jp, q))
+        vals.append(r + (jp @ q[:, :, None])[:, :, 0])
         var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
         res.append(r)
     if prob.orientation is not None:
@@ -253,9 +253,14 @@ def _linearise(
         vals.append(np.einsum("nij,nj->ni", h, q) - e)
         var.append(np.repeat(prob.orientation_var[:, None], 3, axis=1))
         res.append(-e)
-    m = np.concatenate(mats, axis=1)  # (n, m, D)
-    matrix = np.concatenate([m, np.zeros_like(m)], axis=2)  # velocities are not observed
-    return matrix, np.concatenate(vals, 1), np.concatenate(var, 1), np.concatenate(res, 1), ev
+    if len(mats) == 1:  # (one kind of target: no joins, the iteration's usual case)
+        m, value, variance, residual = mats[0], vals[0], var[0], res[0]
+    else:
+        m, value = np.concatenate(mats, axis=1), np.concatenate(vals, 1)  # m: (n, m, D)
+        variance, residual = np.concatenate(var, 1), np.concatenate(res, 1)
+    matrix = np.zeros(m.shape[:2] + (2 * d,))  # velocities are not observed
+    matrix[:, :, :d] = m
+    return matrix, value, variance, residual, ev
 
 
 def condition_task(
@@ -435,7 +440,7 @@ def condition_task(
         raise _unreachable(it_.n_iter, tt) from None
 
     q_lin = np.asarray(post.mean_positions(tt), dtype=np.float64)
-    ev = evaluate(kin, q_lin, jacobian=False)
+    ev = _evaluate_fast(kin, q_lin, jacobian=False)  # (the kinematics' output is checked)
     pos_err = np.full(n, np.nan)
     ori_err = np.full(n, np.nan)
     if pos is not None:
@@ -546,6 +551,7 @@ def _map_iterations(
     obj, viol = parts(q, lin[3])
     history = [err(lin)]
     mu = 0.0
+    penalty = 0.0  # the augmented-Lagrangian weight that made the last Newton matrix PD
     converged = False
     consistent = True
     reachable_start = True
@@ -565,7 +571,9 @@ def _map_iterations(
             break
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
-                q_nt = _newton_step(prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam)
+                q_nt, penalty = _newton_step(
+                    prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam, penalty
+                )
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
@@ -637,6 +645,8 @@ def _line_search(
 def _block_rows(rows: FloatArray) -> FloatArray:
     """Block-diagonal ``(n * m, n * D)`` matrix of per-time rows ``(n, m, D)``."""
     n, k, d = rows.shape
+    if n == 1:
+        return rows[0]
     h = np.zeros((n, k, n, d))
     h[np.arange(n), :, np.arange(n), :] = rows
     return h.reshape(n * k, n * d)
@@ -653,13 +663,17 @@ def _newton_step(
     y: FloatArray,
     var: FloatArray,
     kappa: FloatArray,
-) -> FloatArray:
+    penalty: float = 0.0,
+) -> tuple[FloatArray, float]:
     """One Newton-KKT step of the MAP problem from posture ``q (n, D)``, in the prior's
-    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``).
+    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``); and the augmented-Lagrangian
+    weight it needed (the next step's starting ``penalty``).
 
     The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
-    multipliers, ``-lam`` of the Gauss-Newton solve) comes from forward differences of the
-    residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The step is the
+    multipliers, ``-lam`` of the Gauss-Newton solve) comes from the kinematics'
+    ``position_hessian`` for position targets where it has one, else from forward differences
+    of the residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The
+    step is the
     linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
     ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
     point when the Hessian is not positive definite on the constraints' tangent space.
@@ -676,7 +690,7 @@ def _newton_step(
         lz = chol_l.reshape(n, d, r)
         bx = np.einsum("nk,nkij->nij", kappa.reshape(n, 3), hess)
         bz = np.einsum("nir,nij,njs->rs", lz, bx, lz)
-        return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz)
+        return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
     # all r perturbed postures in one batched kinematics call
     xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
     if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
@@ -699,7 +713,7 @@ def _newton_step(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
     )
     bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
-    return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz)
+    return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
 
 
 def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
@@ -715,6 +729,9 @@ def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
     return hess
 
 
+_PENALTIES = (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6)
+
+
 def _newton_solve(
     q: FloatArray,
     m0: FloatArray,
@@ -725,8 +742,10 @@ def _newton_solve(
     z: FloatArray,
     gz: FloatArray,
     bz: FloatArray,
-) -> FloatArray:
-    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``."""
+    penalty: float,
+) -> tuple[FloatArray, float]:
+    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``, and
+    the augmented-Lagrangian weight used (tried from ``penalty`` up)."""
     n, d = q.shape
     r = chol_l.shape[1]
     a = np.eye(r) + gaussian.symmetrize(bz)
@@ -738,20 +757,22 @@ def _newton_solve(
     be = b[var == 0]
     grad = z.copy()
     gtg = ge.T @ ge
-    for c in (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
+    # Any weight that makes the matrix PD gives the same step (to round-off), so the search
+    # starts from the last iteration's weight: the curvature changes little between them.
+    for c in (c for c in _PENALTIES if c >= penalty):
         w, u = eigh_small(a + c * gtg)
         if w[0] > 1e-6:
             grad = z + c * ge.T @ (ge @ z - be)
             break
     else:
         x_gn, _, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
-        return x_gn.reshape(n, d)
+        return x_gn.reshape(n, d), penalty
     a_inv = (u / w) @ u.T
     mu = z - a_inv @ grad
     z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var)
     if not ok:
         raise gaussian.ConditioningError("inconsistent Newton step")
-    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d)
+    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d), c
 
 
 def _posterior_mean(
