@@ -127,6 +127,22 @@ def test_condition_linear_on_batched_primitive_and_contradiction():
 
 
 @pytest.mark.parametrize(
+    ("cov", "match"),
+    [
+        (np.diag([0.01, -0.5]), "positive semi-definite, got smallest eigenvalue -0.5 at time 0"),
+        (np.diag([0.01, 1e301]), r"`cov` must be <= 1e300"),
+        ([[1.0, 2.0], [2.0, 1.0]], "positive semi-definite, got smallest eigenvalue -1 at time 0"),
+        ([[1.0, 0.5], [0.0, 1.0]], r"`cov` must be symmetric, got max \|C - C\^T\| = 0.5"),
+    ],
+)
+def test_condition_linear_cov_checks_diagonal_and_full(cov, match):
+    p = _random_primitive(np.random.default_rng(5))
+    a = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=match):
+        p.condition_linear(0.3, a, [0.1, 0.2], cov)
+
+
+@pytest.mark.parametrize(
     ("args", "exc", "match"),
     [
         ((3.0, np.eye(1, 4), [0.0], np.eye(1)), ValueError, r"`t` must lie within \[0, dur"),

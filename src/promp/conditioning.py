@@ -519,13 +519,20 @@ def linear_observations(
             f"`cov` must have shape ({n_obs}, {n_obs}) or ({n_t}, {n_obs}, {n_obs}), got {c.shape}"
         )
     c = np.broadcast_to(c, (n_t, n_obs, n_obs))
-    scale = np.maximum(np.max(np.abs(c), axis=(1, 2)), 1e-300)
-    asym = np.max(np.abs(c - np.swapaxes(c, 1, 2)), axis=(1, 2))
-    if np.any(asym > 1e-8 * scale):
-        i = int(np.argmax(asym / scale))
-        raise ValueError(f"`cov` must be symmetric, got max |C - C^T| = {asym[i]:.3g} at time {i}")
-    c = 0.5 * (c + np.swapaxes(c, 1, 2))
-    ev = np.linalg.eigvalsh(c)[:, 0]
+    diag = np.diagonal(c, axis1=1, axis2=2)
+    if np.count_nonzero(c) == np.count_nonzero(diag):  # diagonal, e.g. task-space rows:
+        scale = np.maximum(np.abs(diag).max(axis=1), 1e-300)  # symmetric, and the eigenvalues
+        ev = diag.min(axis=1)  # are on the diagonal
+    else:
+        scale = np.maximum(np.max(np.abs(c), axis=(1, 2)), 1e-300)
+        asym = np.max(np.abs(c - np.swapaxes(c, 1, 2)), axis=(1, 2))
+        if np.any(asym > 1e-8 * scale):
+            i = int(np.argmax(asym / scale))
+            raise ValueError(
+                f"`cov` must be symmetric, got max |C - C^T| = {asym[i]:.3g} at time {i}"
+            )
+        c = 0.5 * (c + np.swapaxes(c, 1, 2))
+        ev = np.linalg.eigvalsh(c)[:, 0]
     if np.any(ev < -1e-9 * scale):
         i = int(np.argmin(ev / scale))
         raise ValueError(
