@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
-from ._linalg import eigh_small
+from ._linalg import adopt, eigh_small
 from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
@@ -452,8 +452,8 @@ def condition_task(
         )
         _warn_missed(ori_err, os_, tt, "rad")
     return TaskConditioning(
-        weight_mean=_ro(post.weight_mean),
-        weight_cov=_ro(post.weight_cov),
+        weight_mean=adopt(post.weight_mean),  # the posterior's frozen arrays, not copies
+        weight_cov=adopt(post.weight_cov),
         n_iter=it_.n_iter,
         converged=it_.converged,
         position_error=_ro(pos_err),
