@@ -223,7 +223,7 @@ def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> Kin
     quat = np.asarray(quat, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
         return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
-    norm = np.linalg.norm(quat, axis=-1, keepdims=True)
+    norm = np.sqrt((quat * quat).sum(axis=-1, keepdims=True))
     if not (np.isfinite(pos).all() and np.isfinite(jac).all() and np.all(norm > 1e-12)):
         return evaluate(kinematics, q, jacobian=jacobian)
     return KinematicsEvaluation(pos, quat / norm, jac)
@@ -542,15 +542,17 @@ def _map_iterations(
     def parts(q: FloatArray, r: FloatArray) -> tuple[float, float]:
         z = (q.reshape(-1) - x0) @ whiten
         r = r.reshape(-1)
-        return 0.5 * float(z @ z + np.sum(soft * r * r)), float(np.sum(np.abs(r[exact])))
+        return 0.5 * float(z @ z + (soft * r) @ r), float(np.abs(r[exact]).sum())
 
     def err(lin: tuple[FloatArray, ...]) -> float:
-        return float(np.max(np.linalg.norm(lin[3], axis=1)))
+        res = lin[3]
+        return float(np.sqrt((res * res).sum(axis=1).max()))
 
     q, lin = m0, lin0
     obj, viol = parts(q, lin[3])
     history = [err(lin)]
     mu = 0.0
+    any_exact = bool(exact.any())
     penalty = 0.0  # the augmented-Lagrangian weight that made the last Newton matrix PD
     converged = False
     consistent = True
@@ -565,8 +567,8 @@ def _map_iterations(
         if it == 1:
             reachable_start = consistent
         steps = [x_gn.reshape(n, d) - q]
-        small = tol * (1.0 + float(np.max(np.abs(q))))
-        if float(np.max(np.abs(steps[0]))) <= small:
+        small = tol * (1.0 + float(np.abs(q).max()))
+        if float(np.abs(steps[0]).max()) <= small:
             converged = True  # the Gauss-Newton point is q itself: the MAP point, to tol
             break
         if consistent:  # Newton-KKT: add the kinematics' curvature
@@ -577,8 +579,8 @@ def _map_iterations(
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
-        if np.any(exact):
-            mu = max(mu, 2.0 * float(np.max(np.abs(lam[exact]), initial=0.0)))
+        if any_exact:
+            mu = max(mu, 2.0 * float(np.abs(lam[exact]).max(initial=0.0)))
         z = (q.reshape(-1) - x0) @ whiten
         phi = obj + mu * viol
         accepted = None
@@ -586,8 +588,8 @@ def _map_iterations(
             gp = h @ dq.reshape(-1)  # linearised change of the prediction
             slope = float(
                 z @ (whiten.T @ dq.reshape(-1))
-                - np.sum(soft * r * gp)
-                + mu * (np.sum(np.abs((r - gp)[exact])) - viol)
+                - (soft * r) @ gp
+                + mu * (float(np.abs((r - gp)[exact]).sum()) - viol)
             )
             if slope < 0.0:
                 accepted = _line_search(
@@ -598,7 +600,7 @@ def _map_iterations(
         if accepted is None:
             break  # no descent: a stationary point of the merit that misses a target
         q_new, lin, obj, viol = accepted
-        step = float(np.max(np.abs(q_new - q)))
+        step = float(np.abs(q_new - q).max())
         q = q_new
         history.append(err(lin))
     return _Iterate(q, lin, it, converged, consistent, reachable_start, history, step)
@@ -684,13 +686,13 @@ def _newton_step(
     gz = h @ chol_l  # (M, r)
     r = chol_l.shape[1]
     eps = 1e-6
-    grad0 = gz.T @ kappa
     hess = _position_hessian(kin, q) if prob.orientation is None else None
     if hess is not None:  # the kinematics' own second derivatives: no finite differences
         lz = chol_l.reshape(n, d, r)
         bx = np.einsum("nk,nkij->nij", kappa.reshape(n, 3), hess)
         bz = np.einsum("nir,nij,njs->rs", lz, bx, lz)
         return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
+    grad0 = gz.T @ kappa
     # all r perturbed postures in one batched kinematics call
     xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
     if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
