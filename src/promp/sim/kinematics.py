@@ -23,9 +23,10 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["MujocoKinematics"]
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-_LEVI_CIVITA[[0, 1, 2], [1, 2, 0], [2, 0, 1]] = 1.0
-_LEVI_CIVITA[[0, 1, 2], [2, 0, 1], [1, 2, 0]] = -1.0
+_CROSS = np.zeros((3, 3, 3))  # z @ _CROSS.reshape(3, 9) is the matrix [z]_x of z x .
+_CROSS[[2, 0, 1], [1, 2, 0], [0, 1, 2]] = 1.0  # ([z]_x)[i, k] = sum_j eps_ijk z_j
+_CROSS[[1, 2, 0], [2, 0, 1], [0, 1, 2]] = -1.0
+_CROSS = _CROSS.reshape(3, 9)
 
 
 class MujocoKinematics:
@@ -96,6 +97,7 @@ class MujocoKinematics:
         self._hinge = np.asarray(model.jnt_type) == mj.mjtJoint.mjJNT_HINGE
         ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
         self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
+        self._off_diagonal = ids[:, None] != ids[None, :]
 
     @property
     def n_dofs(self) -> int:
@@ -196,13 +198,15 @@ class MujocoKinematics:
         """
         a = self._q(q)
         site, axis, anchor = self._sweep(a, "axes")
-        lever = np.einsum("ijk,naj,nak->nai", _LEVI_CIVITA, axis, site[:, None] - anchor)
+        n, nj = axis.shape[:2]
+        # skew[n, a] @ v = z_a x v: the axes' cross-product matrices, one product for all
+        skew = (axis.reshape(n * nj, 3) @ _CROSS).reshape(n, nj, 3, 3)
+        lever = (skew @ (site[:, None, :, None] - anchor[..., None]))[..., 0]
         cols = np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]  # (n, D, 3)
         # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
-        pair = np.einsum("ijk,naj,nbk->niab", _LEVI_CIVITA, axis, cols) * self._moves
-        hess = pair + np.swapaxes(pair, 2, 3)
-        ii = np.arange(self._n_dofs)
-        hess[:, :, ii, ii] *= 0.5
+        pair = (skew.reshape(n, nj * 3, 3) @ np.swapaxes(cols, 1, 2)).reshape(n, nj, 3, nj)
+        pair = np.swapaxes(pair, 1, 2) * self._moves  # (n, 3, a, b)
+        hess = pair + np.swapaxes(pair, 2, 3) * self._off_diagonal
         return hess.reshape(a.shape[:-1] + (3, self._n_dofs, self._n_dofs))
 
     def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
