@@ -23,10 +23,10 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["MujocoKinematics"]
 
-_CROSS = np.zeros((3, 3, 3))  # z @ _CROSS.reshape(3, 9) is the matrix [z]_x of z x .
-_CROSS[[2, 0, 1], [1, 2, 0], [0, 1, 2]] = 1.0  # ([z]_x)[i, k] = sum_j eps_ijk z_j
-_CROSS[[1, 2, 0], [2, 0, 1], [0, 1, 2]] = -1.0
-_CROSS = _CROSS.reshape(3, 9)
+_EPS = np.zeros((3, 3, 3))  # _EPS[j, i, k] = eps_ijk
+_EPS[[2, 0, 1], [1, 2, 0], [0, 1, 2]] = 1.0
+_EPS[[1, 2, 0], [2, 0, 1], [0, 1, 2]] = -1.0
+_CROSS = _EPS.reshape(3, 9)  # z @ _CROSS is the matrix [z]_x of z x . (row-major, 3 x 3)
 
 
 class MujocoKinematics:
