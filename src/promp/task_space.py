@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
+from ._linalg import adopt, eigh_small
 from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
@@ -207,13 +208,22 @@ def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> Kin
     """:func:`promp.kinematics.evaluate` with only the cheap checks (shapes, finiteness), for
     the iterations after a first, fully validated call."""
     n, d = q.shape
-    pos, quat = kinematics.forward(q)
-    jac = np.asarray(kinematics.jacobian(q), dtype=np.float64) if jacobian else np.zeros((n, 6, d))
+    both = getattr(kinematics, "forward_and_jacobian", None) if jacobian else None
+    if callable(both):
+        pos, quat, jac = both(q)
+        jac = np.asarray(jac, dtype=np.float64)
+    else:
+        pos, quat = kinematics.forward(q)
+        jac = (
+            np.asarray(kinematics.jacobian(q), dtype=np.float64)
+            if jacobian
+            else np.zeros((n, 6, d))
+        )
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
         return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
-    norm = np.linalg.norm(quat, axis=-1, keepdims=True)
+    norm = np.sqrt((quat * quat).sum(axis=-1, keepdims=True))
     if not (np.isfinite(pos).all() and np.isfinite(jac).all() and np.all(norm > 1e-12)):
         return evaluate(kinematics, q, jacobian=jacobian)
     return KinematicsEvaluation(pos, quat / norm, jac)
@@ -231,7 +241,7 @@ def _linearise(
         jp = ev.jacobian[:, :3]
         r = prob.position - ev.position
         mats.append(jp)
-        vals.append(r + np.einsum("nij,nj->ni", jp, q))
+        vals.append(r + (jp @ q[:, :, None])[:, :, 0])
         var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
         res.append(r)
     if prob.orientation is not None:
@@ -243,9 +253,14 @@ def _linearise(
         vals.append(np.einsum("nij,nj->ni", h, q) - e)
         var.append(np.repeat(prob.orientation_var[:, None], 3, axis=1))
         res.append(-e)
-    m = np.concatenate(mats, axis=1)  # (n, m, D)
-    matrix = np.concatenate([m, np.zeros_like(m)], axis=2)  # velocities are not observed
-    return matrix, np.concatenate(vals, 1), np.concatenate(var, 1), np.concatenate(res, 1), ev
+    if len(mats) == 1:  # (one kind of target: no joins, the iteration's usual case)
+        m, value, variance, residual = mats[0], vals[0], var[0], res[0]
+    else:
+        m, value = np.concatenate(mats, axis=1), np.concatenate(vals, 1)  # m: (n, m, D)
+        variance, residual = np.concatenate(var, 1), np.concatenate(res, 1)
+    matrix = np.zeros(m.shape[:2] + (2 * d,))  # velocities are not observed
+    matrix[:, :, :d] = m
+    return matrix, value, variance, residual, ev
 
 
 def condition_task(
@@ -418,14 +433,14 @@ def condition_task(
     # miss is reported below as out of reach).
     missed = (var == 0) & (np.abs(res) > EXACT_TOL)
     if np.any(missed):
-        value = np.where(missed, value - res, value)
+        matrix, value = _reached_rows(matrix, np.where(missed, value - res, value), missed)
     try:
         post = _condition_linear(base, tt, matrix, value, var[..., None] * np.eye(var.shape[1]))
     except gaussian.ConditioningError:
         raise _unreachable(it_.n_iter, tt) from None
 
     q_lin = np.asarray(post.mean_positions(tt), dtype=np.float64)
-    ev = evaluate(kin, q_lin, jacobian=False)
+    ev = _evaluate_fast(kin, q_lin, jacobian=False)  # (the kinematics' output is checked)
     pos_err = np.full(n, np.nan)
     ori_err = np.full(n, np.nan)
     if pos is not None:
@@ -437,8 +452,8 @@ def condition_task(
         )
         _warn_missed(ori_err, os_, tt, "rad")
     return TaskConditioning(
-        weight_mean=_ro(post.weight_mean),
-        weight_cov=_ro(post.weight_cov),
+        weight_mean=adopt(post.weight_mean),  # the posterior's frozen arrays, not copies
+        weight_cov=adopt(post.weight_cov),
         n_iter=it_.n_iter,
         converged=it_.converged,
         position_error=_ro(pos_err),
@@ -446,6 +461,26 @@ def condition_task(
         prior_distance=_ro(dist),
         error_history=_ro(it_.history),
     )
+
+
+def _reached_rows(
+    matrix: FloatArray, value: FloatArray, missed: NDArray[np.bool_]
+) -> tuple[FloatArray, FloatArray]:
+    """The missed exact rows ``(n, m, 2D)`` of a final linearisation (values: the pose
+    reached) without the directions the Jacobian has all but lost: out of reach, the arm ends
+    stretched, nearly singular, where the linearised pose reached is round-off along those
+    directions and would contradict the prior. Those rows become zero (``0 = 0``)."""
+    matrix, value = matrix.copy(), value.copy()
+    for i in np.flatnonzero(missed.any(axis=1)):  # per via-point, and only when missed
+        rows = np.flatnonzero(missed[i])
+        u, sv, _ = np.linalg.svd(matrix[i, rows], full_matrices=False)
+        keep = sv > 1e-4 * max(float(np.max(np.abs(matrix[i]), initial=0.0)), 1e-300)
+        reduced, target = u[:, keep].T @ matrix[i, rows], u[:, keep].T @ value[i, rows]
+        matrix[i, rows] = 0.0
+        value[i, rows] = 0.0
+        matrix[i, rows[: reduced.shape[0]]] = reduced
+        value[i, rows[: reduced.shape[0]]] = target
+    return matrix, value
 
 
 def _unreachable(it: int, tt: FloatArray) -> gaussian.ConditioningError:
@@ -497,7 +532,7 @@ def _map_iterations(
     """
     n, d = m0.shape
     x0 = m0.reshape(-1)
-    w_c, u_c = np.linalg.eigh(c_all)
+    w_c, u_c = eigh_small(c_all)
     live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
     whiten = u_c[:, live] / np.sqrt(w_c[live])
     chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
@@ -507,15 +542,18 @@ def _map_iterations(
     def parts(q: FloatArray, r: FloatArray) -> tuple[float, float]:
         z = (q.reshape(-1) - x0) @ whiten
         r = r.reshape(-1)
-        return 0.5 * float(z @ z + np.sum(soft * r * r)), float(np.sum(np.abs(r[exact])))
+        return 0.5 * float(z @ z + (soft * r) @ r), float(np.abs(r[exact]).sum())
 
     def err(lin: tuple[FloatArray, ...]) -> float:
-        return float(np.max(np.linalg.norm(lin[3], axis=1)))
+        res = lin[3]
+        return float(np.sqrt((res * res).sum(axis=1).max()))
 
     q, lin = m0, lin0
     obj, viol = parts(q, lin[3])
     history = [err(lin)]
     mu = 0.0
+    any_exact = bool(exact.any())
+    penalty = 0.0  # the augmented-Lagrangian weight that made the last Newton matrix PD
     converged = False
     consistent = True
     reachable_start = True
@@ -529,18 +567,20 @@ def _map_iterations(
         if it == 1:
             reachable_start = consistent
         steps = [x_gn.reshape(n, d) - q]
-        small = tol * (1.0 + float(np.max(np.abs(q))))
-        if float(np.max(np.abs(steps[0]))) <= small:
+        small = tol * (1.0 + float(np.abs(q).max()))
+        if float(np.abs(steps[0]).max()) <= small:
             converged = True  # the Gauss-Newton point is q itself: the MAP point, to tol
             break
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
-                q_nt = _newton_step(prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam)
+                q_nt, penalty = _newton_step(
+                    prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam, penalty
+                )
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
-        if np.any(exact):
-            mu = max(mu, 2.0 * float(np.max(np.abs(lam[exact]), initial=0.0)))
+        if any_exact:
+            mu = max(mu, 2.0 * float(np.abs(lam[exact]).max(initial=0.0)))
         z = (q.reshape(-1) - x0) @ whiten
         phi = obj + mu * viol
         accepted = None
@@ -548,8 +588,8 @@ def _map_iterations(
             gp = h @ dq.reshape(-1)  # linearised change of the prediction
             slope = float(
                 z @ (whiten.T @ dq.reshape(-1))
-                - np.sum(soft * r * gp)
-                + mu * (np.sum(np.abs((r - gp)[exact])) - viol)
+                - (soft * r) @ gp
+                + mu * (float(np.abs((r - gp)[exact]).sum()) - viol)
             )
             if slope < 0.0:
                 accepted = _line_search(
@@ -560,7 +600,7 @@ def _map_iterations(
         if accepted is None:
             break  # no descent: a stationary point of the merit that misses a target
         q_new, lin, obj, viol = accepted
-        step = float(np.max(np.abs(q_new - q)))
+        step = float(np.abs(q_new - q).max())
         q = q_new
         history.append(err(lin))
     return _Iterate(q, lin, it, converged, consistent, reachable_start, history, step)
@@ -607,6 +647,8 @@ def _line_search(
 def _block_rows(rows: FloatArray) -> FloatArray:
     """Block-diagonal ``(n * m, n * D)`` matrix of per-time rows ``(n, m, D)``."""
     n, k, d = rows.shape
+    if n == 1:
+        return rows[0]
     h = np.zeros((n, k, n, d))
     h[np.arange(n), :, np.arange(n), :] = rows
     return h.reshape(n * k, n * d)
@@ -623,13 +665,17 @@ def _newton_step(
     y: FloatArray,
     var: FloatArray,
     kappa: FloatArray,
-) -> FloatArray:
+    penalty: float = 0.0,
+) -> tuple[FloatArray, float]:
     """One Newton-KKT step of the MAP problem from posture ``q (n, D)``, in the prior's
-    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``).
+    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``); and the augmented-Lagrangian
+    weight it needed (the next step's starting ``penalty``).
 
     The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
-    multipliers, ``-lam`` of the Gauss-Newton solve) comes from forward differences of the
-    residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The step is the
+    multipliers, ``-lam`` of the Gauss-Newton solve) comes from the kinematics'
+    ``position_hessian`` for position targets where it has one, else from forward differences
+    of the residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The
+    step is the
     linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
     ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
     point when the Hessian is not positive definite on the constraints' tangent space.
@@ -640,6 +686,12 @@ def _newton_step(
     gz = h @ chol_l  # (M, r)
     r = chol_l.shape[1]
     eps = 1e-6
+    hess = _position_hessian(kin, q) if prob.orientation is None else None
+    if hess is not None:  # the kinematics' own second derivatives: no finite differences
+        lz = chol_l.reshape(n, d, r)
+        bx = np.einsum("nk,nkij->nij", kappa.reshape(n, 3), hess)
+        bz = np.einsum("nir,nij,njs->rs", lz, bx, lz)
+        return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
     grad0 = gz.T @ kappa
     # all r perturbed postures in one batched kinematics call
     xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
@@ -663,6 +715,41 @@ def _newton_step(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
     )
     bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
+    return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
+
+
+def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
+    """The kinematics' optional ``position_hessian`` at ``q (n, D)``, ``(n, 3, D, D)``; None
+    where it has none (or it gives no usable answer): finite differences then."""
+    fn = getattr(kin, "position_hessian", None)
+    if not callable(fn):
+        return None
+    n, d = q.shape
+    hess = np.asarray(fn(q), dtype=np.float64)
+    if hess.shape != (n, 3, d, d) or not np.isfinite(hess).all():
+        return None
+    return hess
+
+
+_PENALTIES = (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6)
+
+
+def _newton_solve(
+    q: FloatArray,
+    m0: FloatArray,
+    chol_l: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    var: FloatArray,
+    z: FloatArray,
+    gz: FloatArray,
+    bz: FloatArray,
+    penalty: float,
+) -> tuple[FloatArray, float]:
+    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``, and
+    the augmented-Lagrangian weight used (tried from ``penalty`` up)."""
+    n, d = q.shape
+    r = chol_l.shape[1]
     a = np.eye(r) + gaussian.symmetrize(bz)
     # Only the Hessian on the exact constraints' tangent space must be positive definite: add
     # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
@@ -671,21 +758,23 @@ def _newton_step(
     ge = gz[var == 0]
     be = b[var == 0]
     grad = z.copy()
-    for c in (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
-        a_c = a + c * ge.T @ ge
-        w, u = np.linalg.eigh(a_c)
+    gtg = ge.T @ ge
+    # Any weight that makes the matrix PD gives the same step (to round-off), so the search
+    # starts from the last iteration's weight: the curvature changes little between them.
+    for c in (c for c in _PENALTIES if c >= penalty):
+        w, u = eigh_small(a + c * gtg)
         if w[0] > 1e-6:
             grad = z + c * ge.T @ (ge @ z - be)
             break
     else:
         x_gn, _, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
-        return x_gn.reshape(n, d)
+        return x_gn.reshape(n, d), penalty
     a_inv = (u / w) @ u.T
     mu = z - a_inv @ grad
     z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var)
     if not ok:
         raise gaussian.ConditioningError("inconsistent Newton step")
-    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d)
+    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d), c
 
 
 def _posterior_mean(
@@ -702,14 +791,21 @@ def _posterior_mean(
     inconsistent exact observation: it is left out (the least-squares answer) and reported.
     """
     ph = c @ h.T
-    s = gaussian.symmetrize(h @ ph) + np.diag(var)
-    w, u = np.linalg.eigh(s)
-    top = max(float(w[-1]), 0.0)
-    ref = np.einsum("ij,ij->i", h, h) * float(np.max(np.diag(c), initial=0.0))
-    keep = w > 1e-12 * max(top, float(np.max(ref, initial=0.0)), 1e-300)
-    z = u.T @ (y - h @ m)
-    scale = 1e-7 * (1.0 + float(np.max(np.abs(y))) + float(np.max(np.abs(h @ m))))
-    consistent = not np.any(np.abs(z[~keep]) > scale)
+    s = h @ ph
+    s += s.T  # symmetric to round-off (ufuncs buffer overlapping operands)
+    s *= 0.5
+    s.flat[:: s.shape[0] + 1] += var
+    w, u = eigh_small(s)
+    # (ndarray methods and Python floats: these problems are so small that the calls dominate)
+    ref = float((h * h).sum(axis=1).max(initial=0.0)) * float(c.diagonal().max(initial=0.0))
+    keep = w > 1e-12 * max(float(w[-1]), ref, 1e-300)
+    hm = h @ m
+    z = (y - hm) @ u
+    if keep.all():
+        lam = u @ (z / w)
+        return m + ph @ lam, lam, True
+    scale = 1e-7 * (1.0 + float(np.abs(y).max()) + float(np.abs(hm).max()))
+    consistent = not bool((np.abs(z[~keep]) > scale).any())
     lam = u[:, keep] @ (z[keep] / w[keep])
     return m + ph @ lam, lam, consistent
 

@@ -23,6 +23,11 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["MujocoKinematics"]
 
+_EPS = np.zeros((3, 3, 3))  # _EPS[j, i, k] = eps_ijk
+_EPS[[2, 0, 1], [1, 2, 0], [0, 1, 2]] = 1.0
+_EPS[[1, 2, 0], [2, 0, 1], [0, 1, 2]] = -1.0
+_CROSS = _EPS.reshape(3, 9)  # z @ _CROSS is the matrix [z]_x of z x . (row-major, 3 x 3)
+
 
 class MujocoKinematics:
     """The :class:`promp.Kinematics` protocol for a site of any MuJoCo model.
@@ -81,6 +86,18 @@ class MujocoKinematics:
         self._site = site
         self._sid = int(sid)
         self._n_dofs = int(model.nv)
+        # For the position Hessian: the joints on the site's chain (their bodies are the site
+        # body's ancestors; MuJoCo numbers parents first and a body's joints in the order it
+        # applies them, so of two such joints the lower id moves the other), hinge or slide.
+        chain, body = set(), int(model.site_bodyid[sid])
+        while body > 0:
+            chain.add(body)
+            body = int(model.body_parentid[body])
+        self._chain = np.array([int(model.jnt_bodyid[j]) in chain for j in range(model.njnt)])
+        self._hinge = np.asarray(model.jnt_type) == mj.mjtJoint.mjJNT_HINGE
+        ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
+        self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
+        self._off_diagonal = ids[:, None] != ids[None, :]
 
     @property
     def n_dofs(self) -> int:
@@ -119,15 +136,7 @@ class MujocoKinematics:
             The site's orientation ``[w, x, y, z]``, sign chosen with ``w >= 0``.
         """
         a = self._q(q)
-        flat = a.reshape(-1, self._n_dofs)
-        pos = np.empty((flat.shape[0], 3))
-        quat = np.empty((flat.shape[0], 4))
-        mj, m, d = self._mj, self._model, self._data
-        for i, qi in enumerate(flat):  # MuJoCo is sequential
-            d.qpos[:] = qi
-            mj.mj_kinematics(m, d)
-            pos[i] = d.site_xpos[self._sid]
-            mj.mju_mat2Quat(quat[i], d.site_xmat[self._sid])
+        pos, quat, _ = self._sweep(a, "pose")
         quat = np.where(quat[:, :1] < 0, -quat, quat)
         return pos.reshape(a.shape[:-1] + (3,)), quat.reshape(a.shape[:-1] + (4,))
 
@@ -146,15 +155,91 @@ class MujocoKinematics:
             (``jacr``).
         """
         a = self._q(q)
+        jac = self._sweep(a, "jacobian")[2]
+        return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+
+    def forward_and_jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`forward` and :meth:`jacobian` in one pass (one ``mj_kinematics`` per posture).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(position (..., 3), quaternion (..., 4))`` as :meth:`forward` returns them, and
+            the Jacobian ``(..., 6, n_dofs)`` of :meth:`jacobian`.
+        """
+        a = self._q(q)
+        pos, quat, jac = self._sweep(a, "both")
+        quat = np.where(quat[:, :1] < 0, -quat, quat)
+        lead = a.shape[:-1]
+        return pos.reshape(lead + (3,)), quat.reshape(lead + (4,)), jac.reshape(lead + (6, -1))
+
+    def position_hessian(self, q: ArrayLike) -> FloatArray:
+        """Second derivatives of the site position at joint positions ``q``.
+
+        Closed form from the joint axes ``z`` and anchors ``o`` (``mj_kinematics``): the
+        position Jacobian's column of a hinge is ``z_j x (p - o_j)``, of a slide ``z_j``;
+        of two joints on the site's chain, the lower-numbered ``a`` moves the other ``b``, so
+        ``d^2 p / dq_a dq_b = z_a x J_b`` for a hinge ``a`` and 0 for a slide.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n_dofs)
+            Joint positions (``qpos``).
+
+        Returns
+        -------
+        ndarray, shape (..., 3, n_dofs, n_dofs)
+            Entry ``[..., k, i, j]`` is ``d^2 p_k / dq_i dq_j``.
+        """
+        a = self._q(q)
+        site, axis, anchor = self._sweep(a, "axes")
+        n, nj = axis.shape[:2]
+        # skew[n, a] @ v = z_a x v: the axes' cross-product matrices, one product for all
+        skew = (axis.reshape(n * nj, 3) @ _CROSS).reshape(n, nj, 3, 3)
+        lever = (skew @ (site[:, None, :, None] - anchor[..., None]))[..., 0]
+        cols = np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]  # (n, D, 3)
+        # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
+        pair = (skew.reshape(n, nj * 3, 3) @ np.swapaxes(cols, 1, 2)).reshape(n, nj, 3, nj)
+        pair = np.swapaxes(pair, 1, 2) * self._moves  # (n, 3, a, b)
+        hess = pair + np.swapaxes(pair, 2, 3) * self._off_diagonal
+        return hess.reshape(a.shape[:-1] + (3, self._n_dofs, self._n_dofs))
+
+    def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
+        """One ``mj_kinematics`` per posture of ``a (..., n_dofs)`` (MuJoCo is sequential),
+        reading ``what``: ``"pose"``, ``"jacobian"`` or ``"both"`` (positions, quaternions,
+        Jacobians; the unread ones left empty) or ``"axes"`` (site positions, joint axes, joint
+        anchors), flat over the batch."""
         flat = a.reshape(-1, self._n_dofs)
-        jac = np.empty((flat.shape[0], 6, self._n_dofs))
-        mj, m, d = self._mj, self._model, self._data
+        n, nj = flat.shape[0], self._chain.shape[0]
+        mj, m, d, sid = self._mj, self._model, self._data, self._sid
+        pose, jacobian = what in ("pose", "both"), what in ("jacobian", "both")
+        if what == "axes":
+            out: tuple[FloatArray, ...] = (
+                np.empty((n, 3)),
+                np.empty((n, nj, 3)),
+                np.empty((n, nj, 3)),
+            )
+        else:
+            out = (np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, self._n_dofs)))
         for i, qi in enumerate(flat):
             d.qpos[:] = qi
             mj.mj_kinematics(m, d)
-            mj.mj_comPos(m, d)
-            mj.mj_jacSite(m, d, jac[i, :3], jac[i, 3:], self._sid)
-        return jac.reshape(a.shape[:-1] + (6, self._n_dofs))
+            if pose:
+                out[0][i] = d.site_xpos[sid]
+                mj.mju_mat2Quat(out[1][i], d.site_xmat[sid])
+            if jacobian:
+                mj.mj_comPos(m, d)
+                mj.mj_jacSite(m, d, out[2][i, :3], out[2][i, 3:], sid)
+            if what == "axes":
+                out[0][i] = d.site_xpos[sid]
+                out[1][i] = d.xaxis
+                out[2][i] = d.xanchor
+        return out
 
     def __repr__(self) -> str:
         return f"MujocoKinematics(site={self._site!r}, n_dofs={self._n_dofs})"
