@@ -22,14 +22,37 @@ from ._validation import check_array, check_int, check_scalar
 FloatArray = NDArray[np.float64]
 
 
+_TINY = 1e-150
+"""Values below this are set to 0 by the bases' ``_values`` (see :func:`_flushed_softmax`)."""
+
+
+def _softmax(g: FloatArray) -> FloatArray:
+    g = g - g.max(axis=1, keepdims=True)
+    e = np.exp(g)
+    out: FloatArray = e / e.sum(axis=1, keepdims=True)
+    return out
+
+
+def _flushed_softmax(g: FloatArray) -> FloatArray:
+    """Row softmax of ``g (N, n_basis)`` in place, entries below :data:`_TINY` set to 0.
+
+    The same numbers as :func:`_softmax` where they are kept. Far from its centre a basis
+    function underflows into subnormal numbers, which make ``exp``, the division and every
+    later BLAS product several times slower; exponents below -700 are clipped first (their
+    value, at most ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears.
+    """
+    g -= g.max(axis=1, keepdims=True)
+    np.maximum(g, -700.0, out=g)
+    np.exp(g, out=g)
+    g /= g.sum(axis=1, keepdims=True)
+    np.putmask(g, g < _TINY, 0.0)
+    return g
+
+
 def _softmax_derivatives(
     g: FloatArray, g1: FloatArray, g2: FloatArray, derivative: int
 ) -> FloatArray:
-    g = g - g.max(axis=1, keepdims=True)
-    e = np.exp(g)
-    psi = e / e.sum(axis=1, keepdims=True)
-    if derivative == 0:
-        return psi
+    psi = _softmax(g)
     d1 = g1 - np.sum(psi * g1, axis=1, keepdims=True)
     psi1 = psi * d1
     if derivative == 1:
@@ -100,7 +123,19 @@ class GaussianBasis:
         diff = z[:, None] - self.centers[None, :]
         h = float(self.width)  # type: ignore[arg-type]
         g = -0.5 * diff**2 / h
+        if d == 0:
+            return _softmax(g)
         return _softmax_derivatives(g, -diff / h, np.full_like(diff, -1.0 / h), d)
+
+    def _values(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
+        n_basis)``, entries below :data:`_TINY` set to 0: the fast path of batched
+        evaluations (phase estimation), equal to ``self(z)`` where not zeroed."""
+        g = z[:, None] - self.centers[None, :]
+        np.square(g, out=g)
+        g *= -0.5
+        g /= float(self.width)  # type: ignore[arg-type]
+        return _flushed_softmax(g)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -153,9 +188,21 @@ class VonMisesBasis:
         d = _check_derivative(derivative)
         ang = 2 * np.pi * (z[:, None] - self.centers[None, :])
         h = float(self.concentration)  # type: ignore[arg-type]
-        cos, sin = np.cos(ang), np.sin(ang)
+        cos = np.cos(ang)
+        if d == 0:
+            return _softmax(h * cos)
+        sin = np.sin(ang)
         w = 2 * np.pi
         return _softmax_derivatives(h * cos, -w * h * sin, -w * w * h * cos, d)
+
+    def _values(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
+        n_basis)``, entries below :data:`_TINY` set to 0 (see :meth:`GaussianBasis._values`)."""
+        g = z[:, None] - self.centers[None, :]
+        g *= 2 * np.pi
+        np.cos(g, out=g)
+        g *= float(self.concentration)  # type: ignore[arg-type]
+        return _flushed_softmax(g)
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "vonmises", "n_basis": self.n_basis, "concentration": self.concentration}

@@ -153,13 +153,14 @@ def duration_prior(fit_info: Any, nominal: float) -> tuple[float, float]:
 
 
 def candidate_grid(
-    log_mean: float, log_std: float, n: int = DEFAULT_CANDIDATES
+    log_mean: ArrayLike, log_std: ArrayLike, n: int = DEFAULT_CANDIDATES
 ) -> tuple[FloatArray, FloatArray]:
     """Log-spaced candidate durations over the prior's +-:data:`PRIOR_SPAN` std, and their
-    discretised log-prior (normalised)."""
-    logs = np.linspace(log_mean - PRIOR_SPAN * log_std, log_mean + PRIOR_SPAN * log_std, n)
-    lp = -0.5 * ((logs - log_mean) / log_std) ** 2
-    return np.exp(logs), lp - logsumexp(lp)
+    discretised log-prior (normalised): ``(n,)`` each, or ``(G, n)`` for ``G`` priors."""
+    lm, ls = np.asarray(log_mean, dtype=float), np.asarray(log_std, dtype=float)
+    logs = np.linspace(lm - PRIOR_SPAN * ls, lm + PRIOR_SPAN * ls, n, axis=-1)
+    lp = -0.5 * ((logs - lm[..., None]) / ls[..., None]) ** 2
+    return np.exp(logs), lp - logsumexp(lp, axis=-1)[..., None]
 
 
 def prior_at(durations: FloatArray, log_mean: float, log_std: float) -> FloatArray:
@@ -198,12 +199,11 @@ def phases_for(phase: Any, t: FloatArray, durations: FloatArray) -> FloatArray:
 
 
 def basis_batch(basis: Any, z: FloatArray) -> FloatArray:
-    """Basis values ``(n_candidates, n_obs, n_basis)`` at phases ``z (n_candidates, n_obs)``."""
-    p = np.asarray(basis(z.ravel()), dtype=float).reshape(z.shape + (basis.n_basis,))
-    small = np.abs(p) < 1e-150  # subnormals make every BLAS product slow (see primitive)
-    if np.any(small):
-        p[small] = 0.0
-    return p
+    """Basis values ``z.shape + (n_basis,)`` at phases ``z`` (any shape), entries below
+    ``1e-150`` set to 0 (subnormals make every BLAS product slow; see the basis' ``_values``)."""
+    return basis._values(np.ascontiguousarray(z, dtype=float).ravel()).reshape(  # type: ignore[no-any-return]
+        z.shape + (basis.n_basis,)
+    )
 
 
 def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
@@ -236,43 +236,46 @@ def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, Flo
 def _bordered(
     p: FloatArray,
     y: FloatArray,
-    mean_c: FloatArray,
-    prec_c: FloatArray,
-    logdet_c: FloatArray,
-    cov_c: FloatArray,
-    var_c: FloatArray,
+    mean: FloatArray,
+    prec: FloatArray,
+    logdet: FloatArray,
+    cov: FloatArray,
+    var: FloatArray,
 ) -> FloatArray:
-    """Log-marginals in precision form, every candidate with its own prior (see
-    :func:`log_marginals`): ``mean_c (C, s, K)``, ``prec_c``/``cov_c (C, m, m)``,
-    ``logdet_c (C,)`` = ``log|Sigma|``, ``var_c (C, s)``."""
-    c, n, k = p.shape
+    """Log-marginals in precision form for ``G`` priors with ``C`` candidates each (see
+    :func:`log_marginals`): ``p (G, C, n, K)``, ``mean (G, s, K)``, ``prec``/``cov (G, m, m)``,
+    ``logdet (G,)`` = ``log|Sigma|``, ``var (G, s)``; returns ``(G, C)``.
+
+    Each prior's arrays enter once, broadcast over its candidates (never copied per candidate).
+    """
+    g, c, n, k = p.shape
     s = y.shape[1]
     m = s * k
-    pt = np.swapaxes(p, 1, 2)
-    r = y[None] - p @ np.swapaxes(mean_c, 1, 2)  # (C, n, s)
-    gram = pt @ p  # (C, K, K)
-    b = (pt @ r) / var_c[:, None, :]  # (C, K, s)
-    rhs = np.swapaxes(b, 1, 2).reshape(c, m)  # DoF by DoF
-    quad0 = np.einsum("cnd,cnd->c", r, r / var_c[:, None, :])
-    logdet_r = n * np.sum(np.log(var_c), axis=1)
-    dd = np.arange(s)
+    pt = np.swapaxes(p, 2, 3)
+    r = y - p @ np.swapaxes(mean, 1, 2)[:, None]  # (G, C, n, s)
+    gram = pt @ p  # (G, C, K, K)
+    b = (pt @ r) / var[:, None, None, :]  # (G, C, K, s)
+    rhs = np.swapaxes(b, 2, 3).reshape(g, c, m)  # DoF by DoF
+    quad0 = np.einsum("gcnd,gcnd->gc", r, r / var[:, None, None, :])
+    logdet_r = n * np.sum(np.log(var), axis=1)
     # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
     # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
     # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it PD.
-    aug = np.empty((c, m + 1, m + 1))
-    aug[:, :m, :m] = prec_c
-    v5 = aug[:, :m, :m].reshape(c, s, k, s, k)  # a view (axes split)
-    v5[:, dd, :, dd, :] += gram[None] / var_c.T[:, :, None, None]  # (s, C, K, K)
-    bound = np.einsum("cm,cmn,cn->c", rhs, cov_c, rhs, optimize=True)
-    aug[:, :m, m] = rhs
-    aug[:, m, :m] = rhs
-    aug[:, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-    lc = _cholesky(aug)
-    sol = lc[:, m, :m]  # (L^-1 b)^T
-    quad = quad0 - np.einsum("cm,cm->c", sol, sol)
-    diag = np.diagonal(lc, axis1=1, axis2=2)[:, :m]
-    logdet = logdet_r + logdet_c + 2.0 * np.sum(np.log(diag), axis=1)
-    out: FloatArray = -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
+    aug = np.empty((g, c, m + 1, m + 1))
+    aug[:, :, :m, :m] = prec[:, None]
+    v6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
+    for d in range(s):  # the s diagonal blocks, in place (s <= n_dofs, a handful)
+        v6[:, :, d, :, d, :] += gram / var[:, None, d, None, None]
+    bound = np.einsum("gcm,gcm->gc", rhs @ cov, rhs)
+    aug[:, :, :m, m] = rhs
+    aug[:, :, m, :m] = rhs
+    aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
+    lc = _cholesky(aug.reshape(g * c, m + 1, m + 1)).reshape(g, c, m + 1, m + 1)
+    sol = lc[:, :, m, :m]  # (L^-1 b)^T
+    quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
+    diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
+    logdet_all = (logdet_r + logdet)[:, None] + 2.0 * np.sum(np.log(diag), axis=2)
+    out: FloatArray = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
     return out
 
 
@@ -318,15 +321,7 @@ def log_marginals(
     m = s * k
     ok, prec, logdet = precision_parts(cov_ss[None])
     if ok[0]:
-        return _bordered(
-            p,
-            y,
-            np.broadcast_to(mean_s, (c, s, k)),
-            np.broadcast_to(prec[0], (c, m, m)),
-            np.broadcast_to(logdet, (c,)),
-            np.broadcast_to(cov_ss, (c, m, m)),
-            np.broadcast_to(var_s, (c, s)),
-        )
+        return _bordered(p[None], y, mean_s[None], prec, logdet, cov_ss[None], var_s[None])[0]
     r = y[None] - np.einsum("cnk,dk->cnd", p, mean_s, optimize=True)  # (C, n, s)
     gram = np.swapaxes(p, 1, 2) @ p
     b = (np.swapaxes(p, 1, 2) @ r) / var_s
@@ -551,9 +546,14 @@ def _batched_evidence(
 ) -> list[int]:
     """Fill ``ev`` with the log-evidence of every plain primitive, all models sharing a basis
     in one basis evaluation and one batched Cholesky (the same numbers as ``estimate_phase``);
-    return the indices left to ``estimate_phase``."""
+    return the indices left to ``estimate_phase``.
+
+    Every model keeps all its candidates (a stroke's phase clipped at 1), so the batch is a
+    regular ``(models, candidates)`` grid; those shorter than the observation get ``-inf``.
+    """
     slow: list[int] = []
-    groups: dict[tuple[Any, int], list[tuple[int, Any, Any, Any, FloatArray, FloatArray]]] = {}
+    checked: dict[int, tuple[FloatArray, FloatArray]] = {}  # one check per observed width
+    groups: dict[tuple[Any, int], list[tuple[int, Any, NDArray[np.intp]]]] = {}
     for i, m in enumerate(ms):
         if lp[i] == -np.inf:
             continue
@@ -567,42 +567,39 @@ def _batched_evidence(
             slow.append(i)
             continue
         idx = m._dof_index(dofs, "dofs")
-        y, tt = check_observation(positions, t, idx.size)
-        phase = m._phase()
-        cand, lprior = candidate_grid(*duration_prior(m.fit_info, phase.duration), n_candidates)
-        if not m.basis.periodic:
-            live = cand >= tt[-1] * (1.0 - 1e-12)
-            if not np.any(live):
-                continue  # cannot cover the observation: probability 0
-            cand, lprior = cand[live], lprior[live]
-            z = np.minimum(phases_for(phase, tt, cand), 1.0)
-        else:
-            z = phases_for(phase, tt, cand)
-        groups.setdefault((m.basis, idx.size), []).append((i, m, idx, (y, tt), z, lprior))
-    for (basis, _), members in groups.items():
+        if idx.size not in checked:
+            checked[idx.size] = check_observation(positions, t, idx.size)
+        groups.setdefault((m.basis, idx.size), []).append((i, m, idx))
+    for (basis, width), members in groups.items():
+        y, tt = checked[width]
         k = basis.n_basis
-        cols = [
-            (idx[:, None] * k + np.arange(k)[None, :]).ravel() for _, _, idx, _, _, _ in members
-        ]
-        cov = np.stack(
+        phases = [mm._phase() for _, mm, _ in members]
+        priors = np.array(
             [
-                mm.weight_cov[np.ix_(c, c)]
-                for (_, mm, _, _, _, _), c in zip(members, cols, strict=True)
+                duration_prior(mm.fit_info, ph.duration)
+                for (_, mm, _), ph in zip(members, phases, strict=True)
             ]
         )
+        cand, lprior = candidate_grid(priors[:, 0], priors[:, 1], n_candidates)  # (G, C)
+        z = np.stack([phases_for(ph, tt, row) for ph, row in zip(phases, cand, strict=True)])
+        covers = np.ones(cand.shape, dtype=bool)
+        if not basis.periodic:
+            covers = cand >= tt[-1] * (1.0 - 1e-12)
+            np.minimum(z, 1.0, out=z)
+        cols = [(idx[:, None] * k + np.arange(k)[None, :]).ravel() for _, _, idx in members]
+        cov = np.stack(
+            [mm.weight_cov[np.ix_(c, c)] for (_, mm, _), c in zip(members, cols, strict=True)]
+        )
         ok, prec, logdet = precision_parts(cov)
-        use = [j for j in range(len(members)) if ok[j]]
-        slow += [members[j][0] for j in range(len(members)) if not ok[j]]
-        if not use:
+        can = np.any(covers, axis=1)  # a model that cannot cover keeps ev = -inf
+        slow += [members[j][0] for j in np.flatnonzero(can & ~ok)]  # singular: factor form
+        use = np.flatnonzero(can & ok)
+        if use.size == 0:
             continue
-        y, tt = members[use[0]][3]
-        counts = np.array([members[j][4].shape[0] for j in use])
-        z = np.concatenate([members[j][4] for j in use])
-        p = basis_batch(basis, z)
-        rep = np.repeat(np.arange(len(use)), counts)
         means = np.stack([members[j][1].weight_mean.reshape(-1, k)[members[j][2]] for j in use])
         var = np.stack([members[j][1].observation_noise[members[j][2]] ** 2 for j in use])
-        ll = _bordered(p, y, means[rep], prec[use][rep], logdet[use][rep], cov[use][rep], var[rep])
-        for a, part in zip(use, np.split(ll, np.cumsum(counts)[:-1]), strict=True):
-            ev[members[a][0]] = logsumexp(members[a][5] + part)
+        p = basis_batch(basis, z[use])
+        ll = _bordered(p, y, means, prec[use], logdet[use], cov[use], var)
+        ll[~covers[use]] = -np.inf
+        ev[[members[j][0] for j in use]] = logsumexp(lprior[use] + ll, axis=1)
     return slow
