@@ -34,6 +34,7 @@ from ._lazy import lazy_module
 from .basis import Basis, check_basis
 from .conditioning import flush_tiny
 from .fitting import prepare_demos
+from .learning.em import chol_inverse
 from .learning.statistics import DemoStatistics, demo_statistics
 from .learning.statistics import data_scale as _scale
 from .learning.statistics import flat as _flat
@@ -196,9 +197,7 @@ def mixture_em(
     )
     groups = stats.gram.shape[0]
     members = [np.flatnonzero(stats.group == g) for g in range(groups)]
-    b_flat = _flat(stats.proj)
     dd = np.arange(d)
-    eye = np.eye(nw)
     hist: list[float] = []
     lp_hist: list[float] = []
     converged = False
@@ -216,19 +215,15 @@ def mixture_em(
                     f"EM: component {j}'s weight covariance became singular; increase "
                     "`prior_strength` or `prior_scale`"
                 ) from None
-            cs_inv = sla.solve_triangular(cs, eye, lower=True)
-            sig_inv = cs_inv.T @ cs_inv
-            lprior += -0.5 * nu0 * (2 * np.sum(np.log(np.diag(cs))) + float(np.sum(sig_inv * s0)))
+            sig_inv = chol_inverse(cs)  # LAPACK potri: a fifth of a solve against I
+            logdet_cs = 2 * float(np.sum(np.log(np.diag(cs))))
+            lprior += -0.5 * nu0 * (logdet_cs + float(np.sum(sig_inv * s0)))
             lprior += float(np.sum(-(alpha0 + 1) * np.log(noise[j]) - beta0 / noise[j]))
             m0 = x @ coef[j]  # (N, nw) prior mean of each demo's weights
-            rhs = m0 @ sig_inv + b_flat / np.repeat(noise[j], k)[None, :]
-            u = _flat(
-                (
-                    stats.proj
-                    - np.einsum("nkl,ndl->nkd", stats.gram[stats.group], m0.reshape(n, d, k))
-                )
-                / noise[j]
-            )
+            gm0 = np.empty((n, d, k))
+            for g in range(groups):  # P^T P m0 per grid: one product (each gram symmetric)
+                gm0[members[g]] = m0[members[g]].reshape(-1, d, k) @ stats.gram[g]
+            u = _flat((stats.proj - np.swapaxes(gm0, 1, 2)) / noise[j])
             uvu = np.empty(n)
             logdet_lam = np.empty(groups)
             vj = []
@@ -237,27 +232,25 @@ def mixture_em(
                 l4 = lam.reshape(d, k, d, k)
                 l4[dd, :, dd, :] += stats.gram[g][None] / noise[j][:, None, None]
                 try:
-                    lc = np.linalg.cholesky(gaussian.symmetrize(lam))
-                except np.linalg.LinAlgError:
+                    lc: FloatArray = np.linalg.cholesky(gaussian.symmetrize(lam))  # type: ignore[assignment]
+                    v = chol_inverse(lc)
+                except (np.linalg.LinAlgError, ValueError):
                     raise ValueError(
                         "EM: posterior precision not positive definite; increase `noise_floor` "
                         "or `prior_strength`"
                     ) from None
-                lci = sla.solve_triangular(lc, eye, lower=True)
-                v = lci.T @ lci
                 vj.append(v)
                 logdet_lam[g] = 2 * np.sum(np.log(np.diag(lc)))
                 idx = members[g]
-                m[j, idx] = rhs[idx] @ v
-                uvu[idx] = np.einsum("ni,ni->n", u[idx] @ v, u[idx])
+                # the posterior mean m0 + V (b - G m0) / sigma^2 = V (Sigma^-1 m0 + b / sigma^2),
+                # one product that also gives the quadratic u^T V u of the evidence
+                uv = u[idx] @ v
+                m[j, idx] = m0[idx] + uv
+                uvu[idx] = np.einsum("ni,ni->n", uv, u[idx])
             vs.append(vj)
             r_ss = _residual_ss(stats, m0)
             quad = (r_ss / noise[j]).sum(1) - uvu
-            logdet = (
-                stats.n_obs * np.sum(np.log(noise[j]))
-                + 2 * np.sum(np.log(np.diag(cs)))
-                + logdet_lam[stats.group]
-            )
+            logdet = stats.n_obs * np.sum(np.log(noise[j])) + logdet_cs + logdet_lam[stats.group]
             ll[:, j] = -0.5 * (quad + logdet + stats.n_obs * d * np.log(2 * np.pi))
             if contexts is not None:
                 ll[:, j] += gaussian.logpdf(contexts, ctx_mean[j], ctx_cov[j])
