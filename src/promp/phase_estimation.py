@@ -33,6 +33,7 @@ from ._lazy import lazy_module
 from ._validation import check_array, check_int, check_times
 from ._validation import frozen_copy as _ro
 from .fitting import duration_distribution
+from .learning.em import chol_inverse
 
 sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
@@ -228,9 +229,12 @@ def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, Flo
     top = np.max(np.diagonal(cov, axis1=1, axis2=2), axis=1)
     ok &= (top > 0) & (np.min(piv, axis=1) ** 2 >= 1e-9 * np.where(top > 0, top, 1.0))
     chol[~ok] = np.eye(m)
-    ci = sla.solve_triangular(chol, np.broadcast_to(np.eye(m), chol.shape), lower=True)
-    prec = gaussian.symmetrize(np.swapaxes(ci, 1, 2) @ ci)
+    prec = np.stack([chol_inverse(f) for f in chol])  # LAPACK potri, per prior (not candidate)
     return ok, prec, 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+
+
+BLOCK = 1 << 19
+"""Entries (4 MB) of the bordered systems factorised at once: a block stays in cache."""
 
 
 def _bordered(
@@ -246,36 +250,48 @@ def _bordered(
     :func:`log_marginals`): ``p (G, C, n, K)``, ``mean (G, s, K)``, ``prec``/``cov (G, m, m)``,
     ``logdet (G,)`` = ``log|Sigma|``, ``var (G, s)``; returns ``(G, C)``.
 
-    Each prior's arrays enter once, broadcast over its candidates (never copied per candidate).
+    Each prior's arrays enter once, broadcast over its candidates (never copied per
+    candidate); the work runs in blocks of whole priors, or of one prior's candidates, of at
+    most :data:`BLOCK` entries (the same numbers as one batch).
     """
-    g, c, n, k = p.shape
+    n_pri, n_cand, n, k = p.shape
     s = y.shape[1]
     m = s * k
-    pt = np.swapaxes(p, 2, 3)
-    r = y - p @ np.swapaxes(mean, 1, 2)[:, None]  # (G, C, n, s)
-    gram = pt @ p  # (G, C, K, K)
-    b = (pt @ r) / var[:, None, None, :]  # (G, C, K, s)
-    rhs = np.swapaxes(b, 2, 3).reshape(g, c, m)  # DoF by DoF
-    quad0 = np.einsum("gcnd,gcnd->gc", r, r / var[:, None, None, :])
+    size = (m + 1) ** 2
+    per = max(1, BLOCK // (size * n_cand))  # priors per block
+    step = n_cand if size * n_cand <= BLOCK else max(1, BLOCK // size)  # candidates
+    out = np.empty((n_pri, n_cand))
     logdet_r = n * np.sum(np.log(var), axis=1)
-    # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
-    # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
-    # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it PD.
-    aug = np.empty((g, c, m + 1, m + 1))
-    aug[:, :, :m, :m] = prec[:, None]
-    v6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
-    for d in range(s):  # the s diagonal blocks, in place (s <= n_dofs, a handful)
-        v6[:, :, d, :, d, :] += gram / var[:, None, d, None, None]
-    bound = np.einsum("gcm,gcm->gc", rhs @ cov, rhs)
-    aug[:, :, :m, m] = rhs
-    aug[:, :, m, :m] = rhs
-    aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-    lc = _cholesky(aug.reshape(g * c, m + 1, m + 1)).reshape(g, c, m + 1, m + 1)
-    sol = lc[:, :, m, :m]  # (L^-1 b)^T
-    quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
-    diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
-    logdet_all = (logdet_r + logdet)[:, None] + 2.0 * np.sum(np.log(diag), axis=2)
-    out: FloatArray = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
+    p4 = prec.reshape(n_pri, s, k, s, k)
+    for a in range(0, n_pri, per):
+        for c0 in range(0, n_cand, step):
+            sl, cl = slice(a, a + per), slice(c0, c0 + step)
+            pb, vb = p[sl, cl], var[sl, None, None, :]
+            g, c = pb.shape[:2]
+            pt = np.swapaxes(pb, 2, 3)
+            r = y - pb @ np.swapaxes(mean[sl], 1, 2)[:, None]  # (g, c, n, s)
+            gram = pt @ pb  # (g, c, K, K)
+            rhs = np.swapaxes((pt @ r) / vb, 2, 3).reshape(g, c, m)  # DoF by DoF
+            quad0 = np.einsum("gcnd,gcnd->gc", r, r / vb)
+            # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
+            # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
+            # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it
+            # PD.
+            aug = np.empty((g, c, m + 1, m + 1))
+            a6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
+            for d in range(s):  # block rows (s <= n_dofs, a handful): each entry written once
+                a6[:, :, d] = p4[sl, None, d]
+                np.add(p4[sl, None, d, :, d], gram / vb[..., d, None], out=a6[:, :, d, :, d])
+            bound = np.einsum("gcm,gcm->gc", rhs @ cov[sl], rhs)
+            aug[:, :, :m, m] = rhs
+            aug[:, :, m, :m] = rhs
+            aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
+            lc = _cholesky(aug.reshape(g * c, m + 1, m + 1)).reshape(g, c, m + 1, m + 1)
+            sol = lc[:, :, m, :m]  # (L^-1 b)^T
+            quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
+            diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
+            logdet_all = (logdet_r[sl] + logdet[sl])[:, None] + 2.0 * np.sum(np.log(diag), axis=2)
+            out[sl, cl] = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
     return out
 
 
