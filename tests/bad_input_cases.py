@@ -573,6 +573,28 @@ def _cli_model(tmp: Path) -> str:
     return str(f)
 
 
+# partial observations (issue 12): the first third of P's mean, 10 samples
+TO = np.linspace(0.0, 0.5, 10)
+YO = P.mean_positions(TO)
+TLONG = np.linspace(0.0, 15.0, 10)  # lasts 15 s: every candidate of P is at most 3.6 s
+
+
+def _with_nan(y: np.ndarray) -> np.ndarray:
+    out = y.copy()
+    out[3, 0] = np.nan
+    return out
+
+
+def _check_recognize_cannot_cover(post: np.ndarray) -> None:
+    assert post.shape == (2,) and post[0] == 0.0 and post[1] == 1.0, post
+
+
+@functools.cache
+def _contextual() -> Any:
+    ctx = np.array([[0.0], [1.0], [2.0]])
+    return promp.ContextualProMP.fit(_demos(), ctx, GaussianBasis(5), dt=TD[1], rng=0)
+
+
 # ------------------------------------------------------------------------------- cases
 SHAPES = "Shapes and dtypes"
 NONFINITE = "NaN and inf"
@@ -588,6 +610,7 @@ FILES = "Model files"
 DEMOFILES = "Demonstration files and the command line"
 CONTROL = "Controller and simulation"
 DMPS = "DMP baseline"
+PARTIAL = "Partial observations, recognition, mixtures and contexts"
 
 CASES: list[Case] = [
     # ---------------------------------------------------------------- shapes and dtypes
@@ -1790,5 +1813,265 @@ CASES: list[Case] = [
         )(np.linspace(0.0, 1.0, 101)),
         check=_check_dmp_scaled,
         result="the unit-scale rollout, scaled (relative 1e-6)",
+    ),
+    # ---------------------------------------------------------------- partial observations
+    Case(
+        "phase-beyond-support",
+        PARTIAL,
+        "`estimate_phase` of an observation lasting 15 s (candidates up to 3.6 s)",
+        lambda _: P.estimate_phase(P.mean_positions(np.linspace(0, T_, 10)), TLONG),
+        promp.PhaseSupportError,
+        r"the observation lasts 15 s, longer than every candidate duration \(at most "
+        r"3\.598 s\); give longer `durations`",
+    ),
+    Case(
+        "phase-empty",
+        PARTIAL,
+        "`estimate_phase` of an empty observation",
+        lambda _: P.estimate_phase(np.zeros((0, 2)), np.zeros(0)),
+        ValueError,
+        r"`t` must not be empty, got shape \(0,\)",
+    ),
+    Case(
+        "phase-t-decreasing",
+        PARTIAL,
+        "`estimate_phase` with decreasing `t`",
+        lambda _: P.estimate_phase(YO, TO[::-1]),
+        ValueError,
+        r"`t` must be strictly increasing, got t\[0\]=0\.5 >= t\[1\]=0\.444",
+    ),
+    Case(
+        "phase-t-negative",
+        PARTIAL,
+        "`estimate_phase` with `t[0] = -0.1`",
+        lambda _: P.estimate_phase(YO, TO - 0.1),
+        ValueError,
+        r"`t` must be >= 0 \(seconds since the movement's onset\), got t\[0\]=-0\.1",
+    ),
+    Case(
+        "phase-unknown-dof-name",
+        PARTIAL,
+        "`estimate_phase(..., dofs=['nope'])` on a primitive without DoF names",
+        lambda _: P.estimate_phase(YO[:, :1], TO, dofs=["nope"]),
+        ValueError,
+        r"`dofs`: unknown DoF name 'nope'; names: None",
+    ),
+    Case(
+        "phase-dof-out-of-range",
+        PARTIAL,
+        "`estimate_phase(..., dofs=[5])` on a 2-DoF primitive",
+        lambda _: P.estimate_phase(YO[:, :1], TO, dofs=[5]),
+        ValueError,
+        r"`dofs`: DoF index 5 out of range for 2",
+    ),
+    Case(
+        "phase-positions-nan",
+        PARTIAL,
+        "`estimate_phase` of positions with a NaN",
+        lambda _: P.estimate_phase(_with_nan(YO), TO),
+        ValueError,
+        r"`positions` must be finite, got 1 NaN or inf value\(s\)",
+    ),
+    Case(
+        "phase-positions-shape",
+        PARTIAL,
+        "`estimate_phase` of one column for two DoFs",
+        lambda _: P.estimate_phase(YO[:, :1], TO),
+        ValueError,
+        r"`positions` must have shape \(10, 2\), got \(10, 1\)",
+    ),
+    Case(
+        "phase-durations-decreasing",
+        PARTIAL,
+        "`estimate_phase(..., durations=[1.0, 0.5])`",
+        lambda _: P.estimate_phase(YO, TO, durations=[1.0, 0.5]),
+        ValueError,
+        r"`durations` must be strictly increasing, got durations\[0\]=1\.0 >= "
+        r"durations\[1\]=0\.5",
+    ),
+    Case(
+        "phase-batched",
+        PARTIAL,
+        "`estimate_phase` of a batched primitive",
+        lambda _: _batched().estimate_phase(YO, TO),
+        ValueError,
+        r"estimate_phase needs an unbatched primitive",
+    ),
+    Case(
+        "observe-beyond-support",
+        PARTIAL,
+        "`condition_on_observation` of an observation lasting 15 s",
+        lambda _: P.condition_on_observation(P.mean_positions(np.linspace(0, T_, 10)), TLONG),
+        promp.PhaseSupportError,
+        r"the observation lasts 15 s, longer than every candidate duration",
+    ),
+    Case(
+        "observe-duration-too-short",
+        PARTIAL,
+        "`condition_on_observation(..., duration=0.1)` of 0.5 s observed",
+        lambda _: P.condition_on_observation(YO, TO, duration=0.1),
+        ValueError,
+        r"`t` must lie within \[0, duration=0\.1\] for a stroke basis, got range \[0, 0\.5\]",
+    ),
+    Case(
+        "observe-duration-negative",
+        PARTIAL,
+        "`condition_on_observation(..., duration=-1)`",
+        lambda _: P.condition_on_observation(YO, TO, duration=-1.0),
+        ValueError,
+        r"`duration` must be > 0\.0, got -1\.0",
+    ),
+    Case(
+        "recognize-none-covers",
+        PARTIAL,
+        "`recognize` of an observation no model's durations cover",
+        lambda _: promp.recognize([P, Q], P.mean_positions(np.linspace(0, T_, 10)), TLONG),
+        ValueError,
+        r"no model can cover the observation: it lasts longer than every model's candidate "
+        r"durations",
+    ),
+    Case(
+        "recognize-one-cannot-cover",
+        PARTIAL,
+        "`recognize` where one of two models is too short for the observation",
+        lambda _: promp.recognize(
+            [P.retimed(0.2), P], P.mean_positions(np.linspace(0, 1.0, 10)), np.linspace(0, 1, 10)
+        ),
+        check=_check_recognize_cannot_cover,
+        result="that model gets probability exactly 0, the other 1",
+    ),
+    Case(
+        "recognize-no-models",
+        PARTIAL,
+        "`recognize([], ...)`",
+        lambda _: promp.recognize([], YO, TO),
+        ValueError,
+        r"`models` must be a non-empty sequence of primitives",
+    ),
+    Case(
+        "recognize-not-a-model",
+        PARTIAL,
+        "`recognize([object()], ...)`",
+        lambda _: promp.recognize([object()], YO, TO),
+        TypeError,
+        r"`models\[0\]` must be a ProMP or ProMPMixture, got object",
+    ),
+    Case(
+        "recognize-prior-zero",
+        PARTIAL,
+        "`recognize(..., prior=[0, 0])`",
+        lambda _: promp.recognize([P, Q], YO, TO, prior=[0, 0]),
+        ValueError,
+        r"`prior` must be >= 0 and not all 0, got \[0\. 0\.\]",
+    ),
+    Case(
+        "recognize-prior-shape",
+        PARTIAL,
+        "`recognize(..., prior=[1.0])` for two models",
+        lambda _: promp.recognize([P, Q], YO, TO, prior=[1.0]),
+        ValueError,
+        r"`prior` must have shape \(2\), got \(1,\)",
+    ),
+    Case(
+        "demo-loglik-one-sample",
+        PARTIAL,
+        "`demo_log_likelihood` of a single sample",
+        lambda _: P.demo_log_likelihood(YO[:1], TO[:1]),
+        ValueError,
+        r"`times` must have at least 2 samples, got 1",
+    ),
+    Case(
+        "demo-loglik-decreasing",
+        PARTIAL,
+        "`demo_log_likelihood` with decreasing `times`",
+        lambda _: P.demo_log_likelihood(YO, TO[::-1] + 3.0),
+        ValueError,
+        r"`times` must be strictly increasing, got times\[1\]=3\.444\d* >= times\[2\]=3\.388",
+    ),
+    Case(
+        "mixture-more-components-than-demos",
+        PARTIAL,
+        "`ProMPMixture.fit` of 3 demos into 4 components",
+        lambda _: promp.ProMPMixture.fit(_demos(), GaussianBasis(5), 4, dt=TD[1], rng=0),
+        ValueError,
+        r"`n_components` must be <= the number of demos \(3\), got 4",
+    ),
+    Case(
+        "mixture-zero-components",
+        PARTIAL,
+        "`ProMPMixture.fit(..., 0)`",
+        lambda _: promp.ProMPMixture.fit(_demos(), GaussianBasis(5), 0, dt=TD[1], rng=0),
+        ValueError,
+        r"`n_components` must be >= 1, got 0",
+    ),
+    Case(
+        "mixture-collapse",
+        PARTIAL,
+        "`ProMPMixture.fit` of 3 identical demos into 2 components (an empty cluster)",
+        lambda _: promp.ProMPMixture.fit([DEMO] * 3, GaussianBasis(5), 2, dt=TD[1], rng=0),
+        ValueError,
+        r"`n_components`=2: only 1 distinct demonstrations to seed components from",
+    ),
+    Case(
+        "mixture-no-demos",
+        PARTIAL,
+        "`ProMPMixture.fit([], ...)`",
+        lambda _: promp.ProMPMixture.fit([], GaussianBasis(5), 2, dt=TD[1], rng=0),
+        ValueError,
+        r"`demos` must not be empty",
+    ),
+    Case(
+        "contextual-rows",
+        PARTIAL,
+        "`ContextualProMP.fit` with 2 contexts for 3 demos",
+        lambda _: promp.ContextualProMP.fit(
+            _demos(), np.zeros((2, 1)), GaussianBasis(5), dt=TD[1], rng=0
+        ),
+        ValueError,
+        r"`contexts` must have 3 rows \(one per demo\), got 2",
+    ),
+    Case(
+        "contextual-nan",
+        PARTIAL,
+        "`ContextualProMP.fit` with a NaN context",
+        lambda _: promp.ContextualProMP.fit(
+            _demos(), np.array([[0.0], [np.nan], [2.0]]), GaussianBasis(5), dt=TD[1], rng=0
+        ),
+        ValueError,
+        r"`contexts` must be finite, got 1 NaN or inf value\(s\)",
+    ),
+    Case(
+        "contextual-too-many-components",
+        PARTIAL,
+        "`ContextualProMP.fit(..., n_components=4)` of 3 demos",
+        lambda _: promp.ContextualProMP.fit(
+            _demos(), np.arange(3.0)[:, None], GaussianBasis(5), n_components=4, dt=TD[1], rng=0
+        ),
+        ValueError,
+        r"`n_components` must be <= the number of demos \(3\), got 4",
+    ),
+    Case(
+        "given-wrong-size",
+        PARTIAL,
+        "`ContextualProMP.given([1.5, 2.0])` for one context dimension",
+        lambda _: _contextual().given([1.5, 2.0]),
+        ValueError,
+        r"`context` must have 1 value\(s\), got 2",
+    ),
+    Case(
+        "given-nan",
+        PARTIAL,
+        "`ContextualProMP.given([nan])`",
+        lambda _: _contextual().given([np.nan]),
+        ValueError,
+        r"`context` must be finite, got 1 NaN or inf value\(s\)",
+    ),
+    Case(
+        "given-collapse-not-bool",
+        PARTIAL,
+        "`ContextualProMP.given(1.0, collapse='no')`",
+        lambda _: _contextual().given([1.0], collapse="no"),
+        TypeError,
+        r"`collapse` must be a bool, got str",
     ),
 ]

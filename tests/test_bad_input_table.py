@@ -57,7 +57,6 @@ def test_table_is_well_formed() -> None:
 
 def test_table_covers_the_issue() -> None:
     """The categories of issue 7, each driven by at least one case."""
-    ids = {c.id for c in CASES}
     need = {
         "lists and ints": "fit-int-lists",
         "0-d": "mean-0d",
@@ -89,6 +88,31 @@ def test_table_covers_the_issue() -> None:
         "CSV missing cells": "csv-missing-cell",
         "CSV text": "csv-text",
     }
+    _assert_covered(need)
+
+
+def test_table_covers_issue_12() -> None:
+    """The bad inputs of issue 12's entry points, each driven by at least one case."""
+    need = {
+        "outside every candidate's support": "phase-beyond-support",
+        "empty observation": "phase-empty",
+        "t decreasing": "phase-t-decreasing",
+        "t negative": "phase-t-negative",
+        "unknown DoFs": "phase-unknown-dof-name",
+        "condition_on_observation": "observe-beyond-support",
+        "recognize, no model covers": "recognize-none-covers",
+        "recognize, one model cannot cover": "recognize-one-cannot-cover",
+        "demo_log_likelihood": "demo-loglik-one-sample",
+        "n_components > demos": "mixture-more-components-than-demos",
+        "a component collapses": "mixture-collapse",
+        "ContextualProMP.fit": "contextual-rows",
+        "ContextualProMP.given": "given-wrong-size",
+    }
+    _assert_covered(need)
+
+
+def _assert_covered(need: dict[str, str]) -> None:
+    ids = {c.id for c in CASES}
     missing = {k: v for k, v in need.items() if v not in ids}
     assert not missing, missing
 

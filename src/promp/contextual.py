@@ -270,7 +270,11 @@ class ContextualProMP:
         ------
         ValueError
             A context of the wrong size or not finite.
+        TypeError
+            ``collapse`` not a bool.
         """
+        if not isinstance(collapse, (bool, np.bool_)):
+            raise TypeError(f"`collapse` must be a bool, got {type(collapse).__name__}")
         c = np.atleast_1d(check_array(context, "context", ndim=(0, 1)))
         if c.shape != (self.n_context,):
             raise ValueError(f"`context` must have {self.n_context} value(s), got {c.shape[0]}")
