@@ -292,3 +292,38 @@ def test_recognize(model):
         promp.recognize([model, flipped], y, t, dofs=[0, 2], prior=[0, 0])
     with pytest.raises(ValueError, match=r"`prior` must have shape \(2\)"):
         promp.recognize([model, flipped], y, t, dofs=[0, 2], prior=[1.0])
+
+
+def test_blocked_batch_matches_dense_evidence(model, monkeypatch):
+    # recognize's batch (all models' candidates, in cache-sized blocks) against the evidence
+    # summed from the dense joint Gaussian of every candidate; tiny blocks force the split
+    # over models and over one model's candidates
+    from promp import phase_estimation as pe
+
+    t, y = _observation()
+    models = [model, model.retimed(0.9), model.retimed(0.45)]  # some candidates too short
+    dense = []
+    for m in models:
+        lm, ls = duration_prior(m.fit_info, m.duration)
+        cand, lprior = pe.candidate_grid(lm, ls, 8)
+        ll = [_dense_loglik(m, y, t, [0, 2], T) if T >= t[-1] else -np.inf for T in cand]
+        dense.append(logsumexp(lprior + np.array(ll)))
+    want = np.exp(np.array(dense) - logsumexp(dense))
+    for block in (pe.BLOCK, 3 * 15**2, 1):
+        monkeypatch.setattr(pe, "BLOCK", block)
+        got = promp.recognize(models, y, t, dofs=[0, 2], n_candidates=8)
+        assert_allclose(got, want, rtol=1e-8, atol=1e-300)
+        ev = [m.estimate_phase(y, t, dofs=[0, 2], n_candidates=8).log_evidence for m in models]
+        assert_allclose(ev, dense, rtol=1e-10)
+
+
+@pytest.mark.parametrize("basis", [promp.GaussianBasis(30), promp.VonMisesBasis(12)], ids=repr)
+def test_flushed_basis_values_equal_the_basis(basis):
+    # the fast values of phase estimation: the basis' own numbers, exact zeros below 1e-150
+    z = np.linspace(-0.5, 1.5, 401)
+    ref = basis(z)
+    fast = basis._values(z.copy())
+    kept = ref >= 1e-150
+    assert np.array_equal(fast[kept], ref[kept])
+    assert np.all(fast[~kept] == 0.0)
+    assert np.any(~kept) == (not basis.periodic)  # far from a Gaussian's centres: flushed
