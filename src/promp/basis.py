@@ -33,15 +33,16 @@ def _softmax(g: FloatArray) -> FloatArray:
     return out
 
 
-def _flushed_softmax(g: FloatArray) -> FloatArray:
+def _flushed_softmax(g: FloatArray, top: FloatArray | None = None) -> FloatArray:
     """Row softmax of ``g (N, n_basis)`` in place, entries below :data:`_TINY` set to 0.
 
-    The same numbers as :func:`_softmax` where they are kept. Far from its centre a basis
-    function underflows into subnormal numbers, which make ``exp``, the division and every
-    later BLAS product several times slower; exponents below -700 are clipped first (their
-    value, at most ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears.
+    The same numbers as :func:`_softmax` where they are kept (``top``, if given, must be the
+    rows' maxima). Far from its centre a basis function underflows into subnormal numbers,
+    which make ``exp``, the division and every later BLAS product several times slower;
+    exponents below -700 are clipped first (their value, at most ``exp(-700) < _TINY``, is
+    zeroed anyway), so no subnormal ever appears.
     """
-    g -= g.max(axis=1, keepdims=True)
+    g -= g.max(axis=1, keepdims=True) if top is None else top[:, None]
     np.maximum(g, -700.0, out=g)
     np.exp(g, out=g)
     g /= g.sum(axis=1, keepdims=True)
@@ -131,11 +132,22 @@ class GaussianBasis:
         """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
         n_basis)``, entries below :data:`_TINY` set to 0: the fast path of batched
         evaluations (phase estimation), equal to ``self(z)`` where not zeroed."""
-        g = z[:, None] - self.centers[None, :]
-        np.square(g, out=g)
-        g *= -0.5
-        g /= float(self.width)  # type: ignore[arg-type]
-        return _flushed_softmax(g)
+        c, h = self.centers, float(self.width)  # type: ignore[arg-type]
+
+        def exponent(diff: FloatArray) -> FloatArray:  # -0.5 diff^2 / h, as __call__ rounds it
+            np.square(diff, out=diff)
+            diff *= -0.5
+            diff /= h
+            return diff
+
+        g = exponent(z[:, None] - c[None, :])
+        if c.size == 1:
+            return _flushed_softmax(g)
+        # each row's maximum is at one of the two centres around z (rounding is monotone), so
+        # two columns give it exactly, without a reduction along the short rows
+        j = np.clip(np.searchsorted(c, z), 1, c.size - 1)
+        top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
+        return _flushed_softmax(g, top)
 
     def to_dict(self) -> dict[str, Any]:
         return {

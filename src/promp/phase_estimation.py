@@ -286,7 +286,7 @@ def _bordered(
             aug[:, :, :m, m] = rhs
             aug[:, :, m, :m] = rhs
             aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-            lc = _cholesky(aug.reshape(g * c, m + 1, m + 1)).reshape(g, c, m + 1, m + 1)
+            lc = _cholesky_inplace(aug.reshape(g * c, m + 1, m + 1)).reshape(aug.shape)
             sol = lc[:, :, m, :m]  # (L^-1 b)^T
             quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
             diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
@@ -295,15 +295,34 @@ def _bordered(
     return out
 
 
+_NOT_PD = (
+    "the observation's marginal covariance is not positive definite; the primitive's "
+    "weight covariance or observation noise is degenerate"
+)
+
+
 def _cholesky(a: FloatArray) -> FloatArray:
     try:
         out: FloatArray = np.linalg.cholesky(a).astype(np.float64, copy=False)
         return out
     except np.linalg.LinAlgError:
-        raise ValueError(
-            "the observation's marginal covariance is not positive definite; the primitive's "
-            "weight covariance or observation noise is degenerate"
-        ) from None
+        raise ValueError(_NOT_PD) from None
+
+
+def _cholesky_inplace(a: FloatArray) -> FloatArray:
+    """Lower Cholesky factors of the C-contiguous symmetric ``a (M, m, m)``, in place (the
+    strict upper triangles keep their entries).
+
+    numpy's batched Cholesky copies every matrix into a Fortran buffer and back; LAPACK
+    handed each C-ordered matrix as its (Fortran-ordered) transpose factorises it where it
+    lies (the upper factor of ``A^T = A`` is ``L^T``, stored as ``L``), a third faster here.
+    """
+    potrf = sla.lapack.dpotrf
+    for x in a:  # one LAPACK call per matrix, nothing else: the batch is the work
+        _, info = potrf(x.T, lower=0, clean=0, overwrite_a=1)
+        if info != 0:
+            raise ValueError(_NOT_PD)
+    return a
 
 
 def log_marginals(
