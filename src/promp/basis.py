@@ -33,20 +33,29 @@ def _softmax(g: FloatArray) -> FloatArray:
     return out
 
 
-def _flushed_softmax(g: FloatArray, top: FloatArray | None = None) -> FloatArray:
+def _flushed_softmax(
+    g: FloatArray, top: FloatArray | None = None, low: FloatArray | None = None
+) -> FloatArray:
     """Row softmax of ``g (N, n_basis)`` in place, entries below :data:`_TINY` set to 0.
 
-    The same numbers as :func:`_softmax` where they are kept (``top``, if given, must be the
-    rows' maxima). Far from its centre a basis function underflows into subnormal numbers,
-    which make ``exp``, the division and every later BLAS product several times slower;
-    exponents below -700 are clipped first (their value, at most ``exp(-700) < _TINY``, is
-    zeroed anyway), so no subnormal ever appears.
+    The same numbers as :func:`_softmax` where they are kept (``top`` and ``low``, if given,
+    must be the rows' maxima and minima). Far from its centre a basis function underflows
+    into subnormal numbers, which make ``exp``, the division and every later BLAS product
+    several times slower; exponents below -700 are clipped first (their value, at most
+    ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears. With the rows'
+    range known, the passes that could not change an entry are skipped.
     """
-    g -= g.max(axis=1, keepdims=True) if top is None else top[:, None]
-    np.maximum(g, -700.0, out=g)
+    if top is None:
+        top = g.max(axis=1)
+    spread = -np.inf if low is None else float(np.min(low - top))
+    g -= top[:, None]
+    if spread < -700.0:
+        np.maximum(g, -700.0, out=g)
     np.exp(g, out=g)
     g /= g.sum(axis=1, keepdims=True)
-    np.multiply(g, g >= _TINY, out=g)  # 0 below (a multiply beats putmask threefold)
+    # an entry can drop below _TINY only if exp(g - top) < _TINY * n_basis (the row sum)
+    if spread < np.log(_TINY * g.shape[1]) + 1.0:
+        np.multiply(g, g >= _TINY, out=g)  # 0 below (a multiply beats putmask threefold)
     return g
 
 
@@ -147,7 +156,8 @@ class GaussianBasis:
         # two columns give it exactly, without a reduction along the short rows
         j = np.clip(np.searchsorted(c, z), 1, c.size - 1)
         top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
-        return _flushed_softmax(g, top)
+        low = np.minimum(exponent(z - c[0]), exponent(z - c[-1]))  # the farthest centre
+        return _flushed_softmax(g, top, low)
 
     def to_dict(self) -> dict[str, Any]:
         return {

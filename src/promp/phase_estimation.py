@@ -261,8 +261,12 @@ def _bordered(
     per = max(1, BLOCK // (size * n_cand))  # priors per block
     step = n_cand if size * n_cand <= BLOCK else max(1, BLOCK // size)  # candidates
     out = np.empty((n_pri, n_cand))
-    logdet_r = n * np.sum(np.log(var), axis=1)
-    p4 = prec.reshape(n_pri, s, k, s, k)
+    # Whitened by the noise, W = blockdiag(sigma_d I): M_w = W M W = W Sigma^-1 W + blockdiag(G),
+    # so the candidates' Gram matrices enter unscaled, and log|M| = log|M_w| - K sum log var.
+    sd = np.sqrt(var)
+    w = np.repeat(sd, k, axis=1)  # (G, m)
+    prec_w = prec * w[:, :, None] * w[:, None, :]
+    logdet_r = (n - k) * np.sum(np.log(var), axis=1) + logdet
     for a in range(0, n_pri, per):
         for c0 in range(0, n_cand, step):
             sl, cl = slice(a, a + per), slice(c0, c0 + step)
@@ -271,26 +275,26 @@ def _bordered(
             pt = np.swapaxes(pb, 2, 3)
             r = y - pb @ np.swapaxes(mean[sl], 1, 2)[:, None]  # (g, c, n, s)
             gram = pt @ pb  # (g, c, K, K)
-            rhs = np.swapaxes((pt @ r) / vb, 2, 3).reshape(g, c, m)  # DoF by DoF
+            pr = np.swapaxes(pt @ r, 2, 3)  # (g, c, s, K): P^T r per DoF
+            rhs = (pr / vb[..., 0, :, None]).reshape(g, c, m)  # b = P^T R^-1 r, DoF by DoF
             quad0 = np.einsum("gcnd,gcnd->gc", r, r / vb)
-            # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
-            # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
-            # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it
-            # PD.
+            # One Cholesky per candidate of the bordered matrix [[M_w, W b], [(W b)^T, beta]]:
+            # its last row is (L^-1 W b)^T, so the quadratic b^T M^-1 b needs no triangular
+            # solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it positive definite.
             aug = np.empty((g, c, m + 1, m + 1))
+            aug[:, :, :m, :m] = prec_w[sl, None]  # whole rows: a strided block copy is slower
             a6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
-            for d in range(s):  # block rows (s <= n_dofs, a handful): each entry written once
-                a6[:, :, d] = p4[sl, None, d]
-                np.add(p4[sl, None, d, :, d], gram / vb[..., d, None], out=a6[:, :, d, :, d])
+            for d in range(s):  # the diagonal blocks (s <= n_dofs, a handful), in place
+                a6[:, :, d, :, d] += gram
             bound = np.einsum("gcm,gcm->gc", rhs @ cov[sl], rhs)
-            aug[:, :, :m, m] = rhs
-            aug[:, :, m, :m] = rhs
+            aug[:, :, :m, m] = (pr / sd[sl, None, :, None]).reshape(g, c, m)
+            aug[:, :, m, :m] = aug[:, :, :m, m]
             aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
             lc = _cholesky_inplace(aug.reshape(g * c, m + 1, m + 1)).reshape(aug.shape)
-            sol = lc[:, :, m, :m]  # (L^-1 b)^T
+            sol = lc[:, :, m, :m]  # (L^-1 W b)^T
             quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
             diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
-            logdet_all = (logdet_r[sl] + logdet[sl])[:, None] + 2.0 * np.sum(np.log(diag), axis=2)
+            logdet_all = logdet_r[sl, None] + 2.0 * np.sum(np.log(diag), axis=2)
             out[sl, cl] = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
     return out
 
