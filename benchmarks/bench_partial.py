@@ -15,8 +15,11 @@ Targets (the issue's):
 * ``ProMPMixture.fit`` at 200 demos x 7 DoFs x 1000 steps x 50 basis, 3 components: <= 3x one
   ``ProMP.fit`` on the same data (three patterns: ``bench.make_data`` with three seeds).
 
-Each cell is the median of repeated runs (``time.perf_counter``) after one warm-up; the EM row
-reports the ratio of medians and the iterations of both fits (EM iterations are the cost unit).
+Each cell is the median of repeated runs after one warm-up, wall time (``time.perf_counter``)
+and CPU time of this process (``time.process_time``; on a shared machine the closer measure
+of one core's work); the EM row reports the ratio of wall medians and the iterations of both
+fits (EM iterations are the cost unit). The machine's load average and a 1-thread dgemm rate
+at the start and the end say how shared the machine was.
 """
 
 from __future__ import annotations
@@ -37,15 +40,21 @@ from bench import make_data  # noqa: E402
 import promp  # noqa: E402
 
 
-def median_time(f, repeats: int) -> float:
-    """Median wall time of ``f()`` in seconds over ``repeats`` runs after one warm-up."""
+def median_times(f, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU time of ``f()`` in seconds over ``repeats`` runs after a warm-up."""
     f()
-    ts = []
+    ts, cs = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         f()
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+        cs.append(time.process_time() - c0)
+    return float(np.median(ts)), float(np.median(cs))
+
+
+def median_time(f, repeats: int) -> float:
+    """Median wall time of ``f()`` in seconds over ``repeats`` runs after one warm-up."""
+    return median_times(f, repeats)[0]
 
 
 def bench_estimate_phase(repeats: int) -> dict:
@@ -53,10 +62,11 @@ def bench_estimate_phase(repeats: int) -> dict:
     model = promp.ProMP.fit(list(y), promp.GaussianBasis(50), dt=t[1], max_iter=50)
     obs_t = np.linspace(0.0, 0.5, 300)  # the first half, at the model's nominal duration
     obs = model.mean_positions(obs_t)[:, :3]
-    sec = median_time(lambda: model.estimate_phase(obs, obs_t, dofs=[0, 1, 2]), repeats)
+    sec, cpu = median_times(lambda: model.estimate_phase(obs, obs_t, dofs=[0, 1, 2]), repeats)
     return {
         "op": "estimate_phase: 50 candidates, 7 DoFs x 50 basis, 300 samples of 3 DoFs",
         "median_ms": 1e3 * sec,
+        "cpu_ms": 1e3 * cpu,
         "target": "<= 20 ms",
     }
 
@@ -74,10 +84,11 @@ def bench_recognize(repeats: int) -> dict:
         if obs is None:
             obs = (demos[0][:30], times[0][:30])  # 30 % of a demo (100 samples of 1000)
     y, t = obs
-    sec = median_time(lambda: promp.recognize(models, y, t), repeats)
+    sec, cpu = median_times(lambda: promp.recognize(models, y, t), repeats)
     return {
         "op": "recognize: 30 LASA models (20 basis), 30 samples of 2 DoFs",
         "median_ms": 1e3 * sec,
+        "cpu_ms": 1e3 * cpu,
         "target": "<= 50 ms",
     }
 
@@ -97,13 +108,15 @@ def bench_mixture(repeats: int, quick: bool) -> dict:
     def mix():
         mix_iters.append(promp.ProMPMixture.fit(demos, b, 3, dt=t[1], rng=0).fit_info["n_iter"])
 
-    a = median_time(one, repeats)
-    m = median_time(mix, repeats)
+    a, a_cpu = median_times(one, repeats)
+    m, m_cpu = median_times(mix, repeats)
     return {
         "op": f"ProMPMixture.fit 3 components vs ProMP.fit: {n} demos x {d} DoFs x {steps} "
         f"steps x {k} basis",
         "median_ms": 1e3 * m,
+        "cpu_ms": 1e3 * m_cpu,
         "ratio": m / a,
+        "cpu_ratio": m_cpu / a_cpu,
         "promp_fit_ms": 1e3 * a,
         "iterations": (int(np.median(fit_iters)), int(np.median(mix_iters))),
         "target": "<= 3x ProMP.fit",
@@ -123,6 +136,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--quick", action="store_true", help="fewer repeats, a smaller EM size")
     args = ap.parse_args(argv)
     r = 3 if args.quick else 15
+    print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f} at the start".format(*os.getloadavg()))
     print(f"dgemm (1000 x 1000, 1 thread): {dgemm_gflops():.1f} GFLOP/s at the start")
     rows = [
         bench_estimate_phase(r),
@@ -130,17 +144,20 @@ def main(argv: list[str] | None = None) -> list[dict]:
         bench_mixture(1 if args.quick else 3, args.quick),
     ]
     print(f"dgemm (1000 x 1000, 1 thread): {dgemm_gflops():.1f} GFLOP/s at the end")
+    print("load average (1, 5, 15 min): {:.2f} {:.2f} {:.2f} at the end".format(*os.getloadavg()))
     print()
-    print("| operation | median | target |")
-    print("|---|---|---|")
+    print("| operation | median (wall) | median (CPU) | target |")
+    print("|---|---|---|---|")
     for row in rows:
         cell = f"{row['median_ms']:.1f} ms"
+        cpu = f"{row['cpu_ms']:.1f} ms"
         if "ratio" in row:
             cell += (
                 f" = {row['ratio']:.2f} x ProMP.fit ({row['promp_fit_ms']:.0f} ms; EM "
                 f"iterations {row['iterations'][0]} vs {row['iterations'][1]})"
             )
-        print(f"| {row['op']} | {cell} | {row['target']} |")
+            cpu += f" = {row['cpu_ratio']:.2f} x"
+        print(f"| {row['op']} | {cell} | {cpu} | {row['target']} |")
     return rows
 
 

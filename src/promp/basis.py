@@ -143,10 +143,11 @@ class GaussianBasis:
         evaluations (phase estimation), equal to ``self(z)`` where not zeroed."""
         c, h = self.centers, float(self.width)  # type: ignore[arg-type]
 
-        def exponent(diff: FloatArray) -> FloatArray:  # -0.5 diff^2 / h, as __call__ rounds it
+        def exponent(diff: FloatArray) -> FloatArray:
+            # -0.5 diff^2 / h as __call__ rounds it: -0.5 x is exact, so (-0.5 x) / h and
+            # x / (-2 h) are one rounding of the same number
             np.square(diff, out=diff)
-            diff *= -0.5
-            diff /= h
+            diff /= -2.0 * h
             return diff
 
         g = exponent(z[:, None] - c[None, :])
