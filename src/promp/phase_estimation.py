@@ -290,10 +290,10 @@ def _bordered(
             aug[:, :, :m, m] = (pr / sd[sl, None, :, None]).reshape(g, c, m)
             aug[:, :, m, :m] = aug[:, :, :m, m]
             aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-            lc = _cholesky_inplace(aug.reshape(g * c, m + 1, m + 1)).reshape(aug.shape)
-            sol = lc[:, :, m, :m]  # (L^-1 W b)^T
+            lt = _cholesky_inplace(aug.reshape(g * c, m + 1, m + 1)).reshape(aug.shape)
+            sol = lt[:, :, :m, m]  # L^-1 W b: the last column of L^T
             quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
-            diag = np.diagonal(lc, axis1=2, axis2=3)[:, :, :m]
+            diag = np.diagonal(lt, axis1=2, axis2=3)[:, :, :m]
             logdet_all = logdet_r[sl, None] + 2.0 * np.sum(np.log(diag), axis=2)
             out[sl, cl] = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
     return out
@@ -314,16 +314,17 @@ def _cholesky(a: FloatArray) -> FloatArray:
 
 
 def _cholesky_inplace(a: FloatArray) -> FloatArray:
-    """Lower Cholesky factors of the C-contiguous symmetric ``a (M, m, m)``, in place (the
-    strict upper triangles keep their entries).
+    """Cholesky factors of the C-contiguous symmetric ``a (M, m, m)``, in place: each matrix's
+    upper triangle becomes ``L^T`` (``A = L L^T``; the strict lower triangles keep entries).
 
     numpy's batched Cholesky copies every matrix into a Fortran buffer and back; LAPACK
     handed each C-ordered matrix as its (Fortran-ordered) transpose factorises it where it
-    lies (the upper factor of ``A^T = A`` is ``L^T``, stored as ``L``), a third faster here.
+    lies (the lower factor of ``A^T = A`` in Fortran order is ``L^T`` in C order), a third
+    faster here, and OpenBLAS's lower factorisation is the faster one at these sizes.
     """
     potrf = sla.lapack.dpotrf
     for x in a:  # one LAPACK call per matrix, nothing else: the batch is the work
-        _, info = potrf(x.T, lower=0, clean=0, overwrite_a=1)
+        _, info = potrf(x.T, lower=1, clean=0, overwrite_a=1)
         if info != 0:
             raise ValueError(_NOT_PD)
     return a
