@@ -327,3 +327,4 @@ def test_flushed_basis_values_equal_the_basis(basis):
     assert np.array_equal(fast[kept], ref[kept])
     assert np.all(fast[~kept] == 0.0)
     assert np.any(~kept) == (not basis.periodic)  # far from a Gaussian's centres: flushed
+    assert basis._values(np.zeros(0)).shape == (0, basis.n_basis)

@@ -45,6 +45,8 @@ def _flushed_softmax(
     ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears. With the rows'
     range known, the passes that could not change an entry are skipped.
     """
+    if g.shape[0] == 0:
+        return g
     if top is None:
         top = g.max(axis=1)
     spread = -np.inf if low is None else float(np.min(low - top))
