@@ -22,14 +22,49 @@ from ._validation import check_array, check_int, check_scalar
 FloatArray = NDArray[np.float64]
 
 
+_TINY = 1e-150
+"""Values below this are set to 0 by the bases' ``_values`` (see :func:`_flushed_softmax`)."""
+
+
+def _softmax(g: FloatArray) -> FloatArray:
+    g = g - g.max(axis=1, keepdims=True)
+    e = np.exp(g)
+    out: FloatArray = e / e.sum(axis=1, keepdims=True)
+    return out
+
+
+def _flushed_softmax(
+    g: FloatArray, top: FloatArray | None = None, low: FloatArray | None = None
+) -> FloatArray:
+    """Row softmax of ``g (N, n_basis)`` in place, entries below :data:`_TINY` set to 0.
+
+    The same numbers as :func:`_softmax` where they are kept (``top`` and ``low``, if given,
+    must be the rows' maxima and minima). Far from its centre a basis function underflows
+    into subnormal numbers, which make ``exp``, the division and every later BLAS product
+    several times slower; exponents below -700 are clipped first (their value, at most
+    ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears. With the rows'
+    range known, the passes that could not change an entry are skipped.
+    """
+    if g.shape[0] == 0:
+        return g
+    if top is None:
+        top = g.max(axis=1)
+    spread = -np.inf if low is None else float(np.min(low - top))
+    g -= top[:, None]
+    if spread < -700.0:
+        np.maximum(g, -700.0, out=g)
+    np.exp(g, out=g)
+    g /= g.sum(axis=1, keepdims=True)
+    # an entry can drop below _TINY only if exp(g - top) < _TINY * n_basis (the row sum)
+    if spread < np.log(_TINY * g.shape[1]) + 1.0:
+        np.multiply(g, g >= _TINY, out=g)  # 0 below (a multiply beats putmask threefold)
+    return g
+
+
 def _softmax_derivatives(
     g: FloatArray, g1: FloatArray, g2: FloatArray, derivative: int
 ) -> FloatArray:
-    g = g - g.max(axis=1, keepdims=True)
-    e = np.exp(g)
-    psi = e / e.sum(axis=1, keepdims=True)
-    if derivative == 0:
-        return psi
+    psi = _softmax(g)
     d1 = g1 - np.sum(psi * g1, axis=1, keepdims=True)
     psi1 = psi * d1
     if derivative == 1:
@@ -100,7 +135,32 @@ class GaussianBasis:
         diff = z[:, None] - self.centers[None, :]
         h = float(self.width)  # type: ignore[arg-type]
         g = -0.5 * diff**2 / h
+        if d == 0:
+            return _softmax(g)
         return _softmax_derivatives(g, -diff / h, np.full_like(diff, -1.0 / h), d)
+
+    def _values(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
+        n_basis)``, entries below :data:`_TINY` set to 0: the fast path of batched
+        evaluations (phase estimation), equal to ``self(z)`` where not zeroed."""
+        c, h = self.centers, float(self.width)  # type: ignore[arg-type]
+
+        def exponent(diff: FloatArray) -> FloatArray:
+            # -0.5 diff^2 / h as __call__ rounds it: -0.5 x is exact, so (-0.5 x) / h and
+            # x / (-2 h) are one rounding of the same number
+            np.square(diff, out=diff)
+            diff /= -2.0 * h
+            return diff
+
+        g = exponent(z[:, None] - c[None, :])
+        if c.size == 1:
+            return _flushed_softmax(g)
+        # each row's maximum is at one of the two centres around z (rounding is monotone), so
+        # two columns give it exactly, without a reduction along the short rows
+        j = np.clip(np.searchsorted(c, z), 1, c.size - 1)
+        top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
+        low = np.minimum(exponent(z - c[0]), exponent(z - c[-1]))  # the farthest centre
+        return _flushed_softmax(g, top, low)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -153,9 +213,21 @@ class VonMisesBasis:
         d = _check_derivative(derivative)
         ang = 2 * np.pi * (z[:, None] - self.centers[None, :])
         h = float(self.concentration)  # type: ignore[arg-type]
-        cos, sin = np.cos(ang), np.sin(ang)
+        cos = np.cos(ang)
+        if d == 0:
+            return _softmax(h * cos)
+        sin = np.sin(ang)
         w = 2 * np.pi
         return _softmax_derivatives(h * cos, -w * h * sin, -w * w * h * cos, d)
+
+    def _values(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
+        n_basis)``, entries below :data:`_TINY` set to 0 (see :meth:`GaussianBasis._values`)."""
+        g = z[:, None] - self.centers[None, :]
+        g *= 2 * np.pi
+        np.cos(g, out=g)
+        g *= float(self.concentration)  # type: ignore[arg-type]
+        return _flushed_softmax(g)
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "vonmises", "n_basis": self.n_basis, "concentration": self.concentration}

@@ -33,6 +33,7 @@ from ._lazy import lazy_module
 from ._validation import check_array, check_int, check_times
 from ._validation import frozen_copy as _ro
 from .fitting import duration_distribution
+from .learning.em import chol_inverse
 
 sla = lazy_module("scipy.linalg")  # imported on first use: start-up time
 
@@ -153,13 +154,14 @@ def duration_prior(fit_info: Any, nominal: float) -> tuple[float, float]:
 
 
 def candidate_grid(
-    log_mean: float, log_std: float, n: int = DEFAULT_CANDIDATES
+    log_mean: ArrayLike, log_std: ArrayLike, n: int = DEFAULT_CANDIDATES
 ) -> tuple[FloatArray, FloatArray]:
     """Log-spaced candidate durations over the prior's +-:data:`PRIOR_SPAN` std, and their
-    discretised log-prior (normalised)."""
-    logs = np.linspace(log_mean - PRIOR_SPAN * log_std, log_mean + PRIOR_SPAN * log_std, n)
-    lp = -0.5 * ((logs - log_mean) / log_std) ** 2
-    return np.exp(logs), lp - logsumexp(lp)
+    discretised log-prior (normalised): ``(n,)`` each, or ``(G, n)`` for ``G`` priors."""
+    lm, ls = np.asarray(log_mean, dtype=float), np.asarray(log_std, dtype=float)
+    logs = np.linspace(lm - PRIOR_SPAN * ls, lm + PRIOR_SPAN * ls, n, axis=-1)
+    lp = -0.5 * ((logs - lm[..., None]) / ls[..., None]) ** 2
+    return np.exp(logs), lp - logsumexp(lp, axis=-1)[..., None]
 
 
 def prior_at(durations: FloatArray, log_mean: float, log_std: float) -> FloatArray:
@@ -198,12 +200,11 @@ def phases_for(phase: Any, t: FloatArray, durations: FloatArray) -> FloatArray:
 
 
 def basis_batch(basis: Any, z: FloatArray) -> FloatArray:
-    """Basis values ``(n_candidates, n_obs, n_basis)`` at phases ``z (n_candidates, n_obs)``."""
-    p = np.asarray(basis(z.ravel()), dtype=float).reshape(z.shape + (basis.n_basis,))
-    small = np.abs(p) < 1e-150  # subnormals make every BLAS product slow (see primitive)
-    if np.any(small):
-        p[small] = 0.0
-    return p
+    """Basis values ``z.shape + (n_basis,)`` at phases ``z`` (any shape), entries below
+    ``1e-150`` set to 0 (subnormals make every BLAS product slow; see the basis' ``_values``)."""
+    return basis._values(np.ascontiguousarray(z, dtype=float).ravel()).reshape(  # type: ignore[no-any-return]
+        z.shape + (basis.n_basis,)
+    )
 
 
 def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
@@ -228,52 +229,80 @@ def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, Flo
     top = np.max(np.diagonal(cov, axis1=1, axis2=2), axis=1)
     ok &= (top > 0) & (np.min(piv, axis=1) ** 2 >= 1e-9 * np.where(top > 0, top, 1.0))
     chol[~ok] = np.eye(m)
-    ci = sla.solve_triangular(chol, np.broadcast_to(np.eye(m), chol.shape), lower=True)
-    prec = gaussian.symmetrize(np.swapaxes(ci, 1, 2) @ ci)
+    prec = np.stack([chol_inverse(f) for f in chol])  # LAPACK potri, per prior (not candidate)
     return ok, prec, 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+
+
+BLOCK = 1 << 19
+"""Entries (4 MB) of the bordered systems factorised at once: a block stays in cache."""
 
 
 def _bordered(
     p: FloatArray,
     y: FloatArray,
-    mean_c: FloatArray,
-    prec_c: FloatArray,
-    logdet_c: FloatArray,
-    cov_c: FloatArray,
-    var_c: FloatArray,
+    mean: FloatArray,
+    prec: FloatArray,
+    logdet: FloatArray,
+    cov: FloatArray,
+    var: FloatArray,
 ) -> FloatArray:
-    """Log-marginals in precision form, every candidate with its own prior (see
-    :func:`log_marginals`): ``mean_c (C, s, K)``, ``prec_c``/``cov_c (C, m, m)``,
-    ``logdet_c (C,)`` = ``log|Sigma|``, ``var_c (C, s)``."""
-    c, n, k = p.shape
+    """Log-marginals in precision form for ``G`` priors with ``C`` candidates each (see
+    :func:`log_marginals`): ``p (G, C, n, K)``, ``mean (G, s, K)``, ``prec``/``cov (G, m, m)``,
+    ``logdet (G,)`` = ``log|Sigma|``, ``var (G, s)``; returns ``(G, C)``.
+
+    Each prior's arrays enter once, broadcast over its candidates (never copied per
+    candidate); the work runs in blocks of whole priors, or of one prior's candidates, of at
+    most :data:`BLOCK` entries (the same numbers as one batch).
+    """
+    n_pri, n_cand, n, k = p.shape
     s = y.shape[1]
     m = s * k
-    pt = np.swapaxes(p, 1, 2)
-    r = y[None] - p @ np.swapaxes(mean_c, 1, 2)  # (C, n, s)
-    gram = pt @ p  # (C, K, K)
-    b = (pt @ r) / var_c[:, None, :]  # (C, K, s)
-    rhs = np.swapaxes(b, 1, 2).reshape(c, m)  # DoF by DoF
-    quad0 = np.einsum("cnd,cnd->c", r, r / var_c[:, None, :])
-    logdet_r = n * np.sum(np.log(var_c), axis=1)
-    dd = np.arange(s)
-    # One Cholesky per candidate of the bordered matrix [[M, b], [b^T, beta]],
-    # M = Sigma^-1 + blockdiag(G / var): its last row is (L^-1 b)^T, so the quadratic
-    # b^T M^-1 b needs no triangular solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it PD.
-    aug = np.empty((c, m + 1, m + 1))
-    aug[:, :m, :m] = prec_c
-    v5 = aug[:, :m, :m].reshape(c, s, k, s, k)  # a view (axes split)
-    v5[:, dd, :, dd, :] += gram[None] / var_c.T[:, :, None, None]  # (s, C, K, K)
-    bound = np.einsum("cm,cmn,cn->c", rhs, cov_c, rhs, optimize=True)
-    aug[:, :m, m] = rhs
-    aug[:, m, :m] = rhs
-    aug[:, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
-    lc = _cholesky(aug)
-    sol = lc[:, m, :m]  # (L^-1 b)^T
-    quad = quad0 - np.einsum("cm,cm->c", sol, sol)
-    diag = np.diagonal(lc, axis1=1, axis2=2)[:, :m]
-    logdet = logdet_r + logdet_c + 2.0 * np.sum(np.log(diag), axis=1)
-    out: FloatArray = -0.5 * (quad + logdet + n * s * np.log(2.0 * np.pi))
+    size = (m + 1) ** 2
+    per = max(1, BLOCK // (size * n_cand))  # priors per block
+    step = n_cand if size * n_cand <= BLOCK else max(1, BLOCK // size)  # candidates
+    out = np.empty((n_pri, n_cand))
+    # Whitened by the noise, W = blockdiag(sigma_d I): M_w = W M W = W Sigma^-1 W + blockdiag(G),
+    # so the candidates' Gram matrices enter unscaled, and log|M| = log|M_w| - K sum log var.
+    sd = np.sqrt(var)
+    w = np.repeat(sd, k, axis=1)  # (G, m)
+    prec_w = prec * w[:, :, None] * w[:, None, :]
+    logdet_r = (n - k) * np.sum(np.log(var), axis=1) + logdet
+    for a in range(0, n_pri, per):
+        for c0 in range(0, n_cand, step):
+            sl, cl = slice(a, a + per), slice(c0, c0 + step)
+            pb, vb = p[sl, cl], var[sl, None, None, :]
+            g, c = pb.shape[:2]
+            pt = np.swapaxes(pb, 2, 3)
+            r = y - pb @ np.swapaxes(mean[sl], 1, 2)[:, None]  # (g, c, n, s)
+            gram = pt @ pb  # (g, c, K, K)
+            pr = np.swapaxes(pt @ r, 2, 3)  # (g, c, s, K): P^T r per DoF
+            rhs = (pr / vb[..., 0, :, None]).reshape(g, c, m)  # b = P^T R^-1 r, DoF by DoF
+            quad0 = np.einsum("gcnd,gcnd->gc", r, r / vb)
+            # One Cholesky per candidate of the bordered matrix [[M_w, W b], [(W b)^T, beta]]:
+            # its last row is (L^-1 W b)^T, so the quadratic b^T M^-1 b needs no triangular
+            # solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it positive definite.
+            aug = np.empty((g, c, m + 1, m + 1))
+            aug[:, :, :m, :m] = prec_w[sl, None]  # whole rows: a strided block copy is slower
+            a6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
+            for d in range(s):  # the diagonal blocks (s <= n_dofs, a handful), in place
+                a6[:, :, d, :, d] += gram
+            bound = np.einsum("gcm,gcm->gc", rhs @ cov[sl], rhs)
+            aug[:, :, :m, m] = (pr / sd[sl, None, :, None]).reshape(g, c, m)
+            aug[:, :, m, :m] = aug[:, :, :m, m]
+            aug[:, :, m, m] = bound + 1.0 + 1e-12 * np.abs(bound)
+            lt = _cholesky_inplace(aug.reshape(g * c, m + 1, m + 1)).reshape(aug.shape)
+            sol = lt[:, :, :m, m]  # L^-1 W b: the last column of L^T
+            quad = quad0 - np.einsum("gcm,gcm->gc", sol, sol)
+            diag = np.diagonal(lt, axis1=2, axis2=3)[:, :, :m]
+            logdet_all = logdet_r[sl, None] + 2.0 * np.sum(np.log(diag), axis=2)
+            out[sl, cl] = -0.5 * (quad + logdet_all + n * s * np.log(2.0 * np.pi))
     return out
+
+
+_NOT_PD = (
+    "the observation's marginal covariance is not positive definite; the primitive's "
+    "weight covariance or observation noise is degenerate"
+)
 
 
 def _cholesky(a: FloatArray) -> FloatArray:
@@ -281,10 +310,24 @@ def _cholesky(a: FloatArray) -> FloatArray:
         out: FloatArray = np.linalg.cholesky(a).astype(np.float64, copy=False)
         return out
     except np.linalg.LinAlgError:
-        raise ValueError(
-            "the observation's marginal covariance is not positive definite; the primitive's "
-            "weight covariance or observation noise is degenerate"
-        ) from None
+        raise ValueError(_NOT_PD) from None
+
+
+def _cholesky_inplace(a: FloatArray) -> FloatArray:
+    """Cholesky factors of the C-contiguous symmetric ``a (M, m, m)``, in place: each matrix's
+    upper triangle becomes ``L^T`` (``A = L L^T``; the strict lower triangles keep entries).
+
+    numpy's batched Cholesky copies every matrix into a Fortran buffer and back; LAPACK
+    handed each C-ordered matrix as its (Fortran-ordered) transpose factorises it where it
+    lies (the lower factor of ``A^T = A`` in Fortran order is ``L^T`` in C order), a third
+    faster here, and OpenBLAS's lower factorisation is the faster one at these sizes.
+    """
+    potrf = sla.lapack.dpotrf
+    for x in a:  # one LAPACK call per matrix, nothing else: the batch is the work
+        _, info = potrf(x.T, lower=1, clean=0, overwrite_a=1)
+        if info != 0:
+            raise ValueError(_NOT_PD)
+    return a
 
 
 def log_marginals(
@@ -318,15 +361,7 @@ def log_marginals(
     m = s * k
     ok, prec, logdet = precision_parts(cov_ss[None])
     if ok[0]:
-        return _bordered(
-            p,
-            y,
-            np.broadcast_to(mean_s, (c, s, k)),
-            np.broadcast_to(prec[0], (c, m, m)),
-            np.broadcast_to(logdet, (c,)),
-            np.broadcast_to(cov_ss, (c, m, m)),
-            np.broadcast_to(var_s, (c, s)),
-        )
+        return _bordered(p[None], y, mean_s[None], prec, logdet, cov_ss[None], var_s[None])[0]
     r = y[None] - np.einsum("cnk,dk->cnd", p, mean_s, optimize=True)  # (C, n, s)
     gram = np.swapaxes(p, 1, 2) @ p
     b = (np.swapaxes(p, 1, 2) @ r) / var_s
@@ -551,9 +586,14 @@ def _batched_evidence(
 ) -> list[int]:
     """Fill ``ev`` with the log-evidence of every plain primitive, all models sharing a basis
     in one basis evaluation and one batched Cholesky (the same numbers as ``estimate_phase``);
-    return the indices left to ``estimate_phase``."""
+    return the indices left to ``estimate_phase``.
+
+    Every model keeps all its candidates (a stroke's phase clipped at 1), so the batch is a
+    regular ``(models, candidates)`` grid; those shorter than the observation get ``-inf``.
+    """
     slow: list[int] = []
-    groups: dict[tuple[Any, int], list[tuple[int, Any, Any, Any, FloatArray, FloatArray]]] = {}
+    checked: dict[int, tuple[FloatArray, FloatArray]] = {}  # one check per observed width
+    groups: dict[tuple[Any, int], list[tuple[int, Any, NDArray[np.intp]]]] = {}
     for i, m in enumerate(ms):
         if lp[i] == -np.inf:
             continue
@@ -567,42 +607,39 @@ def _batched_evidence(
             slow.append(i)
             continue
         idx = m._dof_index(dofs, "dofs")
-        y, tt = check_observation(positions, t, idx.size)
-        phase = m._phase()
-        cand, lprior = candidate_grid(*duration_prior(m.fit_info, phase.duration), n_candidates)
-        if not m.basis.periodic:
-            live = cand >= tt[-1] * (1.0 - 1e-12)
-            if not np.any(live):
-                continue  # cannot cover the observation: probability 0
-            cand, lprior = cand[live], lprior[live]
-            z = np.minimum(phases_for(phase, tt, cand), 1.0)
-        else:
-            z = phases_for(phase, tt, cand)
-        groups.setdefault((m.basis, idx.size), []).append((i, m, idx, (y, tt), z, lprior))
-    for (basis, _), members in groups.items():
+        if idx.size not in checked:
+            checked[idx.size] = check_observation(positions, t, idx.size)
+        groups.setdefault((m.basis, idx.size), []).append((i, m, idx))
+    for (basis, width), members in groups.items():
+        y, tt = checked[width]
         k = basis.n_basis
-        cols = [
-            (idx[:, None] * k + np.arange(k)[None, :]).ravel() for _, _, idx, _, _, _ in members
-        ]
-        cov = np.stack(
+        phases = [mm._phase() for _, mm, _ in members]
+        priors = np.array(
             [
-                mm.weight_cov[np.ix_(c, c)]
-                for (_, mm, _, _, _, _), c in zip(members, cols, strict=True)
+                duration_prior(mm.fit_info, ph.duration)
+                for (_, mm, _), ph in zip(members, phases, strict=True)
             ]
         )
+        cand, lprior = candidate_grid(priors[:, 0], priors[:, 1], n_candidates)  # (G, C)
+        z = np.stack([phases_for(ph, tt, row) for ph, row in zip(phases, cand, strict=True)])
+        covers = np.ones(cand.shape, dtype=bool)
+        if not basis.periodic:
+            covers = cand >= tt[-1] * (1.0 - 1e-12)
+            np.minimum(z, 1.0, out=z)
+        cols = [(idx[:, None] * k + np.arange(k)[None, :]).ravel() for _, _, idx in members]
+        cov = np.stack(
+            [mm.weight_cov[np.ix_(c, c)] for (_, mm, _), c in zip(members, cols, strict=True)]
+        )
         ok, prec, logdet = precision_parts(cov)
-        use = [j for j in range(len(members)) if ok[j]]
-        slow += [members[j][0] for j in range(len(members)) if not ok[j]]
-        if not use:
+        can = np.any(covers, axis=1)  # a model that cannot cover keeps ev = -inf
+        slow += [members[j][0] for j in np.flatnonzero(can & ~ok)]  # singular: factor form
+        use = np.flatnonzero(can & ok)
+        if use.size == 0:
             continue
-        y, tt = members[use[0]][3]
-        counts = np.array([members[j][4].shape[0] for j in use])
-        z = np.concatenate([members[j][4] for j in use])
-        p = basis_batch(basis, z)
-        rep = np.repeat(np.arange(len(use)), counts)
         means = np.stack([members[j][1].weight_mean.reshape(-1, k)[members[j][2]] for j in use])
         var = np.stack([members[j][1].observation_noise[members[j][2]] ** 2 for j in use])
-        ll = _bordered(p, y, means[rep], prec[use][rep], logdet[use][rep], cov[use][rep], var[rep])
-        for a, part in zip(use, np.split(ll, np.cumsum(counts)[:-1]), strict=True):
-            ev[members[a][0]] = logsumexp(members[a][5] + part)
+        p = basis_batch(basis, z[use])
+        ll = _bordered(p, y, means, prec[use], logdet[use], cov[use], var)
+        ll[~covers[use]] = -np.inf
+        ev[[members[j][0] for j in use]] = logsumexp(lprior[use] + ll, axis=1)
     return slow
