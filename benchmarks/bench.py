@@ -30,7 +30,8 @@ Operations
     1000 trajectories; (g) feedback-controller gains + 1000 closed-loop rollouts (promp only).
 
 Timing follows the reference: ``time.perf_counter``; a first call under 5 s is a warm-up,
-followed by up to 7 (first call < 1 s) or 3 timed runs within ``--budget-s``; a slower op counts
+followed by up to 51 (first call < 10 ms), 7 (< 1 s) or 3 timed runs within ``--budget-s`` (the
+reference takes 7 or 3; a median of 7 calls of ~100 us moved by 2x between runs); a slower op counts
 its first run and repeats while the budget allows (at most 3); the cell is the median. Peak
 memory is the growth of the resident set during the first call (``/proc/self/clear_refs`` +
 ``VmHWM``, Linux).
@@ -141,7 +142,9 @@ def measure(fn, budget_s: float):
     times: list[float] = []
     spent = first
     if first < 5.0:  # the first call is a warm-up (page faults, thread pools)
-        max_runs = 7 if first < 1.0 else 3
+        # sub-10 ms ops: 51 runs, since a median of 7 single calls of ~100 us moves by 2x
+        # between runs of the script (measured on the tiny size)
+        max_runs = 51 if first < 0.01 else 7 if first < 1.0 else 3
         while len(times) < max_runs and (not times or spent + first < budget_s):
             del res
             t0 = time.perf_counter()
