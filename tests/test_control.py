@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -498,3 +500,20 @@ def test_continuous_design_warns_when_its_gains_explode() -> None:
     dist = p.condition(0.0, position=[0.0], velocity=[0.0]).trajectory(_grid(0.02))
     with pytest.warns(promp.GainWarning, match=r"explode at \d+ step\(s\) \(0"):
         FeedbackController.from_trajectory(dist, method="continuous", regularization=1e-12)
+
+
+def test_control_fast_path_equals_the_product_and_never_warns():
+    p = promp.ProMP(
+        basis=promp.GaussianBasis(6), weight_mean=np.zeros(6), weight_cov=np.eye(6), duration=1.0
+    )
+    ctl = promp.FeedbackController.from_trajectory(p.trajectory(np.linspace(0, 1, 51)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on any of these
+        for y in ([0.1, -0.2], [1e200, 0.0], [1e305, 1e305]):
+            state = np.array(y)
+            u = ctl.control(5, state)
+            assert np.array_equal(u, ctl.K[5] @ state + ctl.k[5])
+            assert np.array_equal(u, ctl.control(5, list(y)))  # the validated path agrees
+        for y in ([np.inf, 0.0], [np.nan, 0.0], [1e308, 1e308]):
+            with pytest.raises(ValueError, match="state"):
+                ctl.control(5, np.array(y))

@@ -90,12 +90,10 @@ def _check_shape_finite(
             raise ValueError(f"`{name}` must have shape {want}, got {arr.shape}")
     if not allow_empty and arr.size == 0:
         raise ValueError(f"`{name}` must not be empty, got shape {arr.shape}")
-    # a finite sum means every entry is finite (an inf or NaN entry makes it inf or NaN); only
-    # an overflowing sum of finite entries needs the entry-wise test
-    if finite and not math.isfinite(np.add.reduce(arr, None)):
+    # (entry-wise: a sum would be one pass fewer, but can overflow, and warn, on finite entries)
+    if finite and not np.logical_and.reduce(np.isfinite(arr), None):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
-        if bad:
-            raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
+        raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
     return arr
 
 

@@ -38,7 +38,6 @@ returns is negative.
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -719,9 +718,14 @@ class FeedbackController:
             and state.shape == (kmat.shape[2],)
         ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
             i, y = step, state
+            # |y|_inf within the bound cannot overflow K y + k (see _state_bound), so no errstate
+            # (entering it costs more than the product); NaN, inf or a huge state fail the test
+            if float(np.maximum.reduce(np.abs(y))) <= self._state_bound():
+                u = kmat[i] @ y + self.k[i]
+                return self._noisy(i, u, rng) if noise else u
             with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
                 u = kmat[i] @ y + self.k[i]
-            if not math.isfinite(u.sum()):
+            if not np.isfinite(u).all():
                 check_array(state, "state")  # names the non-finite state
                 raise ValueError(
                     "the control for this `state` overflows: the state is far outside the "
@@ -743,11 +747,27 @@ class FeedbackController:
                     "the control for this `state` overflows: the state is far outside the "
                     "distribution the controller was derived for"
                 )
-        if noise:
-            gen = check_rng(rng)
-            fac = psd_factor(self.control_noise[i][None] / self.dt, rank_tol=0.0)[0]
-            u = u + gen.standard_normal(u.shape) @ fac.T
-        return u
+        return self._noisy(i, u, rng) if noise else u
+
+    def _noisy(self, i: int, u: FloatArray, rng: np.random.Generator | int | None) -> FloatArray:
+        """``u`` plus a draw of step ``i``'s control noise ``N(0, Sigma_u / dt)``."""
+        gen = check_rng(rng)
+        fac = psd_factor(self.control_noise[i][None] / self.dt, rank_tol=0.0)[0]
+        out: FloatArray = u + gen.standard_normal(u.shape) @ fac.T
+        return out
+
+    def _state_bound(self) -> float:
+        """A bound on ``|y|_inf`` below which every entry of ``K_t y + k_t`` stays below 1e300.
+
+        ``|K_t y + k_t|_inf <= max|K| * 2D * |y|_inf + max|k|``; computed once per controller.
+        """
+        cached = self.__dict__.get("_bound_cache")
+        if cached is None:
+            kmax = float(np.max(np.abs(self.K), initial=0.0))
+            fmax = float(np.max(np.abs(self.k), initial=0.0))
+            cached = min(max(1e300 - fmax, 0.0) / max(kmax * self.K.shape[2], 1e-300), 1e300)
+            object.__setattr__(self, "_bound_cache", cached)
+        return float(cached)
 
     def __call__(self, step: int, state: ArrayLike) -> FloatArray:
         """Noise-free control, ``policy(k, y)`` signature for :mod:`promp.sim`."""
