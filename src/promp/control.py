@@ -710,43 +710,34 @@ class FeedbackController:
         (1,)
         """
         kmat = self.K
-        if (
+        if (  # the robot-loop fast path: nothing to convert, and a state whose |y|_inf is
+            # within the bound cannot overflow K y + k (see _state_bound), so no errstate
+            # (entering it costs more than the product); NaN, inf or a huge state fail the
+            # bound and take the checked path below
             type(step) is int
             and 0 <= step < kmat.shape[0]
             and type(state) is np.ndarray
             and state.dtype == np.float64
             and state.shape == (kmat.shape[2],)
-        ):  # the robot-loop fast path: nothing to convert; non-finite input is caught below
-            i, y = step, state
-            # |y|_inf within the bound cannot overflow K y + k (see _state_bound), so no errstate
-            # (entering it costs more than the product); NaN, inf or a huge state fail the test
-            if float(np.maximum.reduce(np.abs(y))) <= self._state_bound():
-                u = kmat[i] @ y + self.k[i]
-                return self._noisy(i, u, rng) if noise else u
-            with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
-                u = kmat[i] @ y + self.k[i]
-            if not np.isfinite(u).all():
-                check_array(state, "state")  # names the non-finite state
-                raise ValueError(
-                    "the control for this `state` overflows: the state is far outside the "
-                    "distribution the controller was derived for"
-                )
-        else:
-            i = check_int(step, "step", low=0)
-            if i >= self.n_steps:
-                raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
-            y = check_array(state, "state", ndim=(1, 2))
-            if y.shape[-1] != 2 * self.n_dofs:
-                raise ValueError(
-                    f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
-                )
-            with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
-                u = y @ kmat[i].T + self.k[i]
-            if not np.isfinite(u).all():
-                raise ValueError(
-                    "the control for this `state` overflows: the state is far outside the "
-                    "distribution the controller was derived for"
-                )
+            and float(np.maximum.reduce(np.abs(state))) <= self._state_bound()
+        ):
+            u = kmat[step] @ state + self.k[step]
+            return self._noisy(step, u, rng) if noise else u
+        i = check_int(step, "step", low=0)
+        if i >= self.n_steps:
+            raise ValueError(f"`step` must be < n_steps={self.n_steps}, got {i}")
+        y = check_array(state, "state", ndim=(1, 2))
+        if y.shape[-1] != 2 * self.n_dofs:
+            raise ValueError(
+                f"`state` must have {2 * self.n_dofs} entries [q, qd], got shape {y.shape}"
+            )
+        with np.errstate(over="ignore", invalid="ignore"):  # reported below instead
+            u = y @ kmat[i].T + self.k[i]
+        if not np.isfinite(u).all():
+            raise ValueError(
+                "the control for this `state` overflows: the state is far outside the "
+                "distribution the controller was derived for"
+            )
         return self._noisy(i, u, rng) if noise else u
 
     def _noisy(self, i: int, u: FloatArray, rng: np.random.Generator | int | None) -> FloatArray:

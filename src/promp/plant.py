@@ -263,7 +263,7 @@ def simulate_policy(
     states = np.empty((n + 1, nr, s))
     controls = np.empty((n, nr, d))
     applied = np.empty((n, nr, d)) if fac_t is not None and keep_controls else controls
-    noise = np.empty((nr, d)) if applied is controls else None
+    noise = np.empty((nr, d)) if fac_t is not None and not keep_controls else None
     states[0] = y0
     seen = states.view()
     seen.flags.writeable = False  # the policy sees read-only views of the record
