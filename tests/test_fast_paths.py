@@ -20,7 +20,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.stats import multivariate_normal
 
 from promp import FeedbackController, GaussianBasis, ProMP, ViaPoint, simulate
-from promp._linalg import inverse_cholesky_lower, psd_factor, symmetrize_inplace
+from promp._linalg import inverse_cholesky_lower, mirror_upper, psd_factor, symmetrize_inplace
 from promp.gaussian import symmetrize
 from promp.plant import discrete_matrices
 
@@ -233,6 +233,14 @@ def test_tiled_symmetrize_equals_plain_entry_for_entry(m, block):
     a = np.random.default_rng(m).standard_normal((m, m))
     want = symmetrize(a)
     got = symmetrize_inplace(a.copy(), block=block)
+    assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("m, block", [(1, 4), (13, 4), (16, 4), (37, 8), (300, 256)])
+def test_mirror_upper_copies_the_upper_triangle_down(m, block):
+    a = np.random.default_rng(m).standard_normal((m, m))
+    want = np.triu(a) + np.triu(a, 1).T
+    got = mirror_upper(a.copy(), block=block)
     assert_array_equal(got, want)
 
 

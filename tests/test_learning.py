@@ -528,7 +528,12 @@ def _mixed_grid_stats(seed=70, n_basis=12, n_dofs=3, lengths=(5, 7, 7, 9, 30)):
     return stats, params, grids, group, ys
 
 
-def test_observation_space_e_step_equals_weight_space():
+@pytest.mark.parametrize("stack", [None, 36 * 30, 36])
+def test_observation_space_e_step_equals_weight_space(stack, monkeypatch):
+    # stack: the default, a stack that must be summed part by part (grids of 15-27 rows into
+    # 30) beside a grid of 90 rows larger than it, and one row at a time
+    if stack is not None:
+        monkeypatch.setattr(promp.learning.em, "SYRK_STACK", stack)
     stats, params, *_ = _mixed_grid_stats()
     e_w = promp.learning.e_step(stats, params, space="weights")
     e_o = promp.learning.e_step(stats, params, space="observations")

@@ -66,6 +66,22 @@ def symmetrize_inplace(c: FloatArray, block: int = 256) -> FloatArray:
     return c
 
 
+def mirror_upper(c: FloatArray, block: int = 256) -> FloatArray:
+    """Copy the upper triangle of a square matrix onto its lower one, in place, tile by tile.
+
+    For the results of BLAS ``syrk`` and LAPACK routines that fill one triangle: no temporary
+    of the full size (``np.triu`` twice costs two and three passes).
+    """
+    m = c.shape[0]
+    for i in range(0, m, block):
+        u = c[i : i + block, i : i + block]
+        low = np.tril_indices(u.shape[0], -1)
+        u[low] = u.T[low]
+        for j in range(i + block, m, block):
+            c[j : j + block, i : i + block] = c[i : i + block, j : j + block].T
+    return c
+
+
 def psd_factor(cov: FloatArray, *, rank_tol: float = 1e-12) -> FloatArray:
     """Factors ``L`` with ``L L^T = cov`` for symmetric PSD matrices ``(..., m, m)``, also singular.
 

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._lazy import lazy_module
+from .._linalg import inverse_cholesky_lower, mirror_upper, symmetrize_inplace
 from ..gaussian import symmetrize
 from .prior import EMPrior, ResolvedPrior, resolve_prior
 from .reduction import row_space
@@ -108,13 +109,17 @@ class CovFactor:
     """
 
     def __init__(self, cov: FloatArray) -> None:
-        try:
-            self.chol: FloatArray = np.linalg.cholesky(cov)  # type: ignore[assignment]
-        except np.linalg.LinAlgError:
+        # LAPACK directly on a copy's transpose (Fortran order, the symmetric matrix itself):
+        # no layout copies in and out, and trtri/potri take the factor as it lies
+        chol, info = sla.lapack.dpotrf(
+            np.array(cov, dtype=float).T, lower=1, clean=1, overwrite_a=1
+        )
+        if info != 0:
             raise ValueError(
                 "EM: the weight covariance became singular; increase `prior_strength` or "
                 "`prior_scale`"
-            ) from None
+            )
+        self.chol: FloatArray = chol
         self.logdet = float(2 * np.sum(np.log(np.diag(self.chol))))
         self._inv_chol: FloatArray | None = None
         self._inv: FloatArray | None = None
@@ -172,6 +177,10 @@ def chol_inverse(chol: FloatArray) -> FloatArray:
     full = inv + inv.T
     full[np.diag_indices_from(full)] *= 0.5
     return full
+
+
+SYRK_STACK = 1 << 22
+"""Entries (32 MB) of the stacked rows the observation-space E-step sums in one ``dsyrk``."""
 
 
 def uses_observation_space(n_steps: int, n_dofs: int, n_basis: int) -> bool:
@@ -336,6 +345,11 @@ def _observation_space(
     gram_sum = np.zeros((k, k))
     tr_sub = np.zeros(d)
     count = 0
+    # Rows sqrt(c_g) W_g of several grids are stacked and enter one rank-k update: a few
+    # large dsyrk calls instead of one per grid (demos of their own lengths are one grid each).
+    rows = sum(stats.grids[g].shape[0] * d for g in groups)
+    stack = np.empty((min(rows, max(1, SYRK_STACK // nw)), nw))
+    fill = 0
     for g in groups:
         p, idx = stats.grids[g], stats.members[g]
         n, c = p.shape[0], idx.size
@@ -343,29 +357,42 @@ def _observation_space(
         a = p @ sig3  # (D, n, nw): the rows of Psi Sigma, DoF-major
         s = (a.reshape(d, n, d, k) @ p.T).reshape(m, m)
         s[np.diag_indices(m)] += np.repeat(noise, n)
-        try:
-            lo = np.linalg.cholesky(symmetrize(s))
-        except np.linalg.LinAlgError:
+        # L^-1 and products, not triangular solves: OpenBLAS's trsm with these thin shapes
+        # runs several times below its product rate (see _linalg.inverse_cholesky_lower)
+        li = inverse_cholesky_lower(s)  # reads the lower triangle
+        if li is None:
             raise ValueError(
                 "EM: a demonstration's marginal covariance is not positive definite; increase "
                 "`noise_floor` or `prior_strength`"
-            ) from None
+            )
         a2 = a.reshape(m, nw)
         r = np.swapaxes(stats.centred[g] - (p @ mu_b.T)[None], 1, 2).reshape(c, m)  # (c, m)
-        z = sla.solve_triangular(lo, r.T, lower=True)  # (m, c)
-        logdet = 2 * np.sum(np.log(np.diag(lo)))
+        z = li @ r.T  # (m, c)
+        logdet = -2 * np.sum(np.log(np.diag(li)))
         ll[idx] = -0.5 * (np.einsum("mc,mc->c", z, z) + logdet + m * _LOG_2PI)
-        alpha = sla.solve_triangular(lo, z, lower=True, trans="T")
-        means[idx] = mu[None] + alpha.T @ a2
-        w = sla.solve_triangular(lo, a2, lower=True)  # (m, nw)
-        wtw = sla.blas.dsyrk(float(c), w, beta=1.0, c=wtw, trans=1, lower=0, overwrite_c=1)
+        means[idx] = mu[None] + (li.T @ z).T @ a2
+        if fill + m > stack.shape[0]:
+            wtw = sla.blas.dsyrk(
+                1.0, stack[:fill], beta=1.0, c=wtw, trans=1, lower=0, overwrite_c=1
+            )
+            fill = 0
+        w = stack[fill : fill + m] if m <= stack.shape[0] else np.empty((m, nw))
+        np.matmul(li, a2, out=w)  # (m, nw)
         wp = w.reshape(m, d, k) @ p.T  # (m, D, n): W_d P^T per DoF
         tr_sub += c * np.einsum("mdt,mdt->d", wp, wp)
+        if c != 1:
+            w *= np.sqrt(c)
+        if m <= stack.shape[0]:
+            fill += m
+        else:  # a grid larger than the stack: its own update
+            wtw = sla.blas.dsyrk(1.0, w, beta=1.0, c=wtw, trans=1, lower=0, overwrite_c=1)
         gram_sum += c * stats.gram[g]
         count += c
-    wtw = np.triu(wtw)  # dsyrk fills the upper triangle
-    wtw += np.triu(wtw, 1).T
-    cov_sum += count * sigma - wtw
+    if fill:
+        wtw = sla.blas.dsyrk(1.0, stack[:fill], beta=1.0, c=wtw, trans=1, lower=0, overwrite_c=1)
+    mirror_upper(wtw)  # dsyrk fills the upper triangle
+    wtw -= count * sigma
+    cov_sum -= wtw  # += count Sigma - W^T W
     dd = np.arange(d)
     sig_dd = sigma.reshape(d, k, d, k)[dd, :, dd, :]  # (D, K, K)
     trace += np.einsum("dkl,kl->d", sig_dd, gram_sum) - tr_sub
@@ -392,7 +419,8 @@ def m_step(stats: DemoStatistics, estep: EStep, prior: ResolvedPrior) -> EMParam
     m = estep.means
     mu = (prior.kappa0 * prior.mu0 + m.sum(axis=0)) / (prior.kappa0 + n)
     dev = m - mu
-    scatter = dev.T @ dev + estep.cov_sum
+    scatter = dev.T @ dev
+    scatter += estep.cov_sum
     if prior.kappa0 > 0:
         dm = mu - prior.mu0
         scatter += prior.kappa0 * np.outer(dm, dm)
@@ -400,7 +428,8 @@ def m_step(stats: DemoStatistics, estep: EStep, prior: ResolvedPrior) -> EMParam
         scatter[np.diag_indices_from(scatter)] += prior.nu0 * prior.s0_diag  # type: ignore[operator]
     else:
         scatter += prior.nu0 * prior.s0
-    sigma = symmetrize(scatter / (prior.nu0 + n))
+    scatter /= prior.nu0 + n
+    sigma = symmetrize_inplace(scatter)  # no full-size temporaries (n_weights^2 can be large)
     # expected residuals E||y_id - P_i w_id||^2 = residual at m_i + tr(G_i V_dd)
     exp_ss = residual_ss(stats, m).sum(axis=0)
     noise = (prior.beta0 + 0.5 * (np.maximum(exp_ss, 0.0) + estep.trace_gv)) / (
