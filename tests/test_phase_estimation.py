@@ -319,12 +319,13 @@ def test_blocked_batch_matches_dense_evidence(model, monkeypatch):
 
 @pytest.mark.parametrize("basis", [promp.GaussianBasis(30), promp.VonMisesBasis(12)], ids=repr)
 def test_flushed_basis_values_equal_the_basis(basis):
-    # the fast values of phase estimation: the basis' own numbers, exact zeros below 1e-150
+    # the fast values of phase estimation: the basis' own numbers (to the rounding of the
+    # normalising sum, added in another order), exact zeros below 1e-150
     z = np.linspace(-0.5, 1.5, 401)
     ref = basis(z)
-    fast = basis._values(z.copy())
-    kept = ref >= 1e-150
-    assert np.array_equal(fast[kept], ref[kept])
-    assert np.all(fast[~kept] == 0.0)
+    fast = basis._values_t(z.copy()).T
+    kept = ref >= 1.01e-150
+    assert_allclose(fast[kept], ref[kept], rtol=4e-16 * basis.n_basis, atol=0)
+    assert np.all(fast[ref < 0.99e-150] == 0.0)
     assert np.any(~kept) == (not basis.periodic)  # far from a Gaussian's centres: flushed
-    assert basis._values(np.zeros(0)).shape == (0, basis.n_basis)
+    assert basis._values_t(np.zeros(0)).shape == (basis.n_basis, 0)

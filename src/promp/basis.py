@@ -23,7 +23,7 @@ FloatArray = NDArray[np.float64]
 
 
 _TINY = 1e-150
-"""Values below this are set to 0 by the bases' ``_values`` (see :func:`_flushed_softmax`)."""
+"""Values below this are set to 0 by the bases' ``_values_t`` (see :func:`_flushed_softmax`)."""
 
 
 def _softmax(g: FloatArray) -> FloatArray:
@@ -36,27 +36,30 @@ def _softmax(g: FloatArray) -> FloatArray:
 def _flushed_softmax(
     g: FloatArray, top: FloatArray | None = None, low: FloatArray | None = None
 ) -> FloatArray:
-    """Row softmax of ``g (N, n_basis)`` in place, entries below :data:`_TINY` set to 0.
+    """Softmax over the columns of ``g (n_basis, N)`` in place, entries below :data:`_TINY`
+    set to 0.
 
-    The same numbers as :func:`_softmax` where they are kept (``top`` and ``low``, if given,
-    must be the rows' maxima and minima). Far from its centre a basis function underflows
-    into subnormal numbers, which make ``exp``, the division and every later BLAS product
-    several times slower; exponents below -700 are clipped first (their value, at most
-    ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears. With the rows'
-    range known, the passes that could not change an entry are skipped.
+    The layout is the transpose of :func:`_softmax`'s: every pass runs along the ``N`` phases,
+    which is several times faster than along the few basis functions, and the normalising sum
+    adds the rows in order (the same numbers as :func:`_softmax` to rounding). ``top`` and
+    ``low``, if given, must be the columns' maxima and minima. Far from its centre a basis
+    function underflows into subnormal numbers, which make ``exp``, the division and every
+    later BLAS product several times slower; exponents below -700 are clipped first (their
+    value, at most ``exp(-700) < _TINY``, is zeroed anyway), so no subnormal ever appears. With
+    the columns' range known, the passes that could not change an entry are skipped.
     """
-    if g.shape[0] == 0:
+    if g.shape[1] == 0:
         return g
     if top is None:
-        top = g.max(axis=1)
+        top = g.max(axis=0)
     spread = -np.inf if low is None else float(np.min(low - top))
-    g -= top[:, None]
+    g -= top
     if spread < -700.0:
         np.maximum(g, -700.0, out=g)
     np.exp(g, out=g)
-    g /= g.sum(axis=1, keepdims=True)
-    # an entry can drop below _TINY only if exp(g - top) < _TINY * n_basis (the row sum)
-    if spread < np.log(_TINY * g.shape[1]) + 1.0:
+    g /= g.sum(axis=0)
+    # an entry can drop below _TINY only if exp(g - top) < _TINY * n_basis (the sum)
+    if spread < np.log(_TINY * g.shape[0]) + 1.0:
         np.multiply(g, g >= _TINY, out=g)  # 0 below (a multiply beats putmask threefold)
     return g
 
@@ -139,10 +142,10 @@ class GaussianBasis:
             return _softmax(g)
         return _softmax_derivatives(g, -diff / h, np.full_like(diff, -1.0 / h), d)
 
-    def _values(self, z: FloatArray) -> FloatArray:
-        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
-        n_basis)``, entries below :data:`_TINY` set to 0: the fast path of batched
-        evaluations (phase estimation), equal to ``self(z)`` where not zeroed."""
+    def _values_t(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), transposed:
+        ``(n_basis, len(z))``, entries below :data:`_TINY` set to 0. The fast path of batched
+        evaluations (phase estimation), equal to ``self(z).T`` to rounding where not zeroed."""
         c, h = self.centers, float(self.width)  # type: ignore[arg-type]
 
         def exponent(diff: FloatArray) -> FloatArray:
@@ -152,11 +155,11 @@ class GaussianBasis:
             diff /= -2.0 * h
             return diff
 
-        g = exponent(z[:, None] - c[None, :])
+        g = exponent(c[:, None] - z[None, :])  # (c - z)^2 = (z - c)^2 exactly
         if c.size == 1:
             return _flushed_softmax(g)
-        # each row's maximum is at one of the two centres around z (rounding is monotone), so
-        # two columns give it exactly, without a reduction along the short rows
+        # each column's maximum is at one of the two centres around z (rounding is monotone),
+        # so two rows give it exactly, without a reduction over the basis functions
         j = np.clip(np.searchsorted(c, z), 1, c.size - 1)
         top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
         low = np.minimum(exponent(z - c[0]), exponent(z - c[-1]))  # the farthest centre
@@ -220,10 +223,11 @@ class VonMisesBasis:
         w = 2 * np.pi
         return _softmax_derivatives(h * cos, -w * h * sin, -w * w * h * cos, d)
 
-    def _values(self, z: FloatArray) -> FloatArray:
-        """Basis values at trusted phases ``z`` (1-D float64, not checked), ``(len(z),
-        n_basis)``, entries below :data:`_TINY` set to 0 (see :meth:`GaussianBasis._values`)."""
-        g = z[:, None] - self.centers[None, :]
+    def _values_t(self, z: FloatArray) -> FloatArray:
+        """Basis values at trusted phases ``z`` (1-D float64, not checked), transposed:
+        ``(n_basis, len(z))``, entries below :data:`_TINY` set to 0 (see
+        :meth:`GaussianBasis._values_t`)."""
+        g = z[None, :] - self.centers[:, None]
         g *= 2 * np.pi
         np.cos(g, out=g)
         g *= float(self.concentration)  # type: ignore[arg-type]

@@ -201,10 +201,10 @@ def phases_for(phase: Any, t: FloatArray, durations: FloatArray) -> FloatArray:
 
 def basis_batch(basis: Any, z: FloatArray) -> FloatArray:
     """Basis values ``z.shape + (n_basis,)`` at phases ``z`` (any shape), entries below
-    ``1e-150`` set to 0 (subnormals make every BLAS product slow; see the basis' ``_values``)."""
-    return basis._values(np.ascontiguousarray(z, dtype=float).ravel()).reshape(  # type: ignore[no-any-return]
-        z.shape + (basis.n_basis,)
-    )
+    ``1e-150`` set to 0 (subnormals make every BLAS product slow; see the basis' ``_values_t``);
+    a view of the basis' ``(n_basis, z.size)`` layout."""
+    vt = basis._values_t(np.ascontiguousarray(z, dtype=float).ravel())
+    return np.moveaxis(vt.reshape((basis.n_basis,) + z.shape), 0, -1)  # type: ignore[no-any-return]
 
 
 def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
@@ -233,12 +233,14 @@ def precision_parts(cov: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, Flo
     return ok, prec, 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
 
 
-BLOCK = 1 << 19
-"""Entries (4 MB) of the bordered systems factorised at once: a block stays in cache."""
+BLOCK = 1 << 17
+"""Entries (1 MB) of the bordered systems built and factorised at once, with their basis
+values: the whole block's work stays in a core's cache."""
 
 
 def _bordered(
-    p: FloatArray,
+    basis: Any,
+    z: FloatArray,
     y: FloatArray,
     mean: FloatArray,
     prec: FloatArray,
@@ -247,17 +249,21 @@ def _bordered(
     var: FloatArray,
 ) -> FloatArray:
     """Log-marginals in precision form for ``G`` priors with ``C`` candidates each (see
-    :func:`log_marginals`): ``p (G, C, n, K)``, ``mean (G, s, K)``, ``prec``/``cov (G, m, m)``,
-    ``logdet (G,)`` = ``log|Sigma|``, ``var (G, s)``; returns ``(G, C)``.
+    :func:`log_marginals`): phases ``z (G, C, n)``, ``mean (G, s, K)``, ``prec``/``cov (G, m,
+    m)``, ``logdet (G,)`` = ``log|Sigma|``, ``var (G, s)``; returns ``(G, C)``.
 
     Each prior's arrays enter once, broadcast over its candidates (never copied per
-    candidate); the work runs in blocks of whole priors, or of one prior's candidates, of at
-    most :data:`BLOCK` entries (the same numbers as one batch).
+    candidate). The work runs in blocks of whole priors, or of one prior's candidates, of at
+    most :data:`BLOCK` entries (the same numbers as one batch): each block evaluates its own
+    basis values, in the layout ``(K, n)`` per candidate that the products take as it lies,
+    and reuses one buffer for its bordered systems, so nothing of the size of the whole batch
+    is ever allocated or leaves the cache.
     """
-    n_pri, n_cand, n, k = p.shape
+    n_pri, n_cand, n = z.shape
+    k = basis.n_basis
     s = y.shape[1]
     m = s * k
-    size = (m + 1) ** 2
+    size = (m + 1) ** 2 + k * n  # a candidate's bordered system and basis values
     per = max(1, BLOCK // (size * n_cand))  # priors per block
     step = n_cand if size * n_cand <= BLOCK else max(1, BLOCK // size)  # candidates
     out = np.empty((n_pri, n_cand))
@@ -267,13 +273,18 @@ def _bordered(
     w = np.repeat(sd, k, axis=1)  # (G, m)
     prec_w = prec * w[:, :, None] * w[:, None, :]
     logdet_r = (n - k) * np.sum(np.log(var), axis=1) + logdet
+    mean_t = np.swapaxes(mean, 1, 2)[:, None]  # (G, 1, K, s)
+    buf = np.empty(min(n_pri, per) * min(n_cand, step) * (m + 1) ** 2)
     for a in range(0, n_pri, per):
         for c0 in range(0, n_cand, step):
             sl, cl = slice(a, a + per), slice(c0, c0 + step)
-            pb, vb = p[sl, cl], var[sl, None, None, :]
-            g, c = pb.shape[:2]
-            pt = np.swapaxes(pb, 2, 3)
-            r = y - pb @ np.swapaxes(mean[sl], 1, 2)[:, None]  # (g, c, n, s)
+            zb = z[sl, cl]
+            g, c = zb.shape[:2]
+            vb = var[sl, None, None, :]
+            # basis values (K, g c n) -> per candidate P^T (K, n), a strided view
+            pt = basis._values_t(zb.ravel()).reshape(k, g, c, n).transpose(1, 2, 0, 3)
+            pb = np.swapaxes(pt, 2, 3)  # (g, c, n, K)
+            r = y - pb @ mean_t[sl]  # (g, c, n, s)
             gram = pt @ pb  # (g, c, K, K)
             pr = np.swapaxes(pt @ r, 2, 3)  # (g, c, s, K): P^T r per DoF
             rhs = (pr / vb[..., 0, :, None]).reshape(g, c, m)  # b = P^T R^-1 r, DoF by DoF
@@ -281,7 +292,7 @@ def _bordered(
             # One Cholesky per candidate of the bordered matrix [[M_w, W b], [(W b)^T, beta]]:
             # its last row is (L^-1 W b)^T, so the quadratic b^T M^-1 b needs no triangular
             # solve. beta >= b^T Sigma b >= b^T M^-1 b keeps it positive definite.
-            aug = np.empty((g, c, m + 1, m + 1))
+            aug = buf[: g * c * (m + 1) ** 2].reshape(g, c, m + 1, m + 1)
             aug[:, :, :m, :m] = prec_w[sl, None]  # whole rows: a strided block copy is slower
             a6 = aug[:, :, :m, :m].reshape(g, c, s, k, s, k)  # a view (axes split)
             for d in range(s):  # the diagonal blocks (s <= n_dofs, a handful), in place
@@ -331,14 +342,21 @@ def _cholesky_inplace(a: FloatArray) -> FloatArray:
 
 
 def log_marginals(
-    p: FloatArray, y: FloatArray, mean_s: FloatArray, cov_ss: FloatArray, var_s: FloatArray
+    basis: Any,
+    z: FloatArray,
+    y: FloatArray,
+    mean_s: FloatArray,
+    cov_ss: FloatArray,
+    var_s: FloatArray,
 ) -> FloatArray:
-    """``log N(vec Y | Phi_c mu, Phi_c Sigma Phi_c^T + R)`` for a batch of basis matrices.
+    """``log N(vec Y | Phi_c mu, Phi_c Sigma Phi_c^T + R)`` for a batch of phase vectors.
 
     Parameters
     ----------
-    p : ndarray, shape (n_candidates, n_obs, n_basis)
-        Basis values at the observation times, one matrix per candidate.
+    basis : GaussianBasis or VonMisesBasis
+        The primitive's basis; ``Phi_c`` holds its values at the phases ``z[c]``.
+    z : ndarray, shape (n_candidates, n_obs)
+        The observation times' phases, one row per candidate.
     y : ndarray, shape (n_obs, n_selected)
         Observed positions.
     mean_s : ndarray, shape (n_selected, n_basis)
@@ -356,12 +374,15 @@ def log_marginals(
         conditioned (the EM prior keeps it so), else in the factor form
         ``I + L^T blockdiag(G / var) L`` (singular covariances allowed).
     """
+    ok, prec, logdet = precision_parts(cov_ss[None])
+    if ok[0]:
+        return _bordered(basis, z[None], y, mean_s[None], prec, logdet, cov_ss[None], var_s[None])[
+            0
+        ]
+    p = basis_batch(basis, z)
     c, n, k = p.shape
     s = y.shape[1]
     m = s * k
-    ok, prec, logdet = precision_parts(cov_ss[None])
-    if ok[0]:
-        return _bordered(p[None], y, mean_s[None], prec, logdet, cov_ss[None], var_s[None])[0]
     r = y[None] - np.einsum("cnk,dk->cnd", p, mean_s, optimize=True)  # (C, n, s)
     gram = np.swapaxes(p, 1, 2) @ p
     b = (np.swapaxes(p, 1, 2) @ r) / var_s
@@ -428,12 +449,11 @@ def estimate(
     z = phases_for(phase, t, cand[live])
     if not basis.periodic:
         z = np.minimum(z, 1.0)
-    p = basis_batch(basis, z)
     mean_s = weight_mean.reshape(d, k)[idx]
     cols = (idx[:, None] * k + np.arange(k)[None, :]).ravel()
     cov_ss = weight_cov[np.ix_(cols, cols)]
     ll = np.full(cand.shape, -np.inf)
-    ll[live] = log_marginals(p, y, mean_s, cov_ss, noise[idx] ** 2)
+    ll[live] = log_marginals(basis, z, y, mean_s, cov_ss, noise[idx] ** 2)
     joint = lprior + ll
     evidence = float(logsumexp(joint))
     post = np.exp(joint - evidence)
@@ -638,8 +658,7 @@ def _batched_evidence(
             continue
         means = np.stack([members[j][1].weight_mean.reshape(-1, k)[members[j][2]] for j in use])
         var = np.stack([members[j][1].observation_noise[members[j][2]] ** 2 for j in use])
-        p = basis_batch(basis, z[use])
-        ll = _bordered(p, y, means, prec[use], logdet[use], cov[use], var)
+        ll = _bordered(basis, z[use], y, means, prec[use], logdet[use], cov[use], var)
         ll[~covers[use]] = -np.inf
         ev[[members[j][0] for j in use]] = logsumexp(lprior[use] + ll, axis=1)
     return slow

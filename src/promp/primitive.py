@@ -1170,7 +1170,7 @@ class ProMP:
         >>> bool(near > far)
         True
         """
-        from .phase_estimation import basis_batch, log_marginals
+        from .phase_estimation import log_marginals
 
         if self.batch_shape:
             raise ValueError("demo_log_likelihood needs an unbatched primitive")
@@ -1183,13 +1183,12 @@ class ProMP:
         y = check_array(positions, "positions", shape=(tt.shape[0], self.n_dofs))
         span = self._phase().duration if self.basis.periodic else tt[-1] - tt[0]
         z = self._phase().z((tt - tt[0]) * (self._phase().duration / span))
-        p = basis_batch(
-            self.basis, np.clip(z, 0.0, 1.0)[None] if not self.basis.periodic else z[None]
-        )
+        zz = np.clip(z, 0.0, 1.0)[None] if not self.basis.periodic else z[None]
         k = self.n_basis
         return float(
             log_marginals(
-                p,
+                self.basis,
+                np.ascontiguousarray(zz, dtype=float),
                 y,
                 self.weight_mean.reshape(self.n_dofs, k),
                 self.weight_cov,
