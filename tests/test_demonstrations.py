@@ -97,3 +97,54 @@ def test_demonstrations_validation() -> None:
     # Arrays with one row per demonstration are accepted.
     stacked = Demonstrations(q[None], t[None], velocities=q[None])
     assert stacked.n_demos == 1
+
+
+def _reach_like(n_demos: int = 6) -> Demonstrations:
+    rng = np.random.default_rng(3)
+    times, pos = [], []
+    for _ in range(n_demos):
+        t = np.linspace(0.0, rng.uniform(0.9, 1.3), int(rng.integers(30, 45)))
+        s = t / t[-1]
+        pos.append(np.c_[np.sin(np.pi * s), s**2, np.cos(s)] * rng.uniform(0.8, 1.2))
+        times.append(t + rng.uniform(0.0, 5.0))  # any start, as a recorder's clock
+    return Demonstrations(tuple(pos), tuple(times), ("a", "b", "c"))
+
+
+def test_fits_take_a_demonstrations_value() -> None:
+    import promp
+
+    data = _reach_like()
+    basis = promp.GaussianBasis(6)
+    parts = promp.ProMP.fit(data.positions, basis, times=data.times, dof_names=data.dof_names)
+    whole = promp.ProMP.fit(data, basis)
+    assert whole.dof_names == ("a", "b", "c")
+    np.testing.assert_array_equal(whole.weight_mean, parts.weight_mean)
+    np.testing.assert_array_equal(whole.weight_cov, parts.weight_cov)
+    # explicit arguments win over the value's own parts
+    named = promp.ProMP.fit(data, basis, dt=0.03, dof_names=["x", "y", "z"])
+    assert named.dof_names == ("x", "y", "z")
+    assert named.duration != whole.duration
+    mix = promp.ProMPMixture.fit(data, basis, 2, rng=0)
+    mix_parts = promp.ProMPMixture.fit(
+        data.positions, basis, 2, times=data.times, dof_names=data.dof_names, rng=0
+    )
+    assert mix.dof_names == ("a", "b", "c")
+    np.testing.assert_array_equal(mix.weights, mix_parts.weights)
+    ctx = np.arange(6.0)[:, None]
+    c_whole = promp.ContextualProMP.fit(data, ctx, basis)
+    c_parts = promp.ContextualProMP.fit(
+        data.positions, ctx, basis, times=data.times, dof_names=data.dof_names
+    )
+    np.testing.assert_array_equal(
+        c_whole.given([2.5]).weight_mean, c_parts.given([2.5]).weight_mean
+    )
+    assert c_whole.given([2.5]).dof_names == ("a", "b", "c")
+
+
+def test_fit_of_demonstrations_without_times_asks_for_dt() -> None:
+    import promp
+
+    data = Demonstrations(_reach_like().positions)
+    with pytest.raises(ValueError, match=r"has no times .*give `dt` or `times`"):
+        promp.ProMP.fit(data, promp.GaussianBasis(5))
+    assert promp.ProMP.fit(data, promp.GaussianBasis(5), dt=0.01).duration > 0

@@ -27,7 +27,8 @@ from ._lazy import lazy_module
 from ._validation import check_array, check_int, check_rng, check_scalar, check_std
 from ._validation import frozen_copy as _ro
 from .basis import Basis, basis_from_dict, check_basis
-from .fitting import FitInfo, duration_distribution
+from .demonstrations import Demonstrations
+from .fitting import FitInfo, duration_distribution, unpack_demonstrations
 from .io import register_kind, save_model
 from .mixture import ProMPMixture
 from .mixture_em import mixture_em_restarts, prepare
@@ -144,7 +145,7 @@ class ContextualProMP:
     @classmethod
     def fit(
         cls,
-        demos: Sequence[ArrayLike],
+        demos: Demonstrations | Sequence[ArrayLike],
         contexts: ArrayLike,
         basis: Basis,
         *,
@@ -163,8 +164,10 @@ class ContextualProMP:
 
         Parameters
         ----------
-        demos : sequence of array_like
+        demos : Demonstrations or sequence of array_like
             ``(n_steps_i, n_dofs)`` demonstrations.
+            A :class:`promp.Demonstrations` gives its positions, with its times and DoF
+            names unless ``times``/``dt`` or ``dof_names`` are given.
         contexts : array_like, shape (n_demos, n_context)
             The context of each demonstration (1-D: one context value per demo).
         basis : GaussianBasis or VonMisesBasis
@@ -195,7 +198,8 @@ class ContextualProMP:
             Contexts of the wrong shape or not finite, ``n_components`` > demos, a collapsing
             component, and the input errors of :meth:`ProMP.fit`.
         """
-        prep = prepare(demos, basis, times, dt)
+        arrays, times, dof_names = unpack_demonstrations(demos, times, dt, None, dof_names)
+        prep = prepare(arrays, basis, times, dt)
         n = prep.stats.n_demos
         ctx = check_array(contexts, "contexts", ndim=(1, 2))
         if ctx.ndim == 1:

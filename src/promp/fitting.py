@@ -32,6 +32,7 @@ from ._validation import (
     check_times,
 )
 from .basis import Basis
+from .demonstrations import Demonstrations
 from .learning import EMPrior, FitResult
 
 FloatArray = NDArray[np.float64]
@@ -513,6 +514,53 @@ class PreparedDemos:
     def n_dofs(self) -> int:
         """Degrees of freedom."""
         return int(self.positions[0].shape[1])
+
+
+def unpack_demonstrations(
+    demos: Any,
+    times: Sequence[ArrayLike] | None,
+    dt: float | None,
+    phases: Sequence[ArrayLike] | None,
+    dof_names: Sequence[str] | None,
+) -> tuple[Any, Sequence[ArrayLike] | None, Sequence[str] | None]:
+    """The fits' ``demos``: a :class:`promp.Demonstrations` (e.g. from
+    :func:`promp.read_demos`) gives its positions, and its times and DoF names where the caller
+    gave none; any other value passes through unchanged.
+
+    Parameters
+    ----------
+    demos : Demonstrations or sequence of array_like or array_like
+        What the caller passed as ``demos``.
+    times : sequence of array_like or None
+        The caller's ``times``.
+    dt : float or None
+        The caller's ``dt``.
+    phases : sequence of array_like or None
+        The caller's ``phases`` (None for the fits without explicit phases).
+    dof_names : sequence of str or None
+        The caller's ``dof_names``.
+
+    Returns
+    -------
+    tuple
+        ``(demos, times, dof_names)`` to validate as usual.
+
+    Raises
+    ------
+    ValueError
+        A Demonstrations without times, and neither ``times`` nor ``dt`` (nor ``phases``)
+        given.
+    """
+    if not isinstance(demos, Demonstrations):
+        return demos, times, dof_names
+    if times is None and dt is None and phases is None:
+        if demos.times is None:
+            raise ValueError(
+                "`demos` (a Demonstrations) has no times (its files have no time column); give "
+                "`dt` or `times`"
+            )
+        times = demos.times
+    return demos.positions, times, demos.dof_names if dof_names is None else dof_names
 
 
 def prepare_demos(

@@ -32,7 +32,8 @@ from ._validation import (
 from ._validation import frozen_copy as _ro
 from .basis import Basis
 from .conditioning import ViaPoint, via_point_observations
-from .fitting import FitInfo, duration_distribution
+from .demonstrations import Demonstrations
+from .fitting import FitInfo, duration_distribution, unpack_demonstrations
 from .io import register_kind, save_model
 from .mixture_em import ComponentCollapseError, mixture_em_restarts, prepare
 from .phase_estimation import (
@@ -125,7 +126,7 @@ class ProMPMixture:
     @classmethod
     def fit(
         cls,
-        demos: Sequence[ArrayLike],
+        demos: Demonstrations | Sequence[ArrayLike],
         basis: Basis,
         n_components: int,
         *,
@@ -143,8 +144,10 @@ class ProMPMixture:
 
         Parameters
         ----------
-        demos : sequence of array_like
+        demos : Demonstrations or sequence of array_like
             ``(n_steps_i, n_dofs)`` demonstrations, or an ``(n_demos, n_steps, n_dofs)`` array.
+            A :class:`promp.Demonstrations` gives its positions, with its times and DoF
+            names unless ``times``/``dt`` or ``dof_names`` are given.
         basis : GaussianBasis or VonMisesBasis
             The basis of every component.
         n_components : int
@@ -176,7 +179,8 @@ class ProMPMixture:
             ``n_components`` > demos or < 1, fewer distinct demos than components, a component
             that collapses (empty), and the input errors of :meth:`ProMP.fit`.
         """
-        prep = prepare(demos, basis, times, dt)
+        arrays, times, dof_names = unpack_demonstrations(demos, times, dt, None, dof_names)
+        prep = prepare(arrays, basis, times, dt)
         n = prep.stats.n_demos
         nj = check_int(n_components, "n_components", low=1)
         if nj > n:

@@ -36,7 +36,15 @@ from ._validation import (
 )
 from .basis import Basis, basis_from_dict, check_basis
 from .conditioning import ViaPoint, flush_tiny
-from .fitting import FitInfo, check_fit_info, fit_info_from, prepare_demos, resolve_prior
+from .demonstrations import Demonstrations
+from .fitting import (
+    FitInfo,
+    check_fit_info,
+    fit_info_from,
+    prepare_demos,
+    resolve_prior,
+    unpack_demonstrations,
+)
 from .io import ModelFileError, register_kind, save_model
 from .io import load as load_model
 from .learning import EMPrior, demo_statistics, fit_em, fit_two_stage
@@ -188,7 +196,7 @@ class ProMP:
     @classmethod
     def fit(
         cls,
-        demos: Sequence[ArrayLike],
+        demos: Demonstrations | Sequence[ArrayLike],
         basis: Basis,
         *,
         times: Sequence[ArrayLike] | None = None,
@@ -214,9 +222,11 @@ class ProMP:
 
         Parameters
         ----------
-        demos : sequence of array_like or array_like
+        demos : Demonstrations or sequence of array_like or array_like
             ``(n_steps_i, n_dofs)`` arrays, one per demonstration, or one
-            ``(n_demos, n_steps, n_dofs)`` array.
+            ``(n_demos, n_steps, n_dofs)`` array, or a :class:`promp.Demonstrations` (from
+            :func:`promp.read_demos`): its positions, with its times and DoF names unless
+            ``times``/``dt``/``phases`` or ``dof_names`` are given.
         basis : GaussianBasis or VonMisesBasis
             The basis; its ``n_basis`` sets the weights per DoF.
         times : sequence of array_like, optional
@@ -287,10 +297,11 @@ class ProMP:
         >>> q.fit_info.method
         'two_stage'
         """
+        arrays, times, dof_names = unpack_demonstrations(demos, times, dt, phases, dof_names)
         basis = check_basis(basis)
         if method not in ("em", "two_stage"):
             raise ValueError(f"`method` must be 'em' or 'two_stage', got {method!r}")
-        prep = prepare_demos(demos, basis, times=times, dt=dt, phases=phases, period=period)
+        prep = prepare_demos(arrays, basis, times=times, dt=dt, phases=phases, period=period)
         n_weights = basis.n_basis * prep.n_dofs
         em_prior = resolve_prior(prior, prior_strength, prior_scale, method, n_weights)
         ridge = check_scalar(ridge, "ridge", low=0.0)
