@@ -25,8 +25,11 @@ Rows
                  covariance and jittered Cholesky (mp_pytorch learns per-demo weights only)
 Operations
     (a) fit from N demos; (b) per-step (q, qd) mean and covariance; (c) full cross-time position
-    covariance (D T x D T); (d) condition on one via-point (all DoFs, exact) at t = 0.5;
-    (e) the same for 1000 different targets (promp: one batched call; mprim: a loop); (f) sample
+    covariance (D T x D T); (d) condition on one via-point (all DoFs, exact) at t = 0.5, the
+    same call repeated (promp reuses the target-independent part of the update: online goal
+    adaptation); (d') the same with nothing reused (promp forgets it before each call; the
+    peers reuse nothing, so their (d') is their (d)); (e) the same for 1000 different targets
+    (promp: one batched call, nothing reused; mprim: a loop); (f) sample
     1000 trajectories; (g) feedback-controller gains + 1000 closed-loop rollouts (promp only).
 
 Timing follows the reference: ``time.perf_counter``; a first call under 5 s is a warm-up,
@@ -72,6 +75,7 @@ OPS = [
     ("traj", "(b) per-step mean+cov"),
     ("fullcov", "(c) full position cov"),
     ("cond1", "(d) condition x1"),
+    ("cond1cold", "(d') condition x1, nothing reused"),
     ("cond1000", f"(e) condition x{N_COND}"),
     ("sample", f"(f) sample x{N_SAMPLES}"),
     ("control", f"(g) gains + {N_ROLLOUTS} rollouts"),
@@ -350,7 +354,18 @@ def _run_size(args, np, promp, torch, MPrimProMP, MPFactory, N, D, T, K):  # noq
     q = rec("promp", "cond1", lambda: p.condition(tv, position=y_target))
     err = float(np.abs(q.mean_positions([tv])[0] - y_target).max())
     notes.append(f"promp (d): |conditioned mean - target| max={err:.2g}")
-    qb = rec("promp", "cond1000", lambda: p.condition(tv, position=targets))
+
+    def cold(fn):
+        # a primitive reuses the target-independent part of an update (gain, covariance) for
+        # the same time, DoFs and accuracy; forgetting it before each call times the full one
+        def run():
+            p.__dict__.pop("_gain_cache", None)
+            return fn()
+
+        return run
+
+    rec("promp", "cond1cold", cold(lambda: p.condition(tv, position=y_target)))
+    qb = rec("promp", "cond1000", cold(lambda: p.condition(tv, position=targets)))
     single = p.condition(tv, position=targets[-1])
     dev = float(np.abs(qb.weight_mean[-1] - single.weight_mean).max())
     notes.append(
@@ -503,6 +518,7 @@ def _run_mprim(
         cells["mprim"]["traj"]["partial"] = "variances only (via two full covariances)"
         rec("mprim", "fullcov", lambda: p.cov_trajectory(t.copy()))
     rec("mprim", "cond1", lambda: p.condition_position(y_target, t=tv, t_max=1.0))
+    note("mprim", "cond1cold", "as (d)")
     rec(
         "mprim",
         "cond1000",
@@ -592,6 +608,7 @@ def _run_mpt(
     del pos
     rec(lib, "fullcov", fullcov)
     note(lib, "cond1", "n/a")
+    note(lib, "cond1cold", "n/a")
     note(lib, "cond1000", "n/a")
     rec(lib, "sample", sample)
     note(lib, "control", "n/a")
@@ -737,11 +754,13 @@ def _tiny_targets(runs: dict) -> list[str]:
         return ["- The tiny size was not measured with 1 thread in this run."]
     out = []
     for op, what in (
-        ("cond1", "condition x1"),
+        ("cond1", "condition x1, repeated (the same time and accuracy, a new target)"),
+        ("cond1cold", "condition x1, nothing reused"),
         ("traj", "per-step mean+cov (promp) vs mean+variance (mprim)"),
         ("sample", f"sample x{N_SAMPLES}"),
     ):
-        a, b = _time(runs, th, size, "promp", op), _time(runs, th, size, "mprim", op)
+        peer = "cond1" if op == "cond1cold" else op  # movement_primitives reuses nothing
+        a, b = _time(runs, th, size, "promp", op), _time(runs, th, size, "mprim", peer)
         if a and b:
             ok = "**met**" if b >= a else "**not met**"
             out.append(

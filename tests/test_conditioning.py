@@ -244,3 +244,75 @@ def test_product_keeps_tight_via_points_of_an_ill_conditioned_factor():
         c_ref = tight.weight_cov - gain @ tight.weight_cov
         assert_allclose(prod.weight_mean, m_ref, rtol=1e-8, atol=1e-9 * scale)
         assert_allclose(prod.weight_cov, c_ref, rtol=1e-7, atol=1e-10 * scale**2)
+
+
+# ------------------------------------------------------------------- the reused update
+def _fresh(p: ProMP) -> ProMP:
+    """The same primitive as a new value (no reused updates)."""
+    return ProMP(
+        basis=p.basis, weight_mean=p.weight_mean, weight_cov=p.weight_cov, duration=p.duration
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"position": [0.3, -0.2]},
+        {"position": [0.3, -0.2], "position_std": 0.05},
+        {"velocity": [1.0], "velocity_std": [0.1], "dofs": [1]},
+        {"position": [[0.3, -0.2], [1.0, 2.0], [0.0, 0.0]]},  # many targets
+    ],
+)
+def test_repeated_condition_reuses_the_update_with_the_same_numbers(kwargs):
+    p = _random_primitive(np.random.default_rng(31))
+    first = p.condition(0.7, **kwargs)
+    shifted = {
+        k: (np.asarray(v) + 0.25 if k in ("position", "velocity") else v) for k, v in kwargs.items()
+    }
+    again = p.condition(0.7, **shifted)  # the same times, DoFs and accuracy: reused
+    assert again.weight_cov is first.weight_cov  # shared, read-only
+    assert not again.weight_cov.flags.writeable
+    for got, q in ((first, _fresh(p)), (again, _fresh(p))):
+        want = q.condition(0.7, **(kwargs if got is first else shifted))
+        np.testing.assert_array_equal(got.weight_mean, want.weight_mean)
+        np.testing.assert_array_equal(got.weight_cov, want.weight_cov)
+    ts, mats = [0.7], [np.eye(4)[[0, 1]]] if "position" in kwargs else [np.eye(4)[[3]]]
+    if "position" in kwargs and np.ndim(kwargs["position"]) == 1:
+        std = float(kwargs.get("position_std", 0.0))
+        mu, sig = _dense_posterior(
+            p, ts, mats, [np.asarray(shifted["position"])], [std**2 * np.eye(2)]
+        )
+        assert_allclose(again.weight_mean, mu, atol=1e-9)
+        assert_allclose(again.weight_cov, sig, atol=1e-9)
+
+
+def test_reused_update_keys_on_time_dofs_and_accuracy_and_stays_small():
+    from promp import conditioning
+
+    p = _random_primitive(np.random.default_rng(32))
+    a = p.condition(0.7, position=[0.1, 0.2])
+    assert p.condition(0.7, position=[0.1, 0.2], position_std=0.1).weight_cov is not a.weight_cov
+    assert p.condition(0.6, position=[0.1, 0.2]).weight_cov is not a.weight_cov
+    assert p.condition(0.7, position=[0.1], dofs=[0]).weight_cov is not a.weight_cov
+    assert p.condition(0.7, velocity=[0.1, 0.2]).weight_cov is not a.weight_cov  # a fifth key
+    cache = p.__dict__["_gain_cache"]
+    assert len(cache) == conditioning.GAIN_CACHE_ENTRIES  # the first key was forgotten
+    assert p.condition(0.7, position=[0.1, 0.2]).weight_cov is not a.weight_cov
+    # a conditioned primitive has a covariance of its own, so none of its parent's updates
+    assert "_gain_cache" not in a.__dict__
+    np.testing.assert_array_equal(
+        a.condition(0.2, position=[0.0, 0.0]).weight_cov,
+        _fresh(a).condition(0.2, position=[0.0, 0.0]).weight_cov,
+    )
+
+
+def test_reused_update_still_refuses_contradictions_and_still_warns():
+    p = _random_primitive(np.random.default_rng(33))
+    q = p.condition(0.7, position=[0.5, 0.5])  # exact: q has zero variance there
+    q.condition(0.7, position=[0.5, 0.5])  # consistent: its update is kept
+    with pytest.raises(ConditioningError, match="inconsistent"):
+        q.condition(0.7, position=[0.6, 0.5])  # the kept update, a contradicting target
+    p.condition(1.0, position=[0.0, 0.0])
+    sd = float(np.sqrt(p.trajectory([1.0]).position_std[0, 0] ** 2))
+    with pytest.warns(PlausibilityWarning, match="DoF 0"):
+        p.condition(1.0, position=[6 * sd + p.mean_positions([1.0])[0, 0], 0.0])

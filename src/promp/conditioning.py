@@ -253,6 +253,9 @@ class Observations(NamedTuple):
     value: FloatArray
     noise: FloatArray
     labels: Sequence[str]
+    key: Any = None
+    """Hashable identity of ``rows`` and ``noise`` (not ``value``), or None: observations
+    with equal keys share their update's gain and posterior covariance (see :func:`condition`)."""
 
 
 def state_rows(p0: FloatArray, p1: FloatArray, matrix: FloatArray) -> FloatArray:
@@ -384,7 +387,8 @@ def via_point_observations(
         )
         noise = np.zeros((m, m))
         noise.flat[:: m + 1] = v
-    return Observations(rows, value, noise, _LazyLabels(labels, dof_names)), vps
+    gain_key = (key, None if exact else tuple(float(x) for x in np.diagonal(noise)))
+    return Observations(rows, value, noise, _LazyLabels(labels, dof_names), gain_key), vps
 
 
 @functools.lru_cache(maxsize=64)
@@ -551,21 +555,47 @@ def linear_observations(
 
 
 # ------------------------------------------------------------------------- conditioning
-def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -> gaussian.Gaussian:
+GAIN_CACHE_ENTRIES = 4
+"""Updates a primitive keeps for reuse (see :func:`condition`)."""
+GAIN_CACHE_MAX_WEIGHTS = 1024
+"""Primitives with more weights keep none (an entry holds an ``(n, n)`` covariance)."""
+
+
+def condition(
+    mean: FloatArray,
+    cov: FloatArray,
+    obs: Observations,
+    name: str,
+    *,
+    cache: dict[Any, gaussian.UpdateParts] | None = None,
+) -> gaussian.Gaussian:
     """Posterior of the weights after ``obs`` (one solve), read-only arrays; warns when implausible.
 
     A row whose target lies more than :data:`PLAUSIBLE_STD` standard deviations from the
     prior's prediction (prior variance plus the row's own noise) raises a
     :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
+
+    ``cache`` (a primitive's own dict, for its ``cov``) keeps the target-independent part of
+    the update (gain, posterior covariance, null directions) under ``obs.key``, for at most
+    :data:`GAIN_CACHE_ENTRIES` keys: conditioning the same primitive at the same times, on
+    the same DoFs with the same accuracy, on a new target (online goal adaptation) then costs
+    two products. The covariance is then shared, read-only, between the results.
     """
+    store = cache if obs.key is not None and cov.shape[0] <= GAIN_CACHE_MAX_WEIGHTS else None
+    parts = None if store is None else store.get(obs.key)
     try:
-        post, innov, var = gaussian.condition_with_innovation(
-            mean, cov, obs.rows, obs.value, obs.noise
-        )
+        if parts is None:
+            parts = gaussian.update_parts(cov, obs.rows, obs.noise)
+            freeze(parts.cov)
+            if store is not None:
+                if len(store) >= GAIN_CACHE_ENTRIES:  # forget the oldest
+                    store.pop(next(iter(store), None), None)
+                store[obs.key] = parts
+        new_mean, innov = gaussian.apply_update(parts, mean, obs.rows, obs.value)
     except gaussian.ConditioningError as exc:
         raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
-    _warn_implausible(innov, var, obs.labels)  # after the solve: an error, if any, says more
-    return gaussian.Gaussian(freeze(post.mean), freeze(post.cov))
+    _warn_implausible(innov, parts.var, obs.labels)  # after the solve: an error, if any, says more
+    return gaussian.Gaussian(freeze(new_mean), parts.cov)
 
 
 def _warn_implausible(innov: FloatArray, var: FloatArray, labels: Sequence[str]) -> None:

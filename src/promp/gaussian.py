@@ -212,6 +212,21 @@ def condition(
     return post
 
 
+class UpdateParts(NamedTuple):
+    """The part of a linear-Gaussian update that does not depend on the prior mean or the
+    observed value (:func:`update_parts`): reusable for every target observed through the same
+    rows and noise of the same prior covariance."""
+
+    gain: FloatArray
+    """``(n, m)``: ``Sigma H^T S^+``."""
+    null: FloatArray
+    """``(m, k)``: directions of the innovation that nothing can explain (exact observations)."""
+    cov: FloatArray
+    """``(n, n)``: the posterior covariance."""
+    var: FloatArray
+    """``(m,)``: ``diag(S)``, the prediction's variance per row (prior plus noise)."""
+
+
 def condition_with_innovation(
     mean: FloatArray,
     cov: FloatArray,
@@ -225,6 +240,21 @@ def condition_with_innovation(
     """:func:`condition`, also returning the innovation ``y - H mean (..., m)`` and its
     variance ``diag(H cov H^T + noise_cov) (m,)`` (for plausibility checks, at no extra cost).
     """
+    parts = update_parts(cov, h, noise_cov, rcond=rcond, cov_ht=cov_ht)
+    new_mean, innov = apply_update(parts, mean, h, y)
+    return Gaussian(new_mean, parts.cov), innov, parts.var
+
+
+def update_parts(
+    cov: FloatArray,
+    h: FloatArray,
+    noise_cov: FloatArray,
+    *,
+    rcond: float = 1e-12,
+    cov_ht: FloatArray | None = None,
+) -> UpdateParts:
+    """Gain, null directions, posterior covariance and prediction variances of observing
+    ``y = H x + e``, ``e ~ N(0, noise_cov)``, for ``x ~ N(., cov)`` (see :func:`condition`)."""
     ph = cov @ h.T if cov_ht is None else cov_ht  # (n, m)
     hp = h @ ph
     s = hp + noise_cov
@@ -244,18 +274,6 @@ def condition_with_innovation(
     if _any(broken):
         ref = np.where(broken, np.inf, ref)
     gain_t, null, root, ill = _robust_pinv_solve(s, ph.T, rcond, ref, noise_cov)  # S^+ H Sigma
-    gain = gain_t.T  # (n, m)
-    innov = y - mean @ h.T  # (..., m)
-    if null.shape[1]:
-        off = innov @ null  # components nothing can explain
-        tol = 1e-7 * (1.0 + _max(np.abs(y), None) + _max(np.abs(mean @ h.T), None))
-        if _max(np.abs(off), None) > tol:
-            raise ConditioningError(
-                "exact observations are inconsistent: they contradict each other or ask for a "
-                "value where the distribution has zero variance; give them a std > 0"
-            )
-    new_mean = innov @ gain.T  # in place below: a second (n_batch, n) temporary costs more
-    new_mean += mean  # than the product (its page faults) for many targets
     # Sigma - Sigma H^T S^-1 H Sigma as Sigma - U^T U (U = L^-1 H Sigma, L L^T = S, Jacobi-
     # scaled): the subtracted part is exactly symmetric PSD and bounded by Sigma, so the result
     # is PSD to round-off of Sigma even when the gain is huge (an expanded Joseph form is not).
@@ -266,7 +284,33 @@ def condition_with_innovation(
     if ill:  # observations of what earlier exact ones (all but) pinned down: few digits survive,
         # so project onto the PSD cone (O(n^3), only then)
         new_cov = project_psd(new_cov)
-    return Gaussian(new_mean, new_cov), innov, s.diagonal()
+    return UpdateParts(gain_t.T, null, new_cov, s.diagonal())
+
+
+def apply_update(
+    parts: UpdateParts, mean: FloatArray, h: FloatArray, y: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Posterior mean ``(..., n)`` and innovation ``y - H mean (..., m)`` of an update.
+
+    Raises
+    ------
+    ConditioningError
+        The innovation has a component in one of ``parts.null``'s directions (see
+        :func:`condition`).
+    """
+    innov = y - mean @ h.T  # (..., m)
+    null = parts.null
+    if null.shape[1]:
+        off = innov @ null  # components nothing can explain
+        tol = 1e-7 * (1.0 + _max(np.abs(y), None) + _max(np.abs(mean @ h.T), None))
+        if _max(np.abs(off), None) > tol:
+            raise ConditioningError(
+                "exact observations are inconsistent: they contradict each other or ask for a "
+                "value where the distribution has zero variance; give them a std > 0"
+            )
+    new_mean = innov @ parts.gain.T  # in place below: a second (n_batch, n) temporary costs
+    new_mean += mean  # more than the product (its page faults) for many targets
+    return new_mean, innov
 
 
 def precision_and_shift(

@@ -708,7 +708,13 @@ class ProMP:
         obs, vps = conditioning.via_point_observations(
             via_points, self.basis, self._phase(), self.n_dofs, self.dof_names, self.batch_shape
         )
-        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "via_points")
+        cache = self.__dict__.get("_gain_cache")
+        if cache is None:  # this primitive's reusable updates (its covariance never changes)
+            cache = {}
+            object.__setattr__(self, "_gain_cache", cache)
+        post = conditioning.condition(
+            self.weight_mean, self.weight_cov, obs, "via_points", cache=cache
+        )
         return self._new(
             weight_mean=post.mean, weight_cov=post.cov, via_points=self.via_points + vps
         )
