@@ -54,13 +54,15 @@ def _flushed_softmax(
         top = g.max(axis=0)
     spread = -np.inf if low is None else float(np.min(low - top))
     g -= top
+    # (masked copies: np.maximum and a multiply by the mask cost several times more here)
     if spread < -700.0:
-        np.maximum(g, -700.0, out=g)
+        low_mask = g < -700.0
+        np.copyto(g, -700.0, where=low_mask)
     np.exp(g, out=g)
     g /= g.sum(axis=0)
     # an entry can drop below _TINY only if exp(g - top) < _TINY * n_basis (the sum)
     if spread < np.log(_TINY * g.shape[0]) + 1.0:
-        np.multiply(g, g >= _TINY, out=g)  # 0 below (a multiply beats putmask threefold)
+        np.copyto(g, 0.0, where=g < _TINY)
     return g
 
 
@@ -159,8 +161,12 @@ class GaussianBasis:
         if c.size == 1:
             return _flushed_softmax(g)
         # each column's maximum is at one of the two centres around z (rounding is monotone),
-        # so two rows give it exactly, without a reduction over the basis functions
-        j = np.clip(np.searchsorted(c, z), 1, c.size - 1)
+        # so two rows give it exactly, without a reduction over the basis functions. The
+        # centres are evenly spaced, so the pair is found by arithmetic (a binary search costs
+        # five times more); rounding can shift it by one only where z is within rounding of a
+        # centre, and then that centre, the nearest, is still one of the two.
+        step = (c[-1] - c[0]) / (c.size - 1)
+        j = np.clip(np.ceil((z - c[0]) / step), 1, c.size - 1).astype(np.intp)
         top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
         low = np.minimum(exponent(z - c[0]), exponent(z - c[-1]))  # the farthest centre
         return _flushed_softmax(g, top, low)
