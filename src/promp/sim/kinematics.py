@@ -98,6 +98,12 @@ class MujocoKinematics:
         ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
         self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
         self._off_diagonal = ids[:, None] != ids[None, :]
+        self._chain_hinges = bool((self._hinge & self._chain).all())  # the columns: levers
+        # views of the MjData buffers the sweep reads and writes (fixed for its lifetime): one
+        # attribute lookup each here instead of one per posture
+        d = self._data
+        self._qpos, self._site_xpos, self._site_xmat = d.qpos, d.site_xpos[sid], d.site_xmat[sid]
+        self._xaxis, self._xanchor = d.xaxis, d.xanchor
 
     @property
     def n_dofs(self) -> int:
@@ -137,7 +143,6 @@ class MujocoKinematics:
         """
         a = self._q(q)
         pos, quat, _ = self._sweep(a, "pose")
-        quat = np.where(quat[:, :1] < 0, -quat, quat)
         return pos.reshape(a.shape[:-1] + (3,)), quat.reshape(a.shape[:-1] + (4,))
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
@@ -174,7 +179,6 @@ class MujocoKinematics:
         """
         a = self._q(q)
         pos, quat, jac = self._sweep(a, "both")
-        quat = np.where(quat[:, :1] < 0, -quat, quat)
         lead = a.shape[:-1]
         return pos.reshape(lead + (3,)), quat.reshape(lead + (4,)), jac.reshape(lead + (6, -1))
 
@@ -202,7 +206,11 @@ class MujocoKinematics:
         # skew[n, a] @ v = z_a x v: the axes' cross-product matrices, one product for all
         skew = (axis.reshape(n * nj, 3) @ _CROSS).reshape(n, nj, 3, 3)
         lever = (skew @ (site[:, None, :, None] - anchor[..., None]))[..., 0]
-        cols = np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]  # (n, D, 3)
+        cols = (  # (n, D, 3)
+            lever
+            if self._chain_hinges
+            else np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]
+        )
         # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
         pair = (skew.reshape(n, nj * 3, 3) @ np.swapaxes(cols, 1, 2)).reshape(n, nj, 3, nj)
         pair = np.swapaxes(pair, 1, 2) * self._moves  # (n, 3, a, b)
@@ -211,35 +219,43 @@ class MujocoKinematics:
 
     def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
         """One ``mj_kinematics`` per posture of ``a (..., n_dofs)`` (MuJoCo is sequential),
-        reading ``what``: ``"pose"``, ``"jacobian"`` or ``"both"`` (positions, quaternions,
-        Jacobians; the unread ones left empty) or ``"axes"`` (site positions, joint axes, joint
-        anchors), flat over the batch."""
+        reading ``what``: ``"pose"``, ``"jacobian"`` or ``"both"`` (positions, quaternions with
+        ``w >= 0``, Jacobians; the unread ones left empty) or ``"axes"`` (site positions, joint
+        axes, joint anchors), flat over the batch."""
         flat = a.reshape(-1, self._n_dofs)
         n, nj = flat.shape[0], self._chain.shape[0]
         mj, m, d, sid = self._mj, self._model, self._data, self._sid
-        pose, jacobian = what in ("pose", "both"), what in ("jacobian", "both")
+        kinematics, com_pos, jac_site, mat2quat = (
+            mj.mj_kinematics,
+            mj.mj_comPos,
+            mj.mj_jacSite,
+            mj.mju_mat2Quat,
+        )
+        qpos, site_xpos, site_xmat = self._qpos, self._site_xpos, self._site_xmat
         if what == "axes":
-            out: tuple[FloatArray, ...] = (
-                np.empty((n, 3)),
-                np.empty((n, nj, 3)),
-                np.empty((n, nj, 3)),
-            )
-        else:
-            out = (np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, self._n_dofs)))
-        for i, qi in enumerate(flat):
-            d.qpos[:] = qi
-            mj.mj_kinematics(m, d)
+            pos, axis, anchor = np.empty((n, 3)), np.empty((n, nj, 3)), np.empty((n, nj, 3))
+            for i in range(n):
+                qpos[:] = flat[i]
+                kinematics(m, d)
+                pos[i] = site_xpos
+                axis[i] = self._xaxis
+                anchor[i] = self._xanchor
+            return pos, axis, anchor
+        pose, jacobian = what in ("pose", "both"), what in ("jacobian", "both")
+        pos, quat, jac = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, self._n_dofs))
+        for i in range(n):
+            qpos[:] = flat[i]
+            kinematics(m, d)
             if pose:
-                out[0][i] = d.site_xpos[sid]
-                mj.mju_mat2Quat(out[1][i], d.site_xmat[sid])
+                pos[i] = site_xpos
+                qi = quat[i]
+                mat2quat(qi, site_xmat)
+                if qi[0] < 0.0:  # (a scalar test per posture: less than one masked pass)
+                    np.negative(qi, out=qi)
             if jacobian:
-                mj.mj_comPos(m, d)
-                mj.mj_jacSite(m, d, out[2][i, :3], out[2][i, 3:], sid)
-            if what == "axes":
-                out[0][i] = d.site_xpos[sid]
-                out[1][i] = d.xaxis
-                out[2][i] = d.xanchor
-        return out
+                com_pos(m, d)
+                jac_site(m, d, jac[i, :3], jac[i, 3:], sid)
+        return pos, quat, jac
 
     def __repr__(self) -> str:
         return f"MujocoKinematics(site={self._site!r}, n_dofs={self._n_dofs})"
