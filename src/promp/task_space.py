@@ -202,6 +202,15 @@ class _Problem(NamedTuple):
     orientation: FloatArray | None
     position_var: FloatArray
     orientation_var: FloatArray
+    variance: FloatArray  # (n, m) of each residual row: position rows, then orientation rows
+
+
+class _Lin(NamedTuple):
+    """A linearisation at postures ``q (n, D)``: ``rows @ q' ~ value`` near ``q``."""
+
+    rows: FloatArray  # (n, m, D) Jacobian rows of the residuals (velocities are not observed)
+    value: FloatArray  # (n, m) rows @ q + residual
+    residual: FloatArray  # (n, m) target minus prediction (tangent for orientations)
 
 
 def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> KinematicsEvaluation:
@@ -229,38 +238,29 @@ def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> Kin
     return KinematicsEvaluation(pos, quat / norm, jac)
 
 
-def _linearise(
-    prob: _Problem, kinematics: Any, q: FloatArray, fast: bool = False
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]:
-    """Observation rows ``(n, m, 2D)``, values ``(n, m)``, variances ``(n, m)`` and residuals
-    ``(n, m)`` (target minus prediction, tangent for orientations) at postures ``q (n, D)``."""
-    n, d = q.shape
+def _linearise(prob: _Problem, kinematics: Any, q: FloatArray, fast: bool = False) -> _Lin:
+    """The residuals' rows, values and residuals (:class:`_Lin`) at postures ``q (n, D)``."""
     ev = _evaluate_fast(kinematics, q) if fast else evaluate(kinematics, q)
-    mats, vals, var, res = [], [], [], []
+    mats, vals, res = [], [], []
     if prob.position is not None:
         jp = ev.jacobian[:, :3]
         r = prob.position - ev.position
+        if prob.orientation is None:  # (one kind of target, no joins: the usual case)
+            return _Lin(jp, r + (jp @ q[:, :, None])[:, :, 0], r)
         mats.append(jp)
         vals.append(r + (jp @ q[:, :, None])[:, :, 0])
-        var.append(np.repeat(prob.position_var[:, None], 3, axis=1))
         res.append(r)
     if prob.orientation is not None:
         e = quaternion_log(
             quaternion_multiply(ev.quaternion, quaternion_conjugate(prob.orientation))
         )
         h = left_jacobian_inverse(e) @ ev.jacobian[:, 3:]
+        if prob.position is None:
+            return _Lin(h, np.einsum("nij,nj->ni", h, q) - e, -e)
         mats.append(h)
         vals.append(np.einsum("nij,nj->ni", h, q) - e)
-        var.append(np.repeat(prob.orientation_var[:, None], 3, axis=1))
         res.append(-e)
-    if len(mats) == 1:  # (one kind of target: no joins, the iteration's usual case)
-        m, value, variance, residual = mats[0], vals[0], var[0], res[0]
-    else:
-        m, value = np.concatenate(mats, axis=1), np.concatenate(vals, 1)  # m: (n, m, D)
-        variance, residual = np.concatenate(var, 1), np.concatenate(res, 1)
-    matrix = np.zeros(m.shape[:2] + (2 * d,))  # velocities are not observed
-    matrix[:, :, :d] = m
-    return matrix, value, variance, residual, ev
+    return _Lin(np.concatenate(mats, axis=1), np.concatenate(vals, 1), np.concatenate(res, 1))
 
 
 def condition_task(
@@ -362,7 +362,15 @@ def condition_task(
     os_ = _per_via(orientation_std, "orientation_std", n)
     n_iter_max = check_int(max_iter, "max_iter", low=1)
     tol_ = check_scalar(tol, "tol", low=0.0)
-    prob = _Problem(tt, pos, ori, ps**2, os_**2)
+    var0 = np.concatenate(  # (n, m): the variance of each residual row
+        [
+            np.repeat(v[:, None], 3, axis=1)
+            for v, g in ((ps**2, pos), (os_**2, ori))
+            if g is not None
+        ],
+        axis=1,
+    )
+    prob = _Problem(tt, pos, ori, ps**2, os_**2, var0)
 
     base = model.condition_on(list(via_points)) if len(via_points) else model
     if getattr(base, "batch_shape", ()):
@@ -379,20 +387,12 @@ def condition_task(
     # how far is each target from the primitive's task-space distribution? Linearised at the
     # prior mean; where that says > 5 std, the unscented estimate decides (the first-order
     # covariance can be far too narrow where the Jacobian nearly loses rank)
-    var0 = np.concatenate(
-        [
-            np.repeat(v[:, None], 3, axis=1)
-            for v, g in ((ps**2, pos), (os_**2, ori))
-            if g is not None
-        ],
-        axis=1,
-    )
     blocks = c_all.reshape(n, d, n, d)[np.arange(n), :, np.arange(n), :]  # (n, D, D)
     lin0 = _linearise(prob, kin, q_lin)
-    jq = lin0[0][:, :, :d]
+    jq = lin0.rows
     s0 = gaussian.symmetrize(jq @ blocks @ np.swapaxes(jq, 1, 2))
     s0 = s0 + var0[:, :, None] * np.eye(var0.shape[1])
-    dist = np.sqrt(np.maximum(_mahalanobis_sq(s0, lin0[3]), 0.0))
+    dist = np.sqrt(np.maximum(_mahalanobis_sq(s0, lin0.residual), 0.0))
     if np.any(dist > PLAUSIBLE_STD):
         ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
         sel, parts = [], []
@@ -426,7 +426,10 @@ def condition_task(
             stacklevel=3,
         )
     # the Laplace posterior: the prior conditioned on the linearisation at the final posture
-    matrix, value, var, res, _ = it_.lin
+    rows, value, res = it_.lin
+    var = var0
+    matrix = np.zeros(rows.shape[:2] + (2 * d,))  # velocities are not observed
+    matrix[:, :, :d] = rows
     # An exact target out of reach leaves the arm stretched towards it, at a nearly singular
     # linearisation: conditioning on the target there would throw the mean far off. Rows
     # still missed by more than EXACT_TOL are conditioned on the pose reached instead (the
@@ -494,7 +497,7 @@ def _unreachable(it: int, tt: FloatArray) -> gaussian.ConditioningError:
 
 class _Iterate(NamedTuple):
     q: FloatArray  # (n, D) the last linearisation posture
-    lin: tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any]  # its linearisation
+    lin: _Lin  # its linearisation
     n_iter: int
     converged: bool
     consistent: bool  # whether its linearised exact targets can be met
@@ -503,12 +506,33 @@ class _Iterate(NamedTuple):
     step: float
 
 
+class _Merit(NamedTuple):
+    """The pieces of the merit of :func:`_map_iterations` that do not change between its
+    iterations (``soft``: the soft rows' precisions, None when all rows are exact)."""
+
+    x0: FloatArray  # (n * D,) the prior mean
+    whiten: FloatArray  # (n * D, r): z = (x - x0) @ whiten
+    soft: FloatArray | None
+    exact: NDArray[np.bool_]
+    any_exact: bool
+
+    def parts(self, q: FloatArray, r: FloatArray) -> tuple[float, float, FloatArray]:
+        """Objective ``|z|^2 / 2 + sum_soft r_i^2 / (2 s_i^2)``, violation ``sum_exact |r_i|``
+        and the whitened posture ``z`` at ``q (n, D)`` with residuals ``r (n, m)``."""
+        z = (q.reshape(-1) - self.x0) @ self.whiten
+        r = r.reshape(-1)
+        obj = z @ z if self.soft is None else z @ z + (self.soft * r) @ r
+        if not self.any_exact:
+            return 0.5 * float(obj), 0.0, z
+        return 0.5 * float(obj), float(np.abs(r if self.soft is None else r[self.exact]).sum()), z
+
+
 def _map_iterations(
     prob: _Problem,
     kin: Any,
     m0: FloatArray,
     c_all: FloatArray,
-    lin0: tuple[FloatArray, FloatArray, FloatArray, FloatArray, Any],
+    lin0: _Lin,
     exact: NDArray[np.bool_],
     n_iter_max: int,
     tol: float,
@@ -529,6 +553,9 @@ def _map_iterations(
     exact targets cannot be met (a singular Jacobian on the way) gives the least-squares step
     instead of an error; only a final one is an error. Converged: the full step is below
     ``tol * (1 + max |q|)``.
+
+    Everything that does not depend on the iterate (the prior's whitening, the rows'
+    variances, the merit's weights, the prior's scale for the solves) is computed once here.
     """
     n, d = m0.shape
     x0 = m0.reshape(-1)
@@ -536,34 +563,30 @@ def _map_iterations(
     live = w_c > 1e-12 * max(float(w_c[-1]), 1e-300)
     whiten = u_c[:, live] / np.sqrt(w_c[live])
     chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
-    var0 = lin0[2].reshape(-1)
-    soft = np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, var0))
+    vv = prob.variance.reshape(-1)
+    any_exact = bool(exact.any())
+    soft = None if exact.all() else np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, vv))
+    merit = _Merit(x0, whiten, soft, exact, any_exact)
+    c_top = float(c_all.diagonal().max(initial=0.0))
 
-    def parts(q: FloatArray, r: FloatArray) -> tuple[float, float]:
-        z = (q.reshape(-1) - x0) @ whiten
-        r = r.reshape(-1)
-        return 0.5 * float(z @ z + (soft * r) @ r), float(np.abs(r[exact]).sum())
-
-    def err(lin: tuple[FloatArray, ...]) -> float:
-        res = lin[3]
+    def err(lin: _Lin) -> float:
+        res = lin.residual
         return float(np.sqrt((res * res).sum(axis=1).max()))
 
     q, lin = m0, lin0
-    obj, viol = parts(q, lin[3])
+    obj, viol, z = merit.parts(q, lin.residual)
     history = [err(lin)]
     mu = 0.0
-    any_exact = bool(exact.any())
     penalty = 0.0  # the augmented-Lagrangian weight that made the last Newton matrix PD
     converged = False
     consistent = True
     reachable_start = True
-    step = np.inf
+    q_prev = None  # the posture before the last accepted step
     it = 0
     for it in range(1, n_iter_max + 1):
-        matrix, value, var, res, _ = lin
-        h = _block_rows(matrix[:, :, :d])
-        yv, vv, r = value.reshape(-1), var.reshape(-1), res.reshape(-1)
-        x_gn, lam, consistent = _posterior_mean(x0, c_all, h, yv, vv)
+        h = _block_rows(lin.rows)
+        yv, r = lin.value.reshape(-1), lin.residual.reshape(-1)
+        x_gn, lam, consistent = _posterior_mean(x0, c_all, h, yv, vv, c_top)
         if it == 1:
             reachable_start = consistent
         steps = [x_gn.reshape(n, d) - q]
@@ -574,35 +597,33 @@ def _map_iterations(
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
                 q_nt, penalty = _newton_step(
-                    prob, kin, q, m0, chol_l, whiten, h, yv, vv, -lam, penalty
+                    prob, kin, q, z, x0, chol_l, h, yv, vv, -lam, exact, penalty
                 )
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
         if any_exact:
             mu = max(mu, 2.0 * float(np.abs(lam[exact]).max(initial=0.0)))
-        z = (q.reshape(-1) - x0) @ whiten
         phi = obj + mu * viol
         accepted = None
         for dq in steps:  # the Newton step if it is a descent direction, else Gauss-Newton
-            gp = h @ dq.reshape(-1)  # linearised change of the prediction
-            slope = float(
-                z @ (whiten.T @ dq.reshape(-1))
-                - (soft * r) @ gp
-                + mu * (float(np.abs((r - gp)[exact]).sum()) - viol)
-            )
+            dx = dq.reshape(-1)
+            gp = h @ dx  # linearised change of the prediction
+            slope = float(z @ (whiten.T @ dx))
+            if soft is not None:
+                slope -= float((soft * r) @ gp)
+            if any_exact:
+                slope += mu * (float(np.abs((r - gp)[exact]).sum()) - viol)
             if slope < 0.0:
-                accepted = _line_search(
-                    prob, kin, q, dq, phi, slope, mu, parts, x0, c_all, h, exact
-                )
+                accepted = _line_search(prob, kin, q, dq, phi, slope, mu, merit, c_all, h)
                 if accepted is not None:
                     break
         if accepted is None:
             break  # no descent: a stationary point of the merit that misses a target
-        q_new, lin, obj, viol = accepted
-        step = float(np.abs(q_new - q).max())
-        q = q_new
+        q_prev = q
+        q, lin, obj, viol, z = accepted
         history.append(err(lin))
+    step = np.inf if q_prev is None else float(np.abs(q - q_prev).max())
     return _Iterate(q, lin, it, converged, consistent, reachable_start, history, step)
 
 
@@ -614,32 +635,32 @@ def _line_search(
     phi: float,
     slope: float,
     mu: float,
-    parts: Any,
-    x0: FloatArray,
+    merit: _Merit,
     c_all: FloatArray,
     h: FloatArray,
-    exact: NDArray[np.bool_],
-) -> tuple[FloatArray, Any, float, float] | None:
+) -> tuple[FloatArray, _Lin, float, float, FloatArray] | None:
     """Backtracking (Armijo) along ``dq`` on the merit of :func:`_map_iterations`; the full
-    step is retried with a second-order correction before it is shortened."""
+    step is retried with a second-order correction before it is shortened. Returns the
+    accepted posture, its linearisation, objective, violation and whitened posture."""
     alpha = 1.0
     n, d = q.shape
+    exact = merit.exact
     for k in range(40):
         q_try = q + alpha * dq
         lin = _linearise(prob, kin, q_try, fast=True)
-        obj, viol = parts(q_try, lin[3])
+        obj, viol, z = merit.parts(q_try, lin.residual)
         # merits equal to round-off pass: near the solution the changes are that small
         if obj + mu * viol <= phi + 1e-4 * alpha * slope + 1e-13 * abs(phi):
-            return q_try, lin, obj, viol
-        if k == 0 and np.any(exact):
-            r = lin[3].reshape(-1)[exact]
-            corr, _, ok = _posterior_mean(np.zeros_like(x0), c_all, h[exact], r, np.zeros(r.size))
+            return q_try, lin, obj, viol, z
+        if k == 0 and merit.any_exact:
+            r = lin.residual.reshape(-1)[exact]
+            corr, _, ok = _posterior_mean(np.zeros(n * d), c_all, h[exact], r, np.zeros(r.size))
             if ok:
                 q_soc = q_try + corr.reshape(n, d)
                 lin_soc = _linearise(prob, kin, q_soc, fast=True)
-                obj, viol = parts(q_soc, lin_soc[3])
+                obj, viol, z = merit.parts(q_soc, lin_soc.residual)
                 if obj + mu * viol <= phi + 1e-4 * slope + 1e-13 * abs(phi):
-                    return q_soc, lin_soc, obj, viol
+                    return q_soc, lin_soc, obj, viol, z
         alpha *= 0.5
     return None
 
@@ -658,43 +679,43 @@ def _newton_step(
     prob: _Problem,
     kin: Any,
     q: FloatArray,
-    m0: FloatArray,
+    z: FloatArray,
+    x0: FloatArray,
     chol_l: FloatArray,
-    whiten: FloatArray,
     h: FloatArray,
     y: FloatArray,
     var: FloatArray,
     kappa: FloatArray,
+    exact: NDArray[np.bool_],
     penalty: float = 0.0,
 ) -> tuple[FloatArray, float]:
-    """One Newton-KKT step of the MAP problem from posture ``q (n, D)``, in the prior's
-    whitened coordinates ``x = m0 + L z`` (prior ``N(0, I)``); and the augmented-Lagrangian
-    weight it needed (the next step's starting ``penalty``).
+    """One Newton-KKT step of the MAP problem from posture ``q (n, D)`` (whitened: ``z``), in
+    the prior's whitened coordinates ``x = x0 + L z`` (prior ``N(0, I)``); and the
+    augmented-Lagrangian weight it needed (the next step's starting ``penalty``).
 
     The curvature ``B = sum_i kappa_i Hess(rho_i)`` of the residuals (``kappa`` the Lagrange
     multipliers, ``-lam`` of the Gauss-Newton solve) comes from the kinematics'
     ``position_hessian`` for position targets where it has one, else from forward differences
     of the residual Jacobian, one (batched) kinematics evaluation per whitened coordinate. The
-    step is the
-    linear-Gaussian update with prior precision ``I + B`` centred so that its gradient at
-    ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the Gauss-Newton
-    point when the Hessian is not positive definite on the constraints' tangent space.
+    step is the linear-Gaussian update with prior precision ``I + B`` centred so that its
+    gradient at ``z`` is the true prior's: the same solve as Gauss-Newton. Falls back to the
+    Gauss-Newton point when the Hessian is not positive definite on the constraints' tangent
+    space.
     """
     n, d = q.shape
-    x = q.reshape(-1)
-    z = whiten.T @ (x - m0.reshape(-1))
     gz = h @ chol_l  # (M, r)
     r = chol_l.shape[1]
     eps = 1e-6
     hess = _position_hessian(kin, q) if prob.orientation is None else None
     if hess is not None:  # the kinematics' own second derivatives: no finite differences
         lz = chol_l.reshape(n, d, r)
-        bx = np.einsum("nk,nkij->nij", kappa.reshape(n, 3), hess)
-        bz = np.einsum("nir,nij,njs->rs", lz, bx, lz)
-        return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
+        bx = (kappa.reshape(n, 1, 3) @ hess.reshape(n, 3, d * d)).reshape(n, d, d)
+        bz = chol_l.T @ (bx @ lz).reshape(n * d, r)  # sum over times of L_t^T B_t L_t
+        x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, penalty)
+        return x.reshape(n, d), c
     grad0 = gz.T @ kappa
     # all r perturbed postures in one batched kinematics call
-    xs = (x[None, :] + eps * chol_l.T).reshape(r * n, d)
+    xs = (q.reshape(1, -1) + eps * chol_l.T).reshape(r * n, d)
     if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
         jac = np.asarray(kin.jacobian(xs), dtype=np.float64)
         if jac.shape == (r * n, 6, d) and np.isfinite(jac).all():
@@ -708,14 +729,16 @@ def _newton_step(
             np.tile(prob.orientation, (r, 1)),
             np.tile(prob.position_var, r),
             np.tile(prob.orientation_var, r),
+            np.tile(prob.variance, (r, 1)),
         )
-        rows = _linearise(tiled, kin, xs, fast=True)[0][:, :, :d]  # (r * n, k, D)
+        rows = _linearise(tiled, kin, xs, fast=True).rows  # (r * n, k, D)
     k = rows.shape[1]
     g = np.einsum(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
     )
     bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
-    return _newton_solve(q, m0, chol_l, h, y, var, z, gz, bz, penalty)
+    x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, penalty)
+    return x.reshape(n, d), c
 
 
 def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
@@ -735,8 +758,7 @@ _PENALTIES = (0.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6)
 
 
 def _newton_solve(
-    q: FloatArray,
-    m0: FloatArray,
+    x0: FloatArray,
     chol_l: FloatArray,
     h: FloatArray,
     y: FloatArray,
@@ -744,46 +766,57 @@ def _newton_solve(
     z: FloatArray,
     gz: FloatArray,
     bz: FloatArray,
+    exact: NDArray[np.bool_],
     penalty: float,
 ) -> tuple[FloatArray, float]:
-    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``, and
-    the augmented-Lagrangian weight used (tried from ``penalty`` up)."""
-    n, d = q.shape
+    """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``, flat
+    ``(n * D,)``, and the augmented-Lagrangian weight used (tried from ``penalty`` up)."""
     r = chol_l.shape[1]
-    a = np.eye(r) + gaussian.symmetrize(bz)
+    a = bz + bz.T  # I + (B + B^T) / 2
+    a *= 0.5
+    a.flat[:: r + 1] += 1.0
     # Only the Hessian on the exact constraints' tangent space must be positive definite: add
     # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
     # so the step is unchanged) until the whole matrix is.
-    b = y - h @ m0.reshape(-1)
-    ge = gz[var == 0]
-    be = b[var == 0]
-    grad = z.copy()
-    gtg = ge.T @ ge
+    b = y - h @ x0
+    all_exact = bool(exact.all())
+    ge = gz if all_exact else gz[exact]
+    be = b if all_exact else b[exact]
+    gtg = None
     # Any weight that makes the matrix PD gives the same step (to round-off), so the search
     # starts from the last iteration's weight: the curvature changes little between them.
     for c in (c for c in _PENALTIES if c >= penalty):
-        w, u = eigh_small(a + c * gtg)
+        if c == 0.0:
+            w, u = eigh_small(a)
+        else:
+            gtg = ge.T @ ge if gtg is None else gtg
+            w, u = eigh_small(a + c * gtg)
         if w[0] > 1e-6:
-            grad = z + c * ge.T @ (ge @ z - be)
+            grad = z if c == 0.0 else z + c * ge.T @ (ge @ z - be)
             break
     else:
-        x_gn, _, _ = _posterior_mean(m0.reshape(-1), chol_l @ chol_l.T, h, y, var)
-        return x_gn.reshape(n, d), penalty
+        x_gn, _, _ = _posterior_mean(x0, chol_l @ chol_l.T, h, y, var)
+        return x_gn, penalty
     a_inv = (u / w) @ u.T
     mu = z - a_inv @ grad
     z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var)
     if not ok:
         raise gaussian.ConditioningError("inconsistent Newton step")
-    return (m0.reshape(-1) + chol_l @ z_new).reshape(n, d), c
+    return x0 + chol_l @ z_new, c
 
 
 def _posterior_mean(
-    m: FloatArray, c: FloatArray, h: FloatArray, y: FloatArray, var: FloatArray
+    m: FloatArray,
+    c: FloatArray,
+    h: FloatArray,
+    y: FloatArray,
+    var: FloatArray,
+    c_top: float | None = None,
 ) -> tuple[FloatArray, FloatArray, bool]:
     """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, the multipliers
     ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), and whether the observations are
     consistent, for the small joint-space problems of the iteration (at most a few dozen
-    dimensions).
+    dimensions); ``c_top``: ``max diag(c)`` where the caller knows it.
 
     The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
     conditioning checks cost more than this whole iteration): an eigendecomposition of the
@@ -797,13 +830,15 @@ def _posterior_mean(
     s.flat[:: s.shape[0] + 1] += var
     w, u = eigh_small(s)
     # (ndarray methods and Python floats: these problems are so small that the calls dominate)
-    ref = float((h * h).sum(axis=1).max(initial=0.0)) * float(c.diagonal().max(initial=0.0))
-    keep = w > 1e-12 * max(float(w[-1]), ref, 1e-300)
+    top = float(c.diagonal().max(initial=0.0)) if c_top is None else c_top
+    ref = float((h * h).sum(axis=1).max(initial=0.0)) * top
+    cut = 1e-12 * max(float(w[-1]), ref, 1e-300)
     hm = h @ m
     z = (y - hm) @ u
-    if keep.all():
+    if w[0] > cut:  # (ascending) every direction has variance: the usual case
         lam = u @ (z / w)
         return m + ph @ lam, lam, True
+    keep = w > cut
     scale = 1e-7 * (1.0 + float(np.abs(y).max()) + float(np.abs(hm).max()))
     consistent = not bool((np.abs(z[~keep]) > scale).any())
     lam = u[:, keep] @ (z[keep] / w[keep])
