@@ -429,6 +429,9 @@ def evaluate(
 ) -> KinematicsEvaluation:
     """Call ``kinematics`` on ``q (n, n_dofs)`` and check what comes back.
 
+    One ``forward_and_jacobian`` call where the kinematics has that method (and the Jacobian is
+    wanted), else ``forward`` and ``jacobian``.
+
     Parameters
     ----------
     kinematics : Kinematics
@@ -458,18 +461,30 @@ def evaluate(
     (array([[2., 0., 0.]]), (1, 6, 2))
     """
     n, d = q.shape
-    out = kinematics.forward(q)
-    if not isinstance(out, tuple) or len(out) != 2:
-        raise ValueError(f"`{name}.forward(q)` must return (position, quaternion), got {out!r}")
-    pos = check_array(out[0], f"{name}.forward(q) position", shape=(n, 3))
+    both = getattr(kinematics, "forward_and_jacobian", None) if jacobian else None
+    if callable(both):  # one pass for both where the kinematics offers it
+        fn, got = "forward_and_jacobian", both(q)
+        if not isinstance(got, tuple) or len(got) != 3:
+            raise ValueError(
+                f"`{name}.{fn}(q)` must return (position, quaternion, jacobian), got {got!r}"
+            )
+        out, raw_jac = got[:2], got[2]
+    else:
+        fn, out = "forward", kinematics.forward(q)
+        if not isinstance(out, tuple) or len(out) != 2:
+            raise ValueError(f"`{name}.forward(q)` must return (position, quaternion), got {out!r}")
+        raw_jac = kinematics.jacobian(q) if jacobian else None
+    pos = check_array(out[0], f"{name}.{fn}(q) position", shape=(n, 3))
     quat = check_quaternion(
-        check_array(out[1], f"{name}.forward(q) quaternion", shape=(n, 4)),
-        f"{name}.forward(q) quaternion",
+        check_array(out[1], f"{name}.{fn}(q) quaternion", shape=(n, 4)),
+        f"{name}.{fn}(q) quaternion",
     )
     jac = (
-        check_array(kinematics.jacobian(q), f"{name}.jacobian(q)", shape=(n, 6, d))
-        if jacobian
-        else np.zeros((n, 6, d))
+        np.zeros((n, 6, d))
+        if raw_jac is None
+        else check_array(
+            raw_jac, f"{name}.{'jacobian' if fn == 'forward' else fn}(q)", shape=(n, 6, d)
+        )
     )
     return KinematicsEvaluation(pos, quat, jac)
 

@@ -824,9 +824,7 @@ def _posterior_mean(
     inconsistent exact observation: it is left out (the least-squares answer) and reported.
     """
     ph = c @ h.T
-    s = h @ ph
-    s += s.T  # symmetric to round-off (ufuncs buffer overlapping operands)
-    s *= 0.5
+    s = h @ ph  # symmetric to round-off; eigh_small reads its lower triangle only
     s.flat[:: s.shape[0] + 1] += var
     w, u = eigh_small(s)
     # (ndarray methods and Python floats: these problems are so small that the calls dominate)
@@ -847,21 +845,23 @@ def _posterior_mean(
 
 def _mahalanobis_sq(s: FloatArray, r: FloatArray) -> FloatArray:
     """``r_i^T S_i^+ r_i`` per via-point; a direction of no variance with a residual is inf."""
-    w, v = np.linalg.eigh(s)
-    top = np.maximum(w[:, -1:], 1e-300)
-    proj = np.einsum("nji,nj->ni", v, r)
-    live = w > 1e-12 * top
-    with np.errstate(divide="ignore", invalid="ignore"):
-        terms = np.where(live, proj * proj / np.where(live, w, 1.0), 0.0)
-    off = np.where(live, 0.0, np.abs(proj))
+    if s.shape[0] == 1:  # one via-point: LAPACK directly (numpy's batched wrapper costs more)
+        w, v = (a[None] for a in eigh_small(s[0]))
+    else:
+        w, v = np.linalg.eigh(s)
+    proj = (r[:, None, :] @ v)[:, 0]  # (n, m): r in each S's eigenbasis
+    live = w > 1e-12 * np.maximum(w[:, -1:], 1e-300)
+    terms = np.divide(proj * proj, w, out=np.zeros_like(w), where=live)
     out = terms.sum(axis=1)
+    if live.all():  # every direction has variance: the usual case
+        return out
+    off = np.where(live, 0.0, np.abs(proj))
     scale = 1e-9 * (1.0 + np.max(np.abs(r), axis=1))
     return np.where(off.max(axis=1) > scale, np.inf, out)
 
 
 def _warn_missed(err: FloatArray, std: FloatArray, tt: FloatArray, unit: str) -> None:
-    with np.errstate(divide="ignore"):
-        bad = np.where(std > 0, err > PLAUSIBLE_STD * std, err > EXACT_TOL)
+    bad = np.where(std > 0, err > PLAUSIBLE_STD * std, err > EXACT_TOL)  # (no division)
     for i in np.flatnonzero(bad):
         extra = f" ({err[i] / std[i]:.1f} std)" if std[i] > 0 else ""
         warnings.warn(
