@@ -213,34 +213,39 @@ class _Lin(NamedTuple):
     residual: FloatArray  # (n, m) target minus prediction (tangent for orientations)
 
 
-def _evaluate_fast(kinematics: Any, q: FloatArray, jacobian: bool = True) -> KinematicsEvaluation:
+def _evaluate_fast(
+    kinematics: Any, q: FloatArray, jacobian: bool = True, quaternion: bool = True
+) -> KinematicsEvaluation:
     """:func:`promp.kinematics.evaluate` with only the cheap checks (shapes, finiteness), for
-    the iterations after a first, fully validated call."""
+    the iterations after a first, fully validated call. Without ``quaternion`` the
+    quaternions are returned as the kinematics gave them, unchecked (for callers that do not
+    read them: position targets)."""
     n, d = q.shape
     both = getattr(kinematics, "forward_and_jacobian", None) if jacobian else None
     if callable(both):
         pos, quat, jac = both(q)
-        jac = np.asarray(jac, dtype=np.float64)
     else:
         pos, quat = kinematics.forward(q)
-        jac = (
-            np.asarray(kinematics.jacobian(q), dtype=np.float64)
-            if jacobian
-            else np.zeros((n, 6, d))
-        )
+        jac = kinematics.jacobian(q) if jacobian else np.zeros((n, 6, d))
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
+    jac = np.asarray(jac, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
         return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
-    norm = np.sqrt((quat * quat).sum(axis=-1, keepdims=True))
-    if not (np.isfinite(pos).all() and np.isfinite(jac).all() and np.all(norm > 1e-12)):
+    if not (np.isfinite(pos).all() and (not jacobian or np.isfinite(jac).all())):
         return evaluate(kinematics, q, jacobian=jacobian)
-    return KinematicsEvaluation(pos, quat / norm, jac)
+    if quaternion:
+        norm = np.sqrt((quat * quat).sum(axis=-1, keepdims=True))
+        if not (norm > 1e-12).all():
+            return evaluate(kinematics, q, jacobian=jacobian)
+        quat = quat / norm
+    return KinematicsEvaluation(pos, quat, jac)
 
 
 def _linearise(prob: _Problem, kinematics: Any, q: FloatArray, fast: bool = False) -> _Lin:
     """The residuals' rows, values and residuals (:class:`_Lin`) at postures ``q (n, D)``."""
-    ev = _evaluate_fast(kinematics, q) if fast else evaluate(kinematics, q)
+    ori = prob.orientation is not None
+    ev = _evaluate_fast(kinematics, q, quaternion=ori) if fast else evaluate(kinematics, q)
     mats, vals, res = [], [], []
     if prob.position is not None:
         jp = ev.jacobian[:, :3]
@@ -799,7 +804,8 @@ def _newton_solve(
         return x_gn, penalty
     a_inv = (u / w) @ u.T
     mu = z - a_inv @ grad
-    z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var)
+    # max diag(A^-1) <= 1 / lambda_min(A)
+    z_new, _, ok = _posterior_mean(mu, a_inv, gz, b, var, 1.0 / float(w[0]))
     if not ok:
         raise gaussian.ConditioningError("inconsistent Newton step")
     return x0 + chol_l @ z_new, c
@@ -811,12 +817,13 @@ def _posterior_mean(
     h: FloatArray,
     y: FloatArray,
     var: FloatArray,
-    c_top: float | None = None,
+    c_bound: float | None = None,
 ) -> tuple[FloatArray, FloatArray, bool]:
     """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, the multipliers
     ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), and whether the observations are
     consistent, for the small joint-space problems of the iteration (at most a few dozen
-    dimensions); ``c_top``: ``max diag(c)`` where the caller knows it.
+    dimensions); ``c_bound``: an upper bound of ``max diag(c)`` where the caller has one (it
+    only screens for the usual case cheaply; the result does not depend on it).
 
     The same update as :func:`promp.gaussian.condition` (whose covariance, null-space and
     conditioning checks cost more than this whole iteration): an eigendecomposition of the
@@ -828,12 +835,17 @@ def _posterior_mean(
     s.flat[:: s.shape[0] + 1] += var
     w, u = eigh_small(s)
     # (ndarray methods and Python floats: these problems are so small that the calls dominate)
-    top = float(c.diagonal().max(initial=0.0)) if c_top is None else c_top
-    ref = float((h * h).sum(axis=1).max(initial=0.0)) * top
-    cut = 1e-12 * max(float(w[-1]), ref, 1e-300)
+    w_low, w_top = float(w[0]), float(w[-1])  # (ascending)
     hm = h @ m
     z = (y - hm) @ u
-    if w[0] > cut:  # (ascending) every direction has variance: the usual case
+    # The usual case, every direction has variance, screened against upper bounds of the
+    # reference scale below (|h|_F^2 >= max_i |h_i|^2, c_bound >= max diag c): fewer calls.
+    if c_bound is not None and w_low > 1e-12 * max(w_top, float(np.vdot(h, h)) * c_bound, 1e-300):
+        lam = u @ (z / w)
+        return m + ph @ lam, lam, True
+    ref = float((h * h).sum(axis=1).max(initial=0.0)) * float(c.diagonal().max(initial=0.0))
+    cut = 1e-12 * max(w_top, ref, 1e-300)
+    if w_low > cut:
         lam = u @ (z / w)
         return m + ph @ lam, lam, True
     keep = w > cut

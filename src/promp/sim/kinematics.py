@@ -98,6 +98,7 @@ class MujocoKinematics:
         ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
         self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
         self._off_diagonal = ids[:, None] != ids[None, :]
+        self._upper = ids[:, None] <= ids[None, :]
         self._chain_hinges = bool((self._hinge & self._chain).all())  # the columns: levers
         # views of the MjData buffers the sweep reads and writes (fixed for its lifetime): one
         # attribute lookup each here instead of one per posture
@@ -118,7 +119,7 @@ class MujocoKinematics:
     def _q(self, q: ArrayLike) -> FloatArray:
         if isinstance(q, np.ndarray) and q.dtype == np.float64:  # the hot path: cheap checks
             a = q
-            if not np.isfinite(a).all():
+            if not np.logical_and.reduce(np.isfinite(a), None):  # (the ufunc: no method layer)
                 a = check_array(q, "q")  # raises, naming the bad values
         else:
             a = check_array(q, "q")
@@ -213,8 +214,12 @@ class MujocoKinematics:
         )
         # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
         pair = (skew.reshape(n, nj * 3, 3) @ np.swapaxes(cols, 1, 2)).reshape(n, nj, 3, nj)
-        pair = np.swapaxes(pair, 1, 2) * self._moves  # (n, 3, a, b)
-        hess = pair + np.swapaxes(pair, 2, 3) * self._off_diagonal
+        pair = np.swapaxes(pair, 1, 2)  # (n, 3, a, b)
+        if self._chain_hinges:  # every a <= b moves b: the upper triangle, mirrored
+            hess = np.where(self._upper, pair, np.swapaxes(pair, 2, 3))
+        else:
+            pair = pair * self._moves
+            hess = pair + np.swapaxes(pair, 2, 3) * self._off_diagonal
         return hess.reshape(a.shape[:-1] + (3, self._n_dofs, self._n_dofs))
 
     def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
