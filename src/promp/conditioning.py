@@ -540,6 +540,16 @@ def linear_observations(
         )
     if np.max(np.diagonal(c, axis1=1, axis2=2)) > 1e300:
         raise ValueError("`cov` must be <= 1e300 (its entries are variances)")
+    return linear_rows(tt, a, y, c, basis, phase)
+
+
+def linear_rows(
+    tt: FloatArray, a: FloatArray, y: FloatArray, c: FloatArray, basis: Basis, phase: Phase
+) -> Observations:
+    """The observations of :func:`linear_observations` from arrays it has checked (or that
+    promp made itself): times ``tt (n_t,)`` within the movement, rows ``a (n_t, n_obs, 2D)``,
+    values ``y (n_t, n_obs)``, covariances ``c (n_t, n_obs, n_obs)``."""
+    n_t, n_obs, s = a.shape
     tr = np.repeat(tt, n_obs)
     p0, p1 = _row_features(basis, phase, tr)
     rows = state_rows(p0, p1, a.reshape(n_t * n_obs, s))
@@ -551,12 +561,15 @@ def linear_observations(
 
 
 # ------------------------------------------------------------------------- conditioning
-def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -> gaussian.Gaussian:
+def condition(
+    mean: FloatArray, cov: FloatArray, obs: Observations, name: str, *, warn: bool = True
+) -> gaussian.Gaussian:
     """Posterior of the weights after ``obs`` (one solve), read-only arrays; warns when implausible.
 
     A row whose target lies more than :data:`PLAUSIBLE_STD` standard deviations from the
     prior's prediction (prior variance plus the row's own noise) raises a
-    :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
+    :class:`~promp.PlausibilityWarning` naming it (unless not ``warn``: a caller that judges
+    plausibility in its own terms); the posterior is returned all the same.
     """
     try:
         post, innov, var = gaussian.condition_with_innovation(
@@ -564,7 +577,8 @@ def condition(mean: FloatArray, cov: FloatArray, obs: Observations, name: str) -
         )
     except gaussian.ConditioningError as exc:
         raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
-    _warn_implausible(innov, var, obs.labels)  # after the solve: an error, if any, says more
+    if warn:
+        _warn_implausible(innov, var, obs.labels)  # after the solve: an error, if any, says more
     return gaussian.Gaussian(freeze(post.mean), freeze(post.cov))
 
 

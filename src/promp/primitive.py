@@ -764,7 +764,23 @@ class ProMP:
         obs = conditioning.linear_observations(
             t, matrix, value, cov, self.basis, self._phase(), self.n_dofs
         )
-        post = conditioning.condition(self.weight_mean, self.weight_cov, obs, "condition_linear")
+        return self._condition_observations(obs, warn=True)
+
+    def _condition_linear_rows(
+        self, t: FloatArray, matrix: FloatArray, value: FloatArray, cov: FloatArray
+    ) -> ProMP:
+        """:meth:`condition_linear` on arrays promp made itself, without their validation or
+        plausibility warnings (task-space conditioning judges plausibility in task space):
+        checked times ``t (n_t,)``, float64 ``matrix (n_t, n_obs, 2 n_dofs)``, ``value (n_t,
+        n_obs)`` and symmetric PSD ``cov (n_t, n_obs, n_obs)``."""
+        tt = conditioning.within_movement(t, self.basis, self._phase())
+        obs = conditioning.linear_rows(tt, matrix, value, cov, self.basis, self._phase())
+        return self._condition_observations(obs, warn=False)
+
+    def _condition_observations(self, obs: conditioning.Observations, *, warn: bool) -> ProMP:
+        post = conditioning.condition(
+            self.weight_mean, self.weight_cov, obs, "condition_linear", warn=warn
+        )
         return self._new(weight_mean=post.mean, weight_cov=post.cov)
 
     def _new(self, **changes: Any) -> ProMP:

@@ -190,7 +190,11 @@ def _targets(value: ArrayLike | None, name: str, n: int, width: int) -> FloatArr
 def _condition_linear(
     model: Any, t: FloatArray, matrix: FloatArray, value: FloatArray, cov: FloatArray
 ) -> Any:
-    """Condition ``model`` on ``matrix[i] @ [q_t[i], qd_t[i]] ~ N(value[i], cov[i])``."""
+    """Condition ``model`` on ``matrix[i] @ [q_t[i], qd_t[i]] ~ N(value[i], cov[i])``: a
+    ProMP's unchecked path for the arrays made here, else its public ``condition_linear``."""
+    rows = getattr(model, "_condition_linear_rows", None)
+    if callable(rows):  # (its plausibility warnings are off: the task-space check judged)
+        return rows(t, matrix, value, cov)
     with warnings.catch_warnings():  # the task-space check above already judged plausibility
         warnings.simplefilter("ignore", PlausibilityWarning)
         return model.condition_linear(t, matrix, value, cov)
