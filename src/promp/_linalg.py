@@ -170,6 +170,15 @@ def eigvalsh_small(a: FloatArray) -> FloatArray:
     return np.asarray(w)
 
 
+def min_eig_above(a: FloatArray, floor: float) -> bool:
+    """Whether the smallest eigenvalue of one small symmetric matrix ``a`` (lower triangle)
+    exceeds ``floor``, to round-off: whether ``a - floor I`` has a Cholesky factor (LAPACK
+    ``potrf``, a fraction of :func:`eigh_small`'s cost)."""
+    shifted = a.copy()
+    shifted.flat[:: a.shape[0] + 1] -= floor
+    return int(lapack.dpotrf(shifted, lower=1, overwrite_a=1)[1]) == 0
+
+
 def eigh_small(a: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Ascending eigenvalues and eigenvectors (columns) of one small symmetric matrix (lower
     triangle) by LAPACK ``syevd``, called directly: ``numpy.linalg.eigh``'s wrapper costs

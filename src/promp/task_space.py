@@ -36,6 +36,7 @@ z]``; a task-space covariance is ``(6, 6)`` over ``[position (3), rotation vecto
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -45,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import gaussian
-from ._linalg import adopt, eigh_small
+from ._linalg import adopt, eigh_small, min_eig_above
 from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
@@ -158,6 +159,10 @@ class TaskTrajectory:
 
 
 def _per_via(x: ArrayLike, name: str, n: int) -> FloatArray:
+    if type(x) is float or type(x) is int:  # a plain number (the defaults): no array checks
+        v = float(x)
+        if 0.0 <= v <= 1e150:  # (NaN fails: the checks below name what is wrong)
+            return np.full(n, v)
     s = check_array(x, name, ndim=(0, 1))
     if s.ndim == 0:
         s = np.full(n, float(s))
@@ -573,14 +578,14 @@ def _map_iterations(
     whiten = u_c[:, live] / np.sqrt(w_c[live])
     chol_l = u_c[:, live] * np.sqrt(w_c[live])  # x = m0 + L z: the prior is N(0, I) in z
     vv = prob.variance.reshape(-1)
-    any_exact = bool(exact.any())
-    soft = None if exact.all() else np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, vv))
+    any_exact, all_exact = bool(exact.any()), bool(exact.all())
+    soft = None if all_exact else np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, vv))
     merit = _Merit(x0, whiten, soft, exact, any_exact)
     c_top = float(c_all.diagonal().max(initial=0.0))
 
     def err(lin: _Lin) -> float:
         res = lin.residual
-        return float(np.sqrt((res * res).sum(axis=1).max()))
+        return math.sqrt(float((res * res).sum(axis=1).max()))
 
     q, lin = m0, lin0
     obj, viol, z = merit.parts(q, lin.residual)
@@ -606,13 +611,13 @@ def _map_iterations(
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
                 q_nt, penalty = _newton_step(
-                    prob, kin, q, z, x0, chol_l, h, yv, vv, -lam, exact, penalty
+                    prob, kin, q, z, x0, chol_l, h, yv, vv, -lam, exact, all_exact, penalty
                 )
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
                 pass
         if any_exact:
-            mu = max(mu, 2.0 * float(np.abs(lam[exact]).max(initial=0.0)))
+            mu = max(mu, 2.0 * float(np.abs(lam if all_exact else lam[exact]).max()))
         phi = obj + mu * viol
         accepted = None
         for dq in steps:  # the Newton step if it is a descent direction, else Gauss-Newton
@@ -622,7 +627,8 @@ def _map_iterations(
             if soft is not None:
                 slope -= float((soft * r) @ gp)
             if any_exact:
-                slope += mu * (float(np.abs((r - gp)[exact]).sum()) - viol)
+                miss = r - gp if all_exact else (r - gp)[exact]
+                slope += mu * (float(np.abs(miss).sum()) - viol)
             if slope < 0.0:
                 accepted = _line_search(prob, kin, q, dq, phi, slope, mu, merit, c_all, h)
                 if accepted is not None:
@@ -696,6 +702,7 @@ def _newton_step(
     var: FloatArray,
     kappa: FloatArray,
     exact: NDArray[np.bool_],
+    all_exact: bool,
     penalty: float = 0.0,
 ) -> tuple[FloatArray, float]:
     """One Newton-KKT step of the MAP problem from posture ``q (n, D)`` (whitened: ``z``), in
@@ -720,7 +727,7 @@ def _newton_step(
         lz = chol_l.reshape(n, d, r)
         bx = (kappa.reshape(n, 1, 3) @ hess.reshape(n, 3, d * d)).reshape(n, d, d)
         bz = chol_l.T @ (bx @ lz).reshape(n * d, r)  # sum over times of L_t^T B_t L_t
-        x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, penalty)
+        x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, all_exact, penalty)
         return x.reshape(n, d), c
     grad0 = gz.T @ kappa
     # all r perturbed postures in one batched kinematics call
@@ -746,7 +753,7 @@ def _newton_step(
         "jnkd,ndr,nk->jr", rows.reshape(r, n, k, d), chol_l.reshape(n, d, r), kappa.reshape(n, k)
     )
     bz = (g - grad0[None, :]).T / eps  # column j: the derivative along z_j
-    x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, penalty)
+    x, c = _newton_solve(x0, chol_l, h, y, var, z, gz, bz, exact, all_exact, penalty)
     return x.reshape(n, d), c
 
 
@@ -776,6 +783,7 @@ def _newton_solve(
     gz: FloatArray,
     bz: FloatArray,
     exact: NDArray[np.bool_],
+    all_exact: bool,
     penalty: float,
 ) -> tuple[FloatArray, float]:
     """The Newton-KKT step of :func:`_newton_step` given the whitened curvature ``bz``, flat
@@ -788,18 +796,22 @@ def _newton_solve(
     # the augmented-Lagrangian term c |G_E z' - b_E|^2 / 2 (zero on the linearised constraint,
     # so the step is unchanged) until the whole matrix is.
     b = y - h @ x0
-    all_exact = bool(exact.all())
     ge = gz if all_exact else gz[exact]
     be = b if all_exact else b[exact]
     gtg = None
+    failed = False
     # Any weight that makes the matrix PD gives the same step (to round-off), so the search
     # starts from the last iteration's weight: the curvature changes little between them.
     for c in (c for c in _PENALTIES if c >= penalty):
         if c == 0.0:
-            w, u = eigh_small(a)
+            mat = a
         else:
             gtg = ge.T @ ge if gtg is None else gtg
-            w, u = eigh_small(a + c * gtg)
+            mat = a + c * gtg
+        if failed and not min_eig_above(mat, 1e-6):  # (a Cholesky: cheaper than eigh)
+            continue
+        w, u = eigh_small(mat)
+        failed = True
         if w[0] > 1e-6:
             grad = z if c == 0.0 else z + c * ge.T @ (ge @ z - be)
             break
