@@ -82,7 +82,7 @@ def _check_shape_finite(
         if arr.ndim not in allowed:
             want = " or ".join(str(a) for a in allowed)
             raise ValueError(f"`{name}` must be {want}-dimensional, got shape {arr.shape}")
-    if shape is not None:
+    if shape is not None and arr.shape != shape:  # (equal: nothing to compare entry-wise)
         if arr.ndim != len(shape) or any(
             s is not None and s != a for s, a in zip(shape, arr.shape, strict=False)
         ):

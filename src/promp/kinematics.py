@@ -84,10 +84,12 @@ def check_quaternion(q: ArrayLike, name: str, *, tol: float = UNIT_TOL) -> Float
     a = check_array(q, name)
     if a.ndim < 1 or a.shape[-1] != 4:
         raise ValueError(f"`{name}` must have shape (..., 4) ([w, x, y, z]), got {a.shape}")
-    n = np.linalg.norm(a, axis=-1)
-    if np.any(n < 1e-12):
+    # (array methods and np.linalg.norm's own sum without its layers: a hot path of the
+    # task-space iteration's first evaluation)
+    n = np.sqrt((a * a).sum(axis=-1))
+    if (n < 1e-12).any():
         raise ValueError(f"`{name}` contains a zero quaternion (norm {float(n.min()):.3g})")
-    dev = float(np.max(np.abs(n - 1.0)))
+    dev = float(np.abs(n - 1.0).max())
     if dev > tol:
         warnings.warn(
             f"`{name}` is not of unit norm (deviation {dev:.3g}); normalised",

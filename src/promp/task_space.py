@@ -407,7 +407,7 @@ def condition_task(
     s0 = gaussian.symmetrize(jq @ blocks @ np.swapaxes(jq, 1, 2))
     s0 = s0 + var0[:, :, None] * np.eye(var0.shape[1])
     dist = np.sqrt(np.maximum(_mahalanobis_sq(s0, lin0.residual), 0.0))
-    if np.any(dist > PLAUSIBLE_STD):
+    if (dist > PLAUSIBLE_STD).any():  # (array methods: fewer layers than np.any)
         ut_pos, ut_quat, ut_cov = _unscented(kin, m0, blocks, orientation=ori is not None)
         sel, parts = [], []
         if pos is not None:
@@ -449,7 +449,7 @@ def condition_task(
     # still missed by more than EXACT_TOL are conditioned on the pose reached instead (the
     # miss is reported below as out of reach).
     missed = (var == 0) & (np.abs(res) > EXACT_TOL)
-    if np.any(missed):
+    if missed.any():
         matrix, value = _reached_rows(matrix, np.where(missed, value - res, value), missed)
     try:
         post = _condition_linear(base, tt, matrix, value, var[..., None] * np.eye(var.shape[1]))
@@ -461,7 +461,8 @@ def condition_task(
     pos_err = np.full(n, np.nan)
     ori_err = np.full(n, np.nan)
     if pos is not None:
-        pos_err = np.linalg.norm(ev.position - pos, axis=-1)
+        miss = ev.position - pos
+        pos_err = np.sqrt((miss * miss).sum(axis=-1))  # (np.linalg.norm's sum, without its layers)
         _warn_missed(pos_err, ps, tt, "m")
     if ori is not None:
         ori_err = np.linalg.norm(
