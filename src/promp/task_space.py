@@ -582,6 +582,7 @@ def _map_iterations(
     any_exact, all_exact = bool(exact.any()), bool(exact.all())
     soft = None if all_exact else np.where(exact, 0.0, 1.0 / np.where(exact, 1.0, vv))
     merit = _Merit(x0, whiten, soft, exact, any_exact)
+    noise = None if all_exact else vv  # the solves' observation variances (None: all zero)
     c_top = float(c_all.diagonal().max(initial=0.0))
 
     def err(lin: _Lin) -> float:
@@ -601,7 +602,7 @@ def _map_iterations(
     for it in range(1, n_iter_max + 1):
         h = _block_rows(lin.rows)
         yv, r = lin.value.reshape(-1), lin.residual.reshape(-1)
-        x_gn, lam, consistent = _posterior_mean(x0, c_all, h, yv, vv, c_top)
+        x_gn, lam, consistent = _posterior_mean(x0, c_all, h, yv, noise, c_top)
         if it == 1:
             reachable_start = consistent
         steps = [x_gn.reshape(n, d) - q]
@@ -612,7 +613,7 @@ def _map_iterations(
         if consistent:  # Newton-KKT: add the kinematics' curvature
             try:
                 q_nt, penalty = _newton_step(
-                    prob, kin, q, z, x0, chol_l, h, yv, vv, -lam, exact, all_exact, penalty
+                    prob, kin, q, z, x0, chol_l, h, yv, noise, -lam, exact, all_exact, penalty
                 )
                 steps.insert(0, q_nt - q)
             except gaussian.ConditioningError:
@@ -670,7 +671,7 @@ def _line_search(
             return q_try, lin, obj, viol, z
         if k == 0 and merit.any_exact:
             r = lin.residual.reshape(-1)[exact]
-            corr, _, ok = _posterior_mean(np.zeros(n * d), c_all, h[exact], r, np.zeros(r.size))
+            corr, _, ok = _posterior_mean(np.zeros(n * d), c_all, h[exact], r, None)
             if ok:
                 q_soc = q_try + corr.reshape(n, d)
                 lin_soc = _linearise(prob, kin, q_soc, fast=True)
@@ -700,7 +701,7 @@ def _newton_step(
     chol_l: FloatArray,
     h: FloatArray,
     y: FloatArray,
-    var: FloatArray,
+    var: FloatArray | None,
     kappa: FloatArray,
     exact: NDArray[np.bool_],
     all_exact: bool,
@@ -779,7 +780,7 @@ def _newton_solve(
     chol_l: FloatArray,
     h: FloatArray,
     y: FloatArray,
-    var: FloatArray,
+    var: FloatArray | None,
     z: FloatArray,
     gz: FloatArray,
     bz: FloatArray,
@@ -803,7 +804,9 @@ def _newton_solve(
     failed = False
     # Any weight that makes the matrix PD gives the same step (to round-off), so the search
     # starts from the last iteration's weight: the curvature changes little between them.
-    for c in (c for c in _PENALTIES if c >= penalty):
+    for c in _PENALTIES:
+        if c < penalty:
+            continue
         if c == 0.0:
             mat = a
         else:
@@ -833,10 +836,11 @@ def _posterior_mean(
     c: FloatArray,
     h: FloatArray,
     y: FloatArray,
-    var: FloatArray,
+    var: FloatArray | None,
     c_bound: float | None = None,
 ) -> tuple[FloatArray, FloatArray, bool]:
-    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))``, the multipliers
+    """Posterior mean of ``x ~ N(m, c)`` given ``h x ~ N(y, diag(var))`` (``var`` None: all
+    zero, exact), the multipliers
     ``lam = S^+ (y - h m)`` (``mean = m + c h^T lam``), and whether the observations are
     consistent, for the small joint-space problems of the iteration (at most a few dozen
     dimensions); ``c_bound``: an upper bound of ``max diag(c)`` where the caller has one (it
@@ -849,7 +853,8 @@ def _posterior_mean(
     """
     ph = c @ h.T
     s = h @ ph  # symmetric to round-off; eigh_small reads its lower triangle only
-    s.flat[:: s.shape[0] + 1] += var
+    if var is not None:
+        s.flat[:: s.shape[0] + 1] += var
     w, u = eigh_small(s)
     # (ndarray methods and Python floats: these problems are so small that the calls dominate)
     w_low, w_top = float(w[0]), float(w[-1])  # (ascending)
