@@ -104,7 +104,7 @@ class MujocoKinematics:
         # attribute lookup each here instead of one per posture
         d = self._data
         self._qpos, self._site_xpos, self._site_xmat = d.qpos, d.site_xpos[sid], d.site_xmat[sid]
-        self._xaxis, self._xanchor = d.xaxis, d.xanchor
+        self._xaxis = d.xaxis
 
     @property
     def n_dofs(self) -> int:
@@ -186,10 +186,10 @@ class MujocoKinematics:
     def position_hessian(self, q: ArrayLike) -> FloatArray:
         """Second derivatives of the site position at joint positions ``q``.
 
-        Closed form from the joint axes ``z`` and anchors ``o`` (``mj_kinematics``): the
-        position Jacobian's column of a hinge is ``z_j x (p - o_j)``, of a slide ``z_j``;
-        of two joints on the site's chain, the lower-numbered ``a`` moves the other ``b``, so
-        ``d^2 p / dq_a dq_b = z_a x J_b`` for a hinge ``a`` and 0 for a slide.
+        Closed form from the joint axes ``z`` (``mj_kinematics``) and the position Jacobian
+        ``J`` (``mj_jacSite``; its column of a hinge is ``z_j x (p - o_j)``, of a slide
+        ``z_j``): of two joints on the site's chain, the lower-numbered ``a`` moves the other
+        ``b``, so ``d^2 p / dq_a dq_b = z_a x J_b`` for a hinge ``a`` and 0 for a slide.
 
         Parameters
         ----------
@@ -202,19 +202,12 @@ class MujocoKinematics:
             Entry ``[..., k, i, j]`` is ``d^2 p_k / dq_i dq_j``.
         """
         a = self._q(q)
-        site, axis, anchor = self._sweep(a, "axes")
+        axis, jacp = self._sweep(a, "axes")  # (n, D, 3), (n, 3, D): one DoF per joint
         n, nj = axis.shape[:2]
         # skew[n, a] @ v = z_a x v: the axes' cross-product matrices, one product for all
-        skew = (axis.reshape(n * nj, 3) @ _CROSS).reshape(n, nj, 3, 3)
-        lever = (skew @ (site[:, None, :, None] - anchor[..., None]))[..., 0]
-        cols = (  # (n, D, 3)
-            lever
-            if self._chain_hinges
-            else np.where(self._hinge[:, None], lever, axis) * self._chain[:, None]
-        )
+        skew = (axis.reshape(n * nj, 3) @ _CROSS).reshape(n, nj * 3, 3)
         # z_a x J_b for every pair, kept where a moves b (a hinge, a <= b), then symmetric
-        pair = (skew.reshape(n, nj * 3, 3) @ np.swapaxes(cols, 1, 2)).reshape(n, nj, 3, nj)
-        pair = np.swapaxes(pair, 1, 2)  # (n, 3, a, b)
+        pair = np.swapaxes((skew @ jacp).reshape(n, nj, 3, nj), 1, 2)  # (n, 3, a, b)
         if self._chain_hinges:  # every a <= b moves b: the upper triangle, mirrored
             hess = np.where(self._upper, pair, np.swapaxes(pair, 2, 3))
         else:
@@ -225,8 +218,8 @@ class MujocoKinematics:
     def _sweep(self, a: FloatArray, what: str) -> tuple[FloatArray, ...]:
         """One ``mj_kinematics`` per posture of ``a (..., n_dofs)`` (MuJoCo is sequential),
         reading ``what``: ``"pose"``, ``"jacobian"`` or ``"both"`` (positions, quaternions with
-        ``w >= 0``, Jacobians; the unread ones left empty) or ``"axes"`` (site positions, joint
-        axes, joint anchors), flat over the batch."""
+        ``w >= 0``, Jacobians; the unread ones left empty) or ``"axes"`` (joint axes ``(n, D,
+        3)`` and position Jacobians ``(n, 3, D)``), flat over the batch."""
         flat = a.reshape(-1, self._n_dofs)
         n, nj = flat.shape[0], self._chain.shape[0]
         mj, m, d, sid = self._mj, self._model, self._data, self._sid
@@ -238,14 +231,14 @@ class MujocoKinematics:
         )
         qpos, site_xpos, site_xmat = self._qpos, self._site_xpos, self._site_xmat
         if what == "axes":
-            pos, axis, anchor = np.empty((n, 3)), np.empty((n, nj, 3)), np.empty((n, nj, 3))
+            axis, jacp = np.empty((n, nj, 3)), np.empty((n, 3, self._n_dofs))
             for i in range(n):
                 qpos[:] = flat[i]
                 kinematics(m, d)
-                pos[i] = site_xpos
                 axis[i] = self._xaxis
-                anchor[i] = self._xanchor
-            return pos, axis, anchor
+                com_pos(m, d)
+                jac_site(m, d, jacp[i], None, sid)
+            return axis, jacp
         pose, jacobian = what in ("pose", "both"), what in ("jacobian", "both")
         pos, quat, jac = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, self._n_dofs))
         for i in range(n):
