@@ -68,6 +68,12 @@ def check_array(
     return _check_shape_finite(arr, name, ndim, shape, finite, allow_empty)
 
 
+def all_finite(a: FloatArray) -> bool:
+    """Whether every entry of ``a`` is finite: entry-wise (a sum would be one pass fewer, but
+    can overflow, and warn, on finite entries), by the ufunc reduction (no method layer)."""
+    return bool(np.logical_and.reduce(np.isfinite(a), None))
+
+
 def _check_shape_finite(
     arr: FloatArray,
     name: str,
@@ -90,8 +96,7 @@ def _check_shape_finite(
             raise ValueError(f"`{name}` must have shape {want}, got {arr.shape}")
     if not allow_empty and arr.size == 0:
         raise ValueError(f"`{name}` must not be empty, got shape {arr.shape}")
-    # (entry-wise: a sum would be one pass fewer, but can overflow, and warn, on finite entries)
-    if finite and not np.logical_and.reduce(np.isfinite(arr), None):
+    if finite and not all_finite(arr):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
         raise ValueError(f"`{name}` must be finite, got {bad} NaN or inf value(s)")
     return arr

@@ -50,6 +50,7 @@ from ._linalg import adopt, eigh_small, min_eig_above
 from ._linalg import frozen_copy as _ro
 from ._validation import (
     PlausibilityWarning,
+    all_finite,
     check_array,
     check_int,
     check_scalar,
@@ -241,7 +242,7 @@ def _evaluate_fast(
     jac = np.asarray(jac, dtype=np.float64)
     if pos.shape != (n, 3) or quat.shape != (n, 4) or jac.shape != (n, 6, d):
         return evaluate(kinematics, q, jacobian=jacobian)  # the full checks say what is wrong
-    if not (np.isfinite(pos).all() and (not jacobian or np.isfinite(jac).all())):
+    if not (all_finite(pos) and (not jacobian or all_finite(jac))):
         return evaluate(kinematics, q, jacobian=jacobian)
     if quaternion:
         norm = np.sqrt((quat * quat).sum(axis=-1, keepdims=True))
@@ -663,7 +664,7 @@ def _line_search(
     n, d = q.shape
     exact = merit.exact
     for k in range(40):
-        q_try = q + alpha * dq
+        q_try = q + dq if k == 0 else q + alpha * dq  # (1.0 * dq is dq)
         lin = _linearise(prob, kin, q_try, fast=True)
         obj, viol, z = merit.parts(q_try, lin.residual)
         # merits equal to round-off pass: near the solution the changes are that small
@@ -736,7 +737,7 @@ def _newton_step(
     xs = (q.reshape(1, -1) + eps * chol_l.T).reshape(r * n, d)
     if prob.orientation is None:  # position rows are the Jacobian's: no forward kinematics
         jac = np.asarray(kin.jacobian(xs), dtype=np.float64)
-        if jac.shape == (r * n, 6, d) and np.isfinite(jac).all():
+        if jac.shape == (r * n, 6, d) and all_finite(jac):
             rows = jac[:, :3]
         else:
             rows = evaluate(kin, xs).jacobian[:, :3]  # the full checks say what is wrong
@@ -767,7 +768,7 @@ def _position_hessian(kin: Any, q: FloatArray) -> FloatArray | None:
         return None
     n, d = q.shape
     hess = np.asarray(fn(q), dtype=np.float64)
-    if hess.shape != (n, 3, d, d) or not np.isfinite(hess).all():
+    if hess.shape != (n, 3, d, d) or not all_finite(hess):
         return None
     return hess
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from promp._validation import check_array
+from promp._validation import all_finite, check_array
 from promp.sim._mujoco import import_mujoco
 
 if TYPE_CHECKING:
@@ -119,7 +119,7 @@ class MujocoKinematics:
     def _q(self, q: ArrayLike) -> FloatArray:
         if isinstance(q, np.ndarray) and q.dtype == np.float64:  # the hot path: cheap checks
             a = q
-            if not np.logical_and.reduce(np.isfinite(a), None):  # (the ufunc: no method layer)
+            if not all_finite(a):
                 a = check_array(q, "q")  # raises, naming the bad values
         else:
             a = check_array(q, "q")
