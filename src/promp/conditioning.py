@@ -544,6 +544,16 @@ def linear_observations(
         )
     if np.max(np.diagonal(c, axis1=1, axis2=2)) > 1e300:
         raise ValueError("`cov` must be <= 1e300 (its entries are variances)")
+    return linear_rows(tt, a, y, c, basis, phase)
+
+
+def linear_rows(
+    tt: FloatArray, a: FloatArray, y: FloatArray, c: FloatArray, basis: Basis, phase: Phase
+) -> Observations:
+    """The observations of :func:`linear_observations` from arrays it has checked (or that
+    promp made itself): times ``tt (n_t,)`` within the movement, rows ``a (n_t, n_obs, 2D)``,
+    values ``y (n_t, n_obs)``, covariances ``c (n_t, n_obs, n_obs)``."""
+    n_t, n_obs, s = a.shape
     tr = np.repeat(tt, n_obs)
     p0, p1 = _row_features(basis, phase, tr)
     rows = state_rows(p0, p1, a.reshape(n_t * n_obs, s))
@@ -568,12 +578,14 @@ def condition(
     name: str,
     *,
     cache: dict[Any, gaussian.UpdateParts] | None = None,
+    warn: bool = True,
 ) -> gaussian.Gaussian:
     """Posterior of the weights after ``obs`` (one solve), read-only arrays; warns when implausible.
 
     A row whose target lies more than :data:`PLAUSIBLE_STD` standard deviations from the
     prior's prediction (prior variance plus the row's own noise) raises a
-    :class:`~promp.PlausibilityWarning` naming it; the posterior is returned all the same.
+    :class:`~promp.PlausibilityWarning` naming it (unless not ``warn``: a caller that judges
+    plausibility in its own terms); the posterior is returned all the same.
 
     ``cache`` (a primitive's own dict, for its ``cov``) keeps the target-independent part of
     the update (gain, posterior covariance, null directions) under ``obs.key``, for at most
@@ -594,7 +606,8 @@ def condition(
         new_mean, innov = gaussian.apply_update(parts, mean, obs.rows, obs.value)
     except gaussian.ConditioningError as exc:
         raise gaussian.ConditioningError(f"`{name}`: {exc}") from None
-    _warn_implausible(innov, parts.var, obs.labels)  # after the solve: an error, if any, says more
+    if warn:  # after the solve: an error, if any, says more
+        _warn_implausible(innov, parts.var, obs.labels)
     return gaussian.Gaussian(freeze(new_mean), parts.cov)
 
 
