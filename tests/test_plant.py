@@ -172,3 +172,49 @@ def test_matrices_and_step() -> None:
     assert_allclose(bd, (0.1 * np.eye(4) + 0.005 * a) @ b, atol=1e-15)
     y, u = np.array([1.0, 2.0, 3.0, 4.0]), np.array([5.0, 6.0])
     assert_allclose(plant.step(y, u, 0.1), ad @ y + bd @ u, rtol=1e-15)
+
+
+@pytest.mark.parametrize("noise", [False, True])
+@pytest.mark.parametrize("keep", [False, True])
+def test_a_linear_policy_runs_fused_like_the_same_law_called(noise, keep) -> None:
+    # The fused closed-loop step [u; y'] = [K; Ad + Bd K] y + [e; Bd e] is the called loop's
+    # map to rounding, with the same draws; a LinearPolicy longer than the run is cut.
+    rng = np.random.default_rng(7)
+    d, n, nr, dt = 3, 40, 5, 0.02
+    gains = 0.3 * rng.normal(size=(n + 2, d, 2 * d))
+    ff = rng.normal(size=(n + 2, d))
+    factors = np.tril(rng.normal(size=(n, d, d))) if noise else None
+    y0 = rng.normal(size=(nr, 2 * d))
+    law = plant.LinearPolicy(gains, ff)
+    args = {"noise_factor": factors, "rng": 11, "keep_controls": keep}
+    fused = plant.simulate_policy(law, y0, n, dt, **args)
+    called = plant.simulate_policy(lambda k, y: law(k, y), y0, n, dt, **args)
+    for name in ("states", "controls", "applied"):
+        assert_allclose(getattr(fused, name), getattr(called, name), rtol=1e-11, atol=1e-11)
+        assert not getattr(fused, name).flags.writeable
+    assert (fused.controls is fused.applied) == (not (keep and noise))
+    law_out = np.einsum("kde,rke->rkd", gains[:n], fused.states[:, :-1]) + ff[:n]
+    if keep or not noise:  # the law's own outputs, noise-free
+        assert_allclose(fused.controls, law_out, rtol=1e-11, atol=1e-11)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: plant.LinearPolicy(np.zeros((3, 1, 3)), np.zeros((3, 1))), "2 n_dofs"),
+        (lambda: plant.LinearPolicy(np.zeros((3, 1, 2)), np.zeros((2, 1))), "`offset` must"),
+        (lambda: plant.LinearPolicy(np.zeros((3, 2)), np.zeros((3, 1))), "`gain` must be 3"),
+        (lambda: plant.LinearPolicy(np.full((3, 1, 2), np.nan), np.zeros((3, 1))), "finite"),
+    ],
+)
+def test_linear_policy_validation(make, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_a_linear_policy_must_cover_the_run() -> None:
+    law = plant.LinearPolicy(np.zeros((2, 1, 2)), np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="at least 3 steps and 1 DoFs"):
+        plant.simulate_policy(law, np.zeros((2, 2)), 3, 0.1)
+    with pytest.raises(ValueError, match="at least 2 steps and 2 DoFs"):
+        plant.simulate_policy(law, np.zeros((2, 4)), 2, 0.1)

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._lazy import lazy_module
 
 lapack = lazy_module("scipy.linalg.lapack")  # imported on first use: start-up time
+blas = lazy_module("scipy.linalg.blas")
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +42,19 @@ def freeze(a: FloatArray) -> FloatArray:
     """Mark a fresh array we own read-only, in place, and return it (no copy)."""
     a.setflags(write=False)
     return a
+
+
+def add_product(c: FloatArray, a: FloatArray, b: FloatArray) -> None:
+    """``c += a @ b`` in place for C-contiguous 2-D float64 arrays: one BLAS ``dgemm``.
+
+    numpy's ``c += a @ b`` writes the product to a temporary and adds it in a second pass;
+    ``dgemm`` with ``beta = 1`` accumulates into ``c`` directly (the closed-loop step of
+    :func:`promp.plant.simulate_policy`, where the second pass cost a third of the step).
+    """
+    ct = c.T  # F-contiguous: BLAS's C' = b' a' + C' is c += a b
+    out = blas.dgemm(1.0, b.T, a.T, beta=1.0, c=ct, overwrite_c=True)
+    if out is not ct:  # not contiguous after all: f2py worked on a copy
+        c[...] = out.T
 
 
 def symmetrize(a: FloatArray) -> FloatArray:

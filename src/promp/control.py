@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._linalg import clip_psd, psd_factor, solve_psd, sqrt_factor, symmetrize, tri_solve
 from ._linalg import frozen_copy as _ro
 from ._validation import check_array, check_covariance, check_int, check_rng
-from .plant import continuous_matrices, discrete_matrices, simulate_policy
+from .plant import LinearPolicy, Policy, continuous_matrices, discrete_matrices, simulate_policy
 from .trajectory import ReachabilityWarning, TrajectoryDistribution
 from .trajectory import _ranges as _step_ranges
 
@@ -1002,13 +1002,9 @@ def simulate(
     )  # (n-1, D, D), L L^T = Sigma_u/dt
     k_mat, k_ff = controller.K, controller.k
     delay = controller.sensor_delay
+    policy: Policy
     if not delay:
-
-        def policy(i: int, y: FloatArray) -> FloatArray:
-            u: FloatArray = y @ k_mat[i].T
-            u += k_ff[i]
-            return u
-
+        policy = LinearPolicy(k_mat[:-1], k_ff[:-1])  # the loop runs it fused
     else:
         # The controller acts on its prediction from the reading of y_{t-delay} and its
         # commands since (ControllerRunner's rule, batched over rollouts).
@@ -1017,7 +1013,7 @@ def simulate(
         cmds: list[FloatArray] = []  # the last `delay` commands, oldest first
         pred = [np.array(y0)]  # before the first reading: from the initial state
 
-        def policy(i: int, y: FloatArray) -> FloatArray:
+        def delayed(i: int, y: FloatArray) -> FloatArray:
             late.append(np.array(y))
             del late[: -(delay + 1)]
             if i >= delay:
@@ -1031,6 +1027,8 @@ def simulate(
             del cmds[:-delay]
             pred[0] = yhat @ ad.T + u @ bd.T
             return u
+
+        policy = delayed
 
     run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen, keep_controls=False)
     if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from promp._linalg import add_product, frozen_copy
 from promp._validation import check_array, check_int, check_rng, check_scalar
 
 FloatArray = NDArray[np.float64]
@@ -32,6 +33,7 @@ Policy = Callable[[int, FloatArray], ArrayLike]
 """``policy(k, y) -> u``: the control ``(n_rollouts, n_dofs)`` for the state batch ``y``."""
 
 __all__ = [
+    "LinearPolicy",
     "Policy",
     "PolicyRollouts",
     "continuous_matrices",
@@ -131,7 +133,8 @@ def step(y: FloatArray, u: FloatArray, dt: float) -> FloatArray:
 class PolicyRollouts:
     """Closed-loop rollouts of a policy on the plant (the result of :func:`simulate_policy`).
 
-    The arrays are read-only views of time-major buffers, shown rollout first.
+    The arrays are read-only views of time-major buffers (rollouts last in memory), shown
+    rollout first.
 
     Parameters
     ----------
@@ -147,6 +150,54 @@ class PolicyRollouts:
     states: FloatArray
     controls: FloatArray
     applied: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class LinearPolicy:
+    """The time-varying linear law ``u_k = K_k y_k + k_k``, a policy the loop runs fused.
+
+    Callable as any :data:`Policy`; :func:`simulate_policy` recognises it and advances each
+    step by one product with the closed-loop matrix instead of calling it.
+
+    Parameters
+    ----------
+    gain : array_like, shape (n_steps, n_dofs, 2 n_dofs)
+        ``K_k``.
+    offset : array_like, shape (n_steps, n_dofs)
+        ``k_k``.
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not fit each other or the values are not finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> law = LinearPolicy(np.full((5, 1, 2), -1.0), np.ones((5, 1)))
+    >>> law(0, np.array([[1.0, 2.0]])).tolist()
+    [[-2.0]]
+    """
+
+    gain: FloatArray
+    offset: FloatArray
+
+    def __post_init__(self) -> None:
+        g = check_array(self.gain, "gain", ndim=3)
+        m, d, s = g.shape
+        if s != 2 * d:
+            raise ValueError(f"`gain` must have shape (n_steps, n_dofs, 2 n_dofs), got {g.shape}")
+        f = check_array(self.offset, "offset", shape=(m, d))
+        object.__setattr__(self, "gain", frozen_copy(g))
+        object.__setattr__(self, "offset", frozen_copy(f))
+
+    def __call__(self, k: int, y: FloatArray) -> FloatArray:
+        """``u = y K_k' + k_k`` for states ``y`` of shape ``(n_rollouts, 2 n_dofs)``."""
+        out: FloatArray = y @ self.gain[k].T + self.offset[k]
+        return out
+
+
+_CHUNK = 1 << 15  # noise values drawn per generator call (a 256 kB buffer, cache-sized)
 
 
 def simulate_policy(
@@ -166,20 +217,22 @@ def simulate_policy(
     standard-normal draw, ``L_k L_k' = Sigma_u,k / dt``), and the states advance by the exact
     zero-order hold, ``y_{k+1} = Ad y_k + Bd (u_k + eps_k)`` (:func:`discrete_matrices`; the
     same map as :func:`step`, to rounding). The recursion is sequential in time; rollouts are
-    batched, and the states and controls are written into preallocated time-major buffers (no
-    temporaries of the batch size per step beyond the policy's output).
+    batched. The noise is drawn and mapped through ``L_k`` for a few steps at a time, and the
+    record is one time-major buffer, rollouts last, holding ``[y_k; u_k]`` per step, so that a
+    step is one product on contiguous memory. For a :class:`LinearPolicy` the step is fused:
+    ``[u_k; y_{k+1}] = [K_k; Ad + Bd K_k] y_k + [e_k; Bd e_k]``, ``e_k = k_k + eps_k``.
 
     The policy is called exactly once per step, in order, with the current states: a stateful
     policy (e.g. one that buffers past measurements to model a sensor delay, or integrates an
     observer) may keep its history between calls. ``y_k`` is a read-only view, valid during
-    the call; copy it to keep it.
+    the call; copy it to keep it. A :class:`LinearPolicy` is not called.
 
     Parameters
     ----------
-    policy : callable
+    policy : callable or LinearPolicy
         ``policy(k, y) -> u`` with ``y`` of shape ``(n_rollouts, 2 n_dofs)`` and ``u`` of shape
         ``(n_rollouts, n_dofs)`` (or broadcastable to it, e.g. one ``(n_dofs,)`` feed-forward
-        control for all rollouts).
+        control for all rollouts); a :class:`LinearPolicy` needs at least ``n_steps`` steps.
     initial_state : array_like, shape (n_rollouts, 2 n_dofs)
         The states ``y_0``.
     n_steps : int
@@ -190,8 +243,9 @@ def simulate_policy(
         ``L`` (constant) or ``L_k`` (per step) with ``L_k L_k' = Sigma_u,k / dt``, the
         covariance of the acceleration noise. None: no noise and no draws.
     rng : numpy.random.Generator, int or None
-        Seed or generator of the noise draws (one ``(n_rollouts, n_dofs)`` draw per step, so a
-        generator shared with the caller continues its stream in order).
+        Seed or generator of the noise draws (``n_steps * n_rollouts * n_dofs`` standard
+        normals in the order of one ``(n_rollouts, n_dofs)`` draw per step, so a generator
+        shared with the caller continues its stream in order).
     keep_controls : bool, default True
         Keep the policy's outputs apart from the applied accelerations. False: the noise is
         added to them in place, and ``controls`` is the same array as ``applied`` (one buffer
@@ -211,7 +265,7 @@ def simulate_policy(
     ValueError
         For an ``initial_state`` that is not 2-D with an even number of columns, a bad
         ``n_steps`` or ``dt``, a ``noise_factor`` of the wrong shape, or a policy output that
-        does not fit ``(n_rollouts, n_dofs)``.
+        does not fit ``(n_rollouts, n_dofs)`` (a :class:`LinearPolicy` of the wrong size).
 
     References
     ----------
@@ -246,58 +300,80 @@ def simulate_policy(
     d = s // 2
     n = check_int(n_steps, "n_steps", low=1)
     h = check_scalar(dt, "dt", low=0.0, low_inclusive=False)
-    fac_t: FloatArray | None = None
+    fac: FloatArray | None = None
     if noise_factor is not None:
         fac = check_array(noise_factor, "noise_factor", ndim=(2, 3))
         if fac.shape[-2:] != (d, d) or (fac.ndim == 3 and fac.shape[0] != n):
             raise ValueError(
                 f"`noise_factor` must have shape ({d}, {d}) or ({n}, {d}, {d}), got {fac.shape}"
             )
-        fac_t = np.swapaxes(np.broadcast_to(fac, (n, d, d)), -1, -2)  # L_k'
-    gen = check_rng(rng) if fac_t is not None else None
+        fac = np.broadcast_to(fac, (n, d, d))  # L_k
+    gen = check_rng(rng) if fac is not None else None
     if not isinstance(keep_controls, (bool, np.bool_)):
         raise TypeError(f"`keep_controls` must be a bool, got {type(keep_controls).__name__}")
+    lin = policy if isinstance(policy, LinearPolicy) else None
+    if lin is not None and (lin.gain.shape[0] < n or lin.gain.shape[1] != d):
+        raise ValueError(
+            f"`policy` must be a LinearPolicy of at least {n} steps and {d} DoFs, got gains of "
+            f"shape {lin.gain.shape}"
+        )
 
     ad, bd = discrete_matrices(d, h)
-    ad_t, bd_t = ad.T, bd.T
-    states = np.empty((n + 1, nr, s))
-    controls = np.empty((n, nr, d))
-    applied = np.empty((n, nr, d)) if fac_t is not None and keep_controls else controls
-    noise = np.empty((nr, d)) if fac_t is not None and not keep_controls else None
-    states[0] = y0
-    seen = states.view()
+    w = s + d
+    rec = np.empty((n + 1, w, nr))  # rec[k] = [y_k; u_k], rollouts last
+    slab = rec.reshape((n + 1) * w, nr)  # [u_k; y_{k+1}] = slab[k w + s : (k + 1) w + s]
+    rec[0, :s] = y0.T
+    controls = np.empty((n, d, nr)) if fac is not None and keep_controls else None
+    seen = rec.view()
     seen.flags.writeable = False  # the policy sees read-only views of the record
-    z = np.empty((nr, d))
-    for k in range(n):  # sequential in time; rollouts are batched
-        u = controls[k]
-        out = policy(k, seen[k])
-        try:
-            u[...] = out  # broadcasts a shared (n_dofs,) control
-        except (ValueError, TypeError):
-            raise ValueError(
-                f"`policy` must return controls of shape {(nr, d)} (or broadcastable to it), "
-                f"got {np.shape(out)} at step {k}"
-            ) from None
-        if gen is not None and fac_t is not None:
-            gen.standard_normal(out=z)
-            if noise is not None:  # in place: controls is applied
-                np.matmul(z, fac_t[k], out=noise)
-                u += noise
-            else:
-                np.matmul(z, fac_t[k], out=applied[k])
-                applied[k] += u
-                u = applied[k]
-        # y' = Ad y + Bd u: two products on contiguous rows, no per-step temporaries of the
-        # state's size (element-wise updates of the [q, qd] halves are strided and measured
-        # twice as slow for 1000 rollouts x 7 DoFs)
-        y_next = states[k + 1]
-        np.matmul(states[k], ad_t, out=y_next)
-        y_next += u @ bd_t
-    for a in (states, controls, applied):
-        a.flags.writeable = False
-    shown = np.swapaxes(controls, 0, 1)
-    return PolicyRollouts(
-        states=np.swapaxes(states, 0, 1),
-        controls=shown,
-        applied=shown if applied is controls else np.swapaxes(applied, 0, 1),
-    )
+    plant_map = np.hstack([ad, bd])  # y_{k+1} = [Ad, Bd] [y_k; u_k]
+    if lin is not None:
+        loop_map = np.ascontiguousarray(np.concatenate([lin.gain[:n], ad + bd @ lin.gain[:n]], 1))
+        # Bd e = [dt^2/2 e; dt e]: [e; Bd e] is e times (1, dt^2/2, dt), one broadcast product
+        bd_coef = np.array([1.0, bd[0, 0], bd[d, 0]])[:, None, None]
+    chunk = max(1, min(n, _CHUNK // (nr * d)))
+    z = np.empty((chunk, nr, d)) if gen is not None else None
+    e = np.empty((chunk, d, nr)) if lin is not None else None
+    for k0 in range(0, n, chunk):
+        c = min(chunk, n - k0)
+        # the state-independent part of `c` steps at once: the noise e = L z (the draw order
+        # of one (n_rollouts, n_dofs) draw per step), fused with the offset and through Bd
+        noise = rec[k0 : k0 + c, s:] if e is None else e[:c]
+        if gen is not None and z is not None and fac is not None:
+            gen.standard_normal(out=z[:c])
+            np.matmul(fac[k0 : k0 + c], np.swapaxes(z[:c], 1, 2), out=noise)
+            if lin is not None:
+                noise += lin.offset[k0 : k0 + c, :, None]
+        elif lin is not None:
+            noise[...] = lin.offset[k0 : k0 + c, :, None]
+        if lin is not None:
+            part = slab[k0 * w + s : (k0 + c) * w + s].reshape(c, 3, d, nr)
+            np.multiply(noise[:, None], bd_coef, out=part)
+        for k in range(k0, k0 + c):  # sequential in time; rollouts are batched
+            if lin is not None:  # [u_k; y_{k+1}] += [K_k; Ad + Bd K_k] y_k
+                add_product(slab[k * w + s : (k + 1) * w + s], loop_map[k], rec[k, :s])
+                continue
+            out = policy(k, seen[k, :s].T)
+            u = rec[k, s:].T if controls is None else controls[k].T
+            try:
+                if gen is None or controls is not None:
+                    u[...] = out  # broadcasts a shared (n_dofs,) control
+                else:
+                    u += out  # onto the noise already in the record
+            except (ValueError, TypeError):
+                raise ValueError(
+                    f"`policy` must return controls of shape {(nr, d)} (or broadcastable to "
+                    f"it), got {np.shape(out)} at step {k}"
+                ) from None
+            if controls is not None:
+                rec[k, s:] += controls[k]
+            np.matmul(plant_map, rec[k], out=rec[k + 1, :s])
+    if lin is not None and controls is not None:  # the law's outputs, noise-free
+        np.matmul(lin.gain[:n], rec[:n, :s], out=controls)
+        controls += lin.offset[:n, :, None]
+    rec.flags.writeable = False
+    if controls is not None:
+        controls.flags.writeable = False  # before the views, which inherit the flag
+    applied = rec[:n, s:].transpose(2, 0, 1)
+    shown = applied if controls is None else controls.transpose(2, 0, 1)
+    return PolicyRollouts(states=rec[:, :s].transpose(2, 0, 1), controls=shown, applied=applied)
