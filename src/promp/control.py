@@ -346,11 +346,17 @@ def _design_discrete(
     synced = pre is not None
     std = plan.std
     ad, bd = plan.ad, plan.bd
-    for t in range(n - 1):  # sequential: each design uses the moments actually reached
-        if pre is not None and synced:
-            if not pre[5][t]:
-                gain[t], ff[t], noise[t] = pre[2][t], pre[3][t], pre[4][t]
-                cov[t + 1], mean[t + 1] = pre[0][t + 1], pre[1][t + 1]
+    odd = np.append(np.flatnonzero(pre[5]), n - 1) if pre is not None else None
+    t = -1
+    while t < n - 2:  # sequential: each design uses the moments actually reached
+        t += 1
+        if pre is not None and odd is not None and synced:
+            if not pre[5][t]:  # on the predicted path up to the next step it cannot predict
+                t_end = int(odd[np.searchsorted(odd, t)])
+                gain[t:t_end], ff[t:t_end], noise[t:t_end] = (a[t:t_end] for a in pre[2:5])
+                cov[t + 1 : t_end + 1] = pre[0][t + 1 : t_end + 1]
+                mean[t + 1 : t_end + 1] = pre[1][t + 1 : t_end + 1]
+                t = t_end - 1
                 continue
             m, p = pre[1][t].copy(), pre[0][t].copy()
         kt, ft, w = _design_step(plan, t, m, p, e, g_ref, w_ref, w_fix)

@@ -197,7 +197,7 @@ class LinearPolicy:
         return out
 
 
-_CHUNK = 1 << 15  # noise values drawn per generator call (a 256 kB buffer, cache-sized)
+_CHUNK = 1 << 17  # noise values per generator call (1 MB; 1 step per call measured slowest)
 
 
 def simulate_policy(
