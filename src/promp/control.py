@@ -133,6 +133,7 @@ class _Plan:
         self.v = np.linalg.pinv(self.bd)  # x2 = V y, V Bd = I: the part u sets this step
         self.nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])  # x1 = N y, N Bd = 0
         self.jm = self.nmat @ self.ad  # x1' = J y: the part of the next state no u reaches
+        self.jnull = np.vstack([-0.5 * dt * np.eye(d), np.eye(d)])  # J [-dt/2 I; I] = 0
         self.vad = self.v @ self.ad
         self.sig, self.mu = dist.cov, dist.mean
         self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
@@ -223,26 +224,43 @@ def _predicted_path(
     p12 = plan.nmat @ tgt @ plan.v.T
     p22 = plan.v @ tgt @ plan.v.T
     j = plan.jm[None] @ lf  # (n-1, D, 2D)
-    q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
-    r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
-    x = tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
-    gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
-    q2 = q[:, :, d:]
+    try:
+        # the design depends on the row space of j and its complement, not on their bases:
+        # r1 from the Cholesky factor of j j^T, the complement lf^-1 null(J) orthonormalised
+        # (cheaper than a complete QR of every j^T)
+        r1 = np.asarray(np.linalg.cholesky(j @ np.swapaxes(j, 1, 2)), dtype=np.float64)
+        x = tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
+        gpar = np.swapaxes(tri_solve(r1, x, transpose=True), 1, 2) @ j
+        nul = tri_solve(lf, np.broadcast_to(plan.jnull, (n - 1, s, d)))
+        cn = np.asarray(np.linalg.cholesky(np.swapaxes(nul, 1, 2) @ nul), dtype=np.float64)
+        q2 = np.swapaxes(tri_solve(cn, np.swapaxes(nul, 1, 2)), 1, 2)
+    except np.linalg.LinAlgError:
+        q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
+        r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
+        x = tri_solve(r1, p12)
+        gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
+        q2 = q[:, :, d:]
     total = symmetrize(p22 - np.swapaxes(x, 1, 2) @ x)
     tol = 1e-9 * np.abs(np.trace(p22, axis1=1, axis2=2))
     w_use = w_fix if w_fix is not None else w_ref
     assert w_use is not None
-    eg, ug = np.linalg.eigh(symmetrize(total - w_use))
+    gram = symmetrize(total - w_use)
+    try:  # any factor of the Gram matrix will do: the rotation below absorbs the choice
+        y0 = np.asarray(np.linalg.cholesky(gram), dtype=np.float64)
+        low = np.zeros(n - 1)  # positive definite at every step: nothing to clip
+    except np.linalg.LinAlgError:
+        eg, ug = np.linalg.eigh(gram)
+        y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+        low = eg[:, 0]
     if w_fix is not None:
-        flag |= eg[:, 0] < -tol
-    y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+        flag |= low < -tol
     us, _, vt = np.linalg.svd(np.swapaxes(y0, 1, 2) @ ((g_ref @ lf) @ q2))
     y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
     h = gpar + y @ np.swapaxes(q2, 1, 2)
     if w_fix is None:
         # where the feedback Gram matrix needed no clipping, the noise is the reference itself
         noise = np.array(w_use)
-        cut = np.flatnonzero(eg[:, 0] < 0)
+        cut = np.flatnonzero(low < 0)
         if cut.size:
             ew, vw = np.linalg.eigh(symmetrize(total[cut] - y[cut] @ np.swapaxes(y[cut], 1, 2)))
             flag[cut] |= ew[:, 0] < -tol[cut]
