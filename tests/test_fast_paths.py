@@ -20,7 +20,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.stats import multivariate_normal
 
 from promp import FeedbackController, GaussianBasis, ProMP, ViaPoint, simulate
-from promp._linalg import inverse_cholesky_lower, psd_factor, symmetrize_inplace
+from promp._linalg import inverse_cholesky_lower, sqrt_factor, symmetrize_inplace
 from promp.gaussian import symmetrize
 from promp.plant import discrete_matrices
 
@@ -274,7 +274,8 @@ def test_simulate_equals_plain_recursion():
     d, n, dt = ctl.n_dofs, ctl.n_steps, ctl.dt
     w, v = np.linalg.eigh(ctl.initial_cov)
     y = ctl.initial_mean + gen.standard_normal((nr, 2 * d)) @ (v * np.sqrt(np.maximum(w, 0))).T
-    fac = psd_factor(ctl.control_noise[:-1] / dt, rank_tol=0.0)
+    fac = np.linalg.cholesky(ctl.control_noise[:-1] / dt)  # the factor where PD
+    assert_allclose(sqrt_factor(ctl.control_noise[:-1] / dt), fac, rtol=0, atol=0)
     eps = np.einsum("trd,ted->tre", gen.standard_normal((n - 1, nr, d)), fac)
     ad, bd = discrete_matrices(d, dt)
     states, controls = [y], []

@@ -1021,9 +1021,9 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    fac = psd_factor(
-        controller.control_noise[:-1] / dt, rank_tol=0.0
-    )  # (n-1, D, D), L L^T = Sigma_u/dt
+    # (n-1, D, D), L L^T = Sigma_u / dt: Cholesky where positive definite (any factor gives
+    # the same noise distribution), eigenvalues where singular
+    fac = sqrt_factor(controller.control_noise[:-1] / dt)
     k_mat, k_ff = controller.K, controller.k
     delay = controller.sensor_delay
     policy: Policy
