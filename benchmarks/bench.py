@@ -188,6 +188,23 @@ def make_data(N, D, T, seed=0):  # noqa: N803 - copied verbatim from the peers' 
     return t, Y
 
 
+def machine_yardstick() -> tuple[float, float]:
+    """The machine's speed now: a 1-call (1500 x 1500) dgemm in GFLOP/s, a 56 MB copy in GB/s."""
+    import numpy as np
+
+    a = np.random.default_rng(0).standard_normal((1500, 1500))
+    a @ a
+    t0 = time.perf_counter()
+    a @ a
+    gemm_gflops = 2 * 1500**3 / (time.perf_counter() - t0) / 1e9
+    big = np.ones(7 * 10**6)
+    np.copy(big)
+    t0 = time.perf_counter()
+    np.copy(big)
+    copy_gbs = 2 * big.nbytes / (time.perf_counter() - t0) / 1e9
+    return gemm_gflops, copy_gbs
+
+
 # --------------------------------------------------------------------------- the child run
 def _child(args: argparse.Namespace) -> None:
     if args.threads == "1":  # already in the environment (parent); repeated for direct calls
@@ -241,18 +258,7 @@ def _child(args: argparse.Namespace) -> None:
     else:
         MPFactory = None  # noqa: N806
 
-    # machine context for the physical bounds: 1-call dgemm rate and copy bandwidth
-    a = np.random.default_rng(0).standard_normal((1500, 1500))
-    a @ a
-    t0 = time.perf_counter()
-    a @ a
-    gemm_gflops = 2 * 1500**3 / (time.perf_counter() - t0) / 1e9
-    big = np.ones(7 * 10**6)
-    np.copy(big)
-    t0 = time.perf_counter()
-    np.copy(big)
-    copy_gbs = 2 * big.nbytes / (time.perf_counter() - t0) / 1e9
-    del a, big
+    gemm_gflops, copy_gbs = machine_yardstick()  # machine context for the physical bounds
     try:
         import torch as _t
 

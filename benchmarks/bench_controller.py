@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench import SIZES, make_data  # noqa: E402
+from bench import SIZES, machine_yardstick, make_data  # noqa: E402
 
 import promp  # noqa: E402
 
@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
     print(f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, load {os.getloadavg()}")
+    print("yardstick before: dgemm {:.1f} GFLOP/s, copy {:.1f} GB/s".format(*machine_yardstick()))
     print(
         "| size | gains | gains, exact start | gains, 1-step delay | 1000 rollouts "
         "| gains + 1000 rollouts | control() | runner.step |"
@@ -100,6 +101,8 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for size in args.sizes.split(","):
         print(bench_size(size, args.repeats), flush=True)
+    print("yardstick after: dgemm {:.1f} GFLOP/s, copy {:.1f} GB/s".format(*machine_yardstick()))
+    print(f"load {os.getloadavg()}")
 
 
 if __name__ == "__main__":
