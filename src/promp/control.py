@@ -745,7 +745,7 @@ class FeedbackController:
             and state.shape == (kmat.shape[2],)
             and float(np.maximum.reduce(np.abs(state))) <= self._state_bound()
         ):
-            u = kmat[step] @ state + self.k[step]
+            u = np.dot(kmat[step], state) + self.k[step]  # np.dot: less call overhead than @
             return self._noisy(step, u, rng) if noise else u
         i = check_int(step, "step", low=0)
         if i >= self.n_steps:
