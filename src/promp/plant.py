@@ -13,7 +13,9 @@ Everything here is vectorised over leading batch dimensions of ``y`` and ``u``.
 
 :func:`simulate_policy` is the one closed-loop simulation of this plant: the ProMP controller,
 the DMP baseline (:meth:`promp.DMP.as_controller`) and the optimal-control demonstration
-generators of :mod:`promp.datasets` all run their policies through it.
+generators of :mod:`promp.datasets` all run their policies through it. A time-varying linear
+law given as a :class:`LinearPolicy` (the ProMP controller without sensor delay) runs fused,
+one matrix product per step.
 """
 
 from __future__ import annotations
@@ -170,6 +172,10 @@ class LinearPolicy:
     ------
     ValueError
         If the shapes do not fit each other or the values are not finite.
+
+    See Also
+    --------
+    simulate_policy : The loop that runs it.
 
     Examples
     --------
