@@ -771,6 +771,15 @@ class FeedbackController:
         out: FloatArray = u + gen.standard_normal(u.shape) @ fac.T
         return out
 
+    def _noise_factor(self) -> FloatArray:
+        """Factors ``L_t`` of ``Sigma_u,t / dt`` for the applied steps, ``(n_steps - 1, D, D)``.
+
+        Cholesky where every step is positive definite (any factor gives the same noise
+        distribution), eigenvalues where one is singular. The one factor of :func:`simulate`
+        and of the arm's execution, which reproduce each other's draws.
+        """
+        return sqrt_factor(self.control_noise[:-1] / self.dt)
+
     def _state_bound(self) -> float:
         """A bound on ``|y|_inf`` below which every entry of ``K_t y + k_t`` stays below 1e300.
 
@@ -1021,9 +1030,7 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    # (n-1, D, D), L L^T = Sigma_u / dt: Cholesky where positive definite (any factor gives
-    # the same noise distribution), eigenvalues where singular
-    fac = sqrt_factor(controller.control_noise[:-1] / dt)
+    fac = controller._noise_factor()
     k_mat, k_ff = controller.K, controller.k
     delay = controller.sensor_delay
     policy: Policy

@@ -398,7 +398,7 @@ def execute_on_arm(
         )
     else:
         y0 = np.broadcast_to(y0_given, (nr, s))
-    fac = psd_factor(controller.control_noise[:-1] / dt, rank_tol=0.0)  # (n-1, d, d)
+    fac = controller._noise_factor()  # (n-1, d, d), simulate's factor
     eps = np.einsum("trd,ted->rte", gen.standard_normal((n - 1, nr, d)), fac)
     if not noise:
         eps = np.zeros_like(eps)
