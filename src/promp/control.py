@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._linalg import clip_psd, psd_factor, solve_psd, sqrt_factor, symmetrize, tri_solve
 from ._linalg import frozen_copy as _ro
 from ._validation import check_array, check_covariance, check_int, check_rng
-from .plant import continuous_matrices, discrete_matrices, simulate_policy
+from .plant import LinearPolicy, Policy, continuous_matrices, discrete_matrices, simulate_policy
 from .trajectory import ReachabilityWarning, TrajectoryDistribution
 from .trajectory import _ranges as _step_ranges
 
@@ -133,6 +133,7 @@ class _Plan:
         self.v = np.linalg.pinv(self.bd)  # x2 = V y, V Bd = I: the part u sets this step
         self.nmat = np.hstack([np.eye(d), -0.5 * dt * np.eye(d)])  # x1 = N y, N Bd = 0
         self.jm = self.nmat @ self.ad  # x1' = J y: the part of the next state no u reaches
+        self.jnull = np.vstack([-0.5 * dt * np.eye(d), np.eye(d)])  # J [-dt/2 I; I] = 0
         self.vad = self.v @ self.ad
         self.sig, self.mu = dist.cov, dist.mean
         self.d11 = self.nmat @ self.sig @ self.nmat.T  # desired Cov(x1_t)
@@ -223,26 +224,43 @@ def _predicted_path(
     p12 = plan.nmat @ tgt @ plan.v.T
     p22 = plan.v @ tgt @ plan.v.T
     j = plan.jm[None] @ lf  # (n-1, D, 2D)
-    q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
-    r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
-    x = tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
-    gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
-    q2 = q[:, :, d:]
+    try:
+        # the design depends on the row space of j and its complement, not on their bases:
+        # r1 from the Cholesky factor of j j^T, the complement lf^-1 null(J) orthonormalised
+        # (cheaper than a complete QR of every j^T)
+        r1 = np.asarray(np.linalg.cholesky(j @ np.swapaxes(j, 1, 2)), dtype=np.float64)
+        x = tri_solve(r1, p12)  # r1^-1 p12, (n-1, D, D)
+        gpar = np.swapaxes(tri_solve(r1, x, transpose=True), 1, 2) @ j
+        nul = tri_solve(lf, np.broadcast_to(plan.jnull, (n - 1, s, d)))
+        cn = np.asarray(np.linalg.cholesky(np.swapaxes(nul, 1, 2) @ nul), dtype=np.float64)
+        q2 = np.swapaxes(tri_solve(cn, np.swapaxes(nul, 1, 2)), 1, 2)
+    except np.linalg.LinAlgError:
+        q, rr = np.linalg.qr(np.swapaxes(j, 1, 2), mode="complete")
+        r1 = np.swapaxes(rr[:, :d, :], 1, 2)  # lower triangular, j j^T = r1 r1^T
+        x = tri_solve(r1, p12)
+        gpar = np.swapaxes(x, 1, 2) @ np.swapaxes(q[:, :, :d], 1, 2)  # in the row space of j
+        q2 = q[:, :, d:]
     total = symmetrize(p22 - np.swapaxes(x, 1, 2) @ x)
     tol = 1e-9 * np.abs(np.trace(p22, axis1=1, axis2=2))
     w_use = w_fix if w_fix is not None else w_ref
     assert w_use is not None
-    eg, ug = np.linalg.eigh(symmetrize(total - w_use))
+    gram = symmetrize(total - w_use)
+    try:  # any factor of the Gram matrix will do: the rotation below absorbs the choice
+        y0 = np.asarray(np.linalg.cholesky(gram), dtype=np.float64)
+        low = np.zeros(n - 1)  # positive definite at every step: nothing to clip
+    except np.linalg.LinAlgError:
+        eg, ug = np.linalg.eigh(gram)
+        y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+        low = eg[:, 0]
     if w_fix is not None:
-        flag |= eg[:, 0] < -tol
-    y0 = ug * np.sqrt(np.maximum(eg, 0.0))[:, None, :]
+        flag |= low < -tol
     us, _, vt = np.linalg.svd(np.swapaxes(y0, 1, 2) @ ((g_ref @ lf) @ q2))
     y = y0 @ (us @ vt)  # the free rotation: nearest to the reference map
     h = gpar + y @ np.swapaxes(q2, 1, 2)
     if w_fix is None:
         # where the feedback Gram matrix needed no clipping, the noise is the reference itself
         noise = np.array(w_use)
-        cut = np.flatnonzero(eg[:, 0] < 0)
+        cut = np.flatnonzero(low < 0)
         if cut.size:
             ew, vw = np.linalg.eigh(symmetrize(total[cut] - y[cut] @ np.swapaxes(y[cut], 1, 2)))
             flag[cut] |= ew[:, 0] < -tol[cut]
@@ -346,11 +364,17 @@ def _design_discrete(
     synced = pre is not None
     std = plan.std
     ad, bd = plan.ad, plan.bd
-    for t in range(n - 1):  # sequential: each design uses the moments actually reached
-        if pre is not None and synced:
-            if not pre[5][t]:
-                gain[t], ff[t], noise[t] = pre[2][t], pre[3][t], pre[4][t]
-                cov[t + 1], mean[t + 1] = pre[0][t + 1], pre[1][t + 1]
+    odd = np.append(np.flatnonzero(pre[5]), n - 1) if pre is not None else None
+    t = -1
+    while t < n - 2:  # sequential: each design uses the moments actually reached
+        t += 1
+        if pre is not None and odd is not None and synced:
+            if not pre[5][t]:  # on the predicted path up to the next step it cannot predict
+                t_end = int(odd[np.searchsorted(odd, t)])
+                gain[t:t_end], ff[t:t_end], noise[t:t_end] = (a[t:t_end] for a in pre[2:5])
+                cov[t + 1 : t_end + 1] = pre[0][t + 1 : t_end + 1]
+                mean[t + 1 : t_end + 1] = pre[1][t + 1 : t_end + 1]
+                t = t_end - 1
                 continue
             m, p = pre[1][t].copy(), pre[0][t].copy()
         kt, ft, w = _design_step(plan, t, m, p, e, g_ref, w_ref, w_fix)
@@ -721,7 +745,7 @@ class FeedbackController:
             and state.shape == (kmat.shape[2],)
             and float(np.maximum.reduce(np.abs(state))) <= self._state_bound()
         ):
-            u = kmat[step] @ state + self.k[step]
+            u = np.dot(kmat[step], state) + self.k[step]  # np.dot: less call overhead than @
             return self._noisy(step, u, rng) if noise else u
         i = check_int(step, "step", low=0)
         if i >= self.n_steps:
@@ -746,6 +770,15 @@ class FeedbackController:
         fac = psd_factor(self.control_noise[i][None] / self.dt, rank_tol=0.0)[0]
         out: FloatArray = u + gen.standard_normal(u.shape) @ fac.T
         return out
+
+    def _noise_factor(self) -> FloatArray:
+        """Factors ``L_t`` of ``Sigma_u,t / dt`` for the applied steps, ``(n_steps - 1, D, D)``.
+
+        Cholesky where every step is positive definite (any factor gives the same noise
+        distribution), eigenvalues where one is singular. The one factor of :func:`simulate`
+        and of the arm's execution, which reproduce each other's draws.
+        """
+        return sqrt_factor(self.control_noise[:-1] / self.dt)
 
     def _state_bound(self) -> float:
         """A bound on ``|y|_inf`` below which every entry of ``K_t y + k_t`` stays below 1e300.
@@ -997,18 +1030,12 @@ def simulate(
                 f"`initial_state` must have shape ({s},) or ({nr}, {s}), got {y0.shape}"
             )
         y0 = np.broadcast_to(y0, (nr, s))
-    fac = psd_factor(
-        controller.control_noise[:-1] / dt, rank_tol=0.0
-    )  # (n-1, D, D), L L^T = Sigma_u/dt
+    fac = controller._noise_factor()
     k_mat, k_ff = controller.K, controller.k
     delay = controller.sensor_delay
+    policy: Policy
     if not delay:
-
-        def policy(i: int, y: FloatArray) -> FloatArray:
-            u: FloatArray = y @ k_mat[i].T
-            u += k_ff[i]
-            return u
-
+        policy = LinearPolicy(k_mat[:-1], k_ff[:-1])  # the loop runs it fused
     else:
         # The controller acts on its prediction from the reading of y_{t-delay} and its
         # commands since (ControllerRunner's rule, batched over rollouts).
@@ -1017,7 +1044,7 @@ def simulate(
         cmds: list[FloatArray] = []  # the last `delay` commands, oldest first
         pred = [np.array(y0)]  # before the first reading: from the initial state
 
-        def policy(i: int, y: FloatArray) -> FloatArray:
+        def delayed(i: int, y: FloatArray) -> FloatArray:
             late.append(np.array(y))
             del late[: -(delay + 1)]
             if i >= delay:
@@ -1031,6 +1058,8 @@ def simulate(
             del cmds[:-delay]
             pred[0] = yhat @ ad.T + u @ bd.T
             return u
+
+        policy = delayed
 
     run = simulate_policy(policy, y0, n - 1, dt, noise_factor=fac, rng=gen, keep_controls=False)
     if not np.all(np.isfinite(run.states[:, -1])):  # non-finite values propagate to the end
