@@ -250,3 +250,40 @@ def test_mujoco_kinematics_bad_input():
         MujocoKinematics(model, 0)
     with pytest.raises(ValueError, match=r"`q` must have shape \(\.\.\., 7\)"):
         MujocoKinematics(model, "ee").jacobian(np.zeros(6))
+
+
+_BRANCHED = """
+<mujoco>
+  <worldbody>
+    <body name="other">
+      <joint name="o1" type="hinge" axis="0 0 1"/>
+      <geom size="0.05" pos="0.3 0 0"/>
+      <body pos="0.3 0 0"><joint name="o2" type="slide" axis="1 0 0"/><geom size="0.05"/></body>
+    </body>
+    <body name="arm" pos="0 0.2 0">
+      <joint name="a1" type="hinge" axis="0 0 1"/>
+      <geom size="0.05" pos="0.4 0 0"/>
+      <body pos="0.4 0 0">
+        <joint name="a2" type="slide" axis="0 1 0"/>
+        <joint name="a3" type="hinge" axis="0 1 0"/>
+        <geom size="0.05" pos="0.3 0 0"/>
+        <site name="tip" pos="0.3 0 0.1"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_mujoco_position_hessian_of_a_branched_model():
+    # joints of another branch numbered before the site's chain move nothing of it (a hinge
+    # there must not enter the Hessian), and slides on the chain bend nothing
+    mujoco = pytest.importorskip("mujoco")
+    from promp.sim import MujocoKinematics
+
+    kin = MujocoKinematics(mujoco.MjModel.from_xml_string(_BRANCHED), "tip")
+    qs = np.random.default_rng(5).uniform(-1.0, 1.0, (4, 5))
+    hess = kin.position_hessian(qs)
+    for q, h in zip(qs, hess, strict=True):
+        assert_allclose(h, _numeric_position_hessian(kin, q), atol=1e-8)
+        assert np.all(h[:, :2, :] == 0.0) and np.all(h[:, :, :2] == 0.0)

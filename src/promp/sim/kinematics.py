@@ -96,7 +96,9 @@ class MujocoKinematics:
         self._chain = np.array([int(model.jnt_bodyid[j]) in chain for j in range(model.njnt)])
         self._hinge = np.asarray(model.jnt_type) == mj.mjtJoint.mjJNT_HINGE
         ids = np.arange(model.njnt)  # one DoF per joint (hinges and slides): joint j is DoF j
-        self._moves = self._hinge[:, None] & (ids[:, None] <= ids[None, :])
+        # a hinge on the chain moves the chain joints after it; a joint of another branch
+        # moves nothing of the site (its Jacobian column is zero, but its axis is not)
+        self._moves = (self._hinge & self._chain)[:, None] & (ids[:, None] <= ids[None, :])
         self._off_diagonal = ids[:, None] != ids[None, :]
         self._upper = ids[:, None] <= ids[None, :]
         self._chain_hinges = bool((self._hinge & self._chain).all())  # the columns: levers
