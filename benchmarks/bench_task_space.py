@@ -59,8 +59,11 @@ def main(argv=None):
         "condition_task, full pose, exact": lambda: model.condition_task(
             0.6, kin, position=pos[i := pick()], orientation=quat[i]
         ),
-        "joint-space condition (one update, the floor)": lambda: model.condition(
-            0.6, position=q[pick()]
+        # a primitive reuses its last updates' gains for repeated via-point times; forgetting
+        # them times one full update, the floor of an iteration that always makes new rows
+        "joint-space condition (one update, the floor)": lambda: (
+            model.__dict__.pop("_gain_cache", None),
+            model.condition(0.6, position=q[pick()]),
         ),
         "kinematics: forward + jacobian of one posture": lambda: (
             kin.forward(q[0]),
