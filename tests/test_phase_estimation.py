@@ -321,7 +321,17 @@ def test_blocked_batch_matches_dense_evidence(model, monkeypatch):
 def test_flushed_basis_values_equal_the_basis(basis):
     # the fast values of phase estimation: the basis' own numbers (to the rounding of the
     # normalising sum, added in another order), exact zeros below 1e-150
-    z = np.linspace(-0.5, 1.5, 401)
+    c = basis.centers  # also exactly at, next to and between centres (where the pair of
+    # centres around z found by arithmetic can shift by one)
+    z = np.concatenate(
+        [
+            np.linspace(-0.5, 1.5, 401),
+            c,
+            np.nextafter(c, 2),
+            np.nextafter(c, -2),
+            c[1:] - np.diff(c) / 2,
+        ]
+    )
     ref = basis(z)
     fast = basis._values_t(z.copy()).T
     kept = ref >= 1.01e-150
