@@ -317,6 +317,32 @@ def test_blocked_batch_matches_dense_evidence(model, monkeypatch):
         assert_allclose(ev, dense, rtol=1e-10)
 
 
+@pytest.mark.parametrize(
+    "basis",
+    [promp.GaussianBasis(50), promp.GaussianBasis(20, margin=0.1), promp.GaussianBasis(2)],
+    ids=repr,
+)
+def test_exponent_range_equals_the_full_reductions(basis):
+    # the pair of centres found by arithmetic gives exactly the column maxima, also at, next
+    # to and between centres, and outside them
+    from promp.basis import _exponent_range, _gaussian_exponent
+
+    c, h = basis.centers, basis.width
+    z = np.concatenate(
+        [
+            np.random.default_rng(4).uniform(-0.5, 1.5, 5000),
+            c,
+            np.nextafter(c, 2),
+            np.nextafter(c, -2),
+            c[1:] - np.diff(c) / 2,
+        ]
+    )
+    full = _gaussian_exponent(c[:, None] - z[None, :], h)
+    top, low = _exponent_range(c, z, h)
+    assert np.array_equal(top, full.max(axis=0))
+    assert np.array_equal(low, full.min(axis=0))
+
+
 @pytest.mark.parametrize("basis", [promp.GaussianBasis(30), promp.VonMisesBasis(12)], ids=repr)
 def test_flushed_basis_values_equal_the_basis(basis):
     # the fast values of phase estimation: the basis' own numbers (to the rounding of the

@@ -66,6 +66,31 @@ def _flushed_softmax(
     return g
 
 
+def _gaussian_exponent(diff: FloatArray, h: float) -> FloatArray:
+    """``-0.5 diff^2 / h`` in place, as :meth:`GaussianBasis.__call__` rounds it (``-0.5 x`` is
+    exact, so ``(-0.5 x) / h`` and ``x / (-2 h)`` are one rounding of the same number)."""
+    np.square(diff, out=diff)
+    diff /= -2.0 * h
+    return diff
+
+
+def _exponent_range(c: FloatArray, z: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
+    """The largest and smallest Gaussian exponent over the evenly spaced centres ``c`` (at
+    least two) at each phase of ``z``, exactly the reductions of the full ``(n_basis, N)``
+    exponent without forming it.
+
+    The largest is at one of the two centres around ``z`` (rounding is monotone), found by
+    arithmetic on the spacing (a binary search costs five times more); rounding can shift the
+    pair by one only where ``z`` is within rounding of a centre, and then that centre, the
+    nearest, is still one of the two. The smallest is at the farthest centre, an end.
+    """
+    step = (c[-1] - c[0]) / (c.size - 1)
+    j = np.clip(np.ceil((z - c[0]) / step), 1, c.size - 1).astype(np.intp)
+    top = np.maximum(_gaussian_exponent(z - c[j - 1], h), _gaussian_exponent(z - c[j], h))
+    low = np.minimum(_gaussian_exponent(z - c[0], h), _gaussian_exponent(z - c[-1], h))
+    return top, low
+
+
 def _softmax_derivatives(
     g: FloatArray, g1: FloatArray, g2: FloatArray, derivative: int
 ) -> FloatArray:
@@ -149,27 +174,10 @@ class GaussianBasis:
         ``(n_basis, len(z))``, entries below :data:`_TINY` set to 0. The fast path of batched
         evaluations (phase estimation), equal to ``self(z).T`` to rounding where not zeroed."""
         c, h = self.centers, float(self.width)  # type: ignore[arg-type]
-
-        def exponent(diff: FloatArray) -> FloatArray:
-            # -0.5 diff^2 / h as __call__ rounds it: -0.5 x is exact, so (-0.5 x) / h and
-            # x / (-2 h) are one rounding of the same number
-            np.square(diff, out=diff)
-            diff /= -2.0 * h
-            return diff
-
-        g = exponent(c[:, None] - z[None, :])  # (c - z)^2 = (z - c)^2 exactly
+        g = _gaussian_exponent(c[:, None] - z[None, :], h)  # (c - z)^2 = (z - c)^2 exactly
         if c.size == 1:
             return _flushed_softmax(g)
-        # each column's maximum is at one of the two centres around z (rounding is monotone),
-        # so two rows give it exactly, without a reduction over the basis functions. The
-        # centres are evenly spaced, so the pair is found by arithmetic (a binary search costs
-        # five times more); rounding can shift it by one only where z is within rounding of a
-        # centre, and then that centre, the nearest, is still one of the two.
-        step = (c[-1] - c[0]) / (c.size - 1)
-        j = np.clip(np.ceil((z - c[0]) / step), 1, c.size - 1).astype(np.intp)
-        top = np.maximum(exponent(z - c[j - 1]), exponent(z - c[j]))
-        low = np.minimum(exponent(z - c[0]), exponent(z - c[-1]))  # the farthest centre
-        return _flushed_softmax(g, top, low)
+        return _flushed_softmax(g, *_exponent_range(c, z, h))
 
     def to_dict(self) -> dict[str, Any]:
         return {
